@@ -1,0 +1,101 @@
+"""Decomposition tables and the relighting operator ``I^k = A + k·S_F·C_F``.
+
+CLID writes one decomposition per frame (ambient A, light map S_F) and one light colour C_F
+per model, instead of K copies of every frame; any level's image is one multiply-add away.
+Every later stage (scores, SLAM feeding, policy data) reads relit images through here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lightning_pipe.errors import InputError
+from lightning_pipe.store import ArraySpec, TensorTableReader, TensorTableWriter
+
+DECOMPOSITION_KIND = "decomposition"
+
+
+def relight(ambient: np.ndarray, light: np.ndarray, colour: np.ndarray,
+            levels: np.ndarray | Sequence[float] | float, clip: bool = True) -> np.ndarray:
+    """Relit images at ``levels``.
+
+    ambient (..., H, W, 3), light (..., H, W, 1), colour (3,), levels scalar or (K,).
+    Returns (..., H, W, 3) for a scalar level, (..., K, H, W, 3) for a vector of levels.
+    ``clip`` applies the sensor's saturation at 1.0 (use it wherever the image stands in
+    for a capture).
+    """
+    ambient = np.asarray(ambient, dtype=np.float32)
+    flash = np.asarray(light, dtype=np.float32) * np.asarray(colour, dtype=np.float32)
+    k = np.asarray(levels, dtype=np.float32)
+    if k.ndim == 0:
+        out = ambient + k * flash
+    else:
+        shape = (-1, 1, 1, 1)
+        out = ambient[..., None, :, :, :] + k.reshape(shape) * flash[..., None, :, :, :]
+    return np.clip(out, 0.0, 1.0) if clip else out
+
+
+def decomposition_writer(path: str | Path, height: int, width: int,
+                         metadata: Mapping[str, Any], rows_per_group: int = 16
+                         ) -> TensorTableWriter:
+    """Writer for a decomposition table (metadata must hold ``light_colour``)."""
+    if len(metadata.get("light_colour", ())) != 3:
+        raise ValueError("decomposition metadata needs light_colour (3 floats)")
+    arrays = [ArraySpec("ambient", (height, width, 3)), ArraySpec("light", (height, width, 1))]
+    scalars = {"frame_index": "int32", "timestamp_ns": "int64"}
+    meta = {"height": height, "width": width, **metadata}
+    return TensorTableWriter(path, DECOMPOSITION_KIND, arrays, scalars, meta, rows_per_group)
+
+
+class DecompositionTable:
+    """Streamed access to a sequence's decomposition and its relit images."""
+
+    def __init__(self, path: str | Path):
+        self.table = TensorTableReader(path, kind=DECOMPOSITION_KIND)
+        self.path = self.table.path
+        self.metadata = self.table.metadata
+        self.height = int(self.metadata["height"])
+        self.width = int(self.metadata["width"])
+        colour = np.asarray(self.metadata.get("light_colour", []), dtype=np.float32)
+        if colour.shape != (3,) or not np.all(np.isfinite(colour)):
+            raise InputError(self.path, "metadata light_colour must be 3 finite numbers")
+        self.light_colour = colour
+
+    def __len__(self) -> int:
+        return len(self.table)
+
+    @property
+    def timestamps_ns(self) -> np.ndarray:
+        return self.table.column("timestamp_ns")
+
+    def iter_components(self, batch_size: int = 8, start: int = 0, stop: int | None = None
+                        ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Yield (frame_index (B,), ambient (B,H,W,3), light (B,H,W,1)) for rows start..stop."""
+        stop = len(self) if stop is None else min(stop, len(self))
+        row = 0
+        for batch in self.table.iter_batches(["frame_index", "ambient", "light"], batch_size):
+            n = len(batch["frame_index"])
+            lo, hi = max(start - row, 0), min(stop - row, n)
+            row += n
+            if hi > lo:
+                yield (batch["frame_index"][lo:hi], batch["ambient"][lo:hi].astype(np.float32),
+                       batch["light"][lo:hi].astype(np.float32))
+            if row >= stop:
+                break
+
+    def iter_relit(self, levels: Sequence[float], batch_size: int = 8, start: int = 0,
+                   stop: int | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Yield (frame_index (B,), images (B, K, H, W, 3)) clipped like the sensor."""
+        for idx, ambient, light in self.iter_components(batch_size, start, stop):
+            yield idx, relight(ambient, light, self.light_colour, np.asarray(levels))
+
+    def relit_at(self, rows: Sequence[int], levels: Sequence[float]) -> np.ndarray:
+        """Frames ``rows[i]`` each at its own level ``levels[i]`` -> (N, H, W, 3)."""
+        got = self.table.take(rows, ["ambient", "light"])
+        k = np.asarray(levels, dtype=np.float32).reshape(-1, 1, 1, 1)
+        out = got["ambient"].astype(np.float32) + k * got["light"].astype(np.float32) * self.light_colour
+        return np.clip(out, 0.0, 1.0)

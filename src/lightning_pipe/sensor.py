@@ -1,0 +1,87 @@
+"""The RAW sensor model shared by the simulator (to make captures) and the scorers (to judge
+relit images as the sensor would have recorded them).
+
+Linear unit: 1.0 is the clipping point, i.e. ``white_level - black_level`` DN, which is
+``full_well_e`` photo-electrons. A capture of linear radiance x is
+``DN = clip(round((Poisson(x·full_well) + N(0, read_noise)) · gain) + black, 0, white)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+CFA_PATTERNS = ("RGGB", "BGGR", "GBRG", "GRBG")
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    bit_depth: int = 12
+    black_level: int = 64
+    white_level: int = 4095
+    full_well_e: float = 4000.0
+    read_noise_e: float = 4.0
+    cfa: str = "RGGB"
+
+    def __post_init__(self) -> None:
+        if self.cfa not in CFA_PATTERNS:
+            raise ValueError(f"unknown CFA pattern {self.cfa}; use one of {CFA_PATTERNS}")
+        if not 0 <= self.black_level < self.white_level <= 2**self.bit_depth - 1:
+            raise ValueError("need 0 <= black_level < white_level <= 2**bit_depth - 1")
+        if self.full_well_e <= 0 or self.read_noise_e < 0:
+            raise ValueError("full_well_e must be > 0 and read_noise_e >= 0")
+
+    @property
+    def dn_range(self) -> int:
+        return self.white_level - self.black_level
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> SensorModel:
+        return cls(**{k: d[k] for k in cls.__dataclass_fields__ if k in d})
+
+    def electrons(self, linear: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """Photo-electrons plus read noise; ``rng=None`` gives the noise-free expectation."""
+        signal = np.clip(np.asarray(linear, dtype=np.float64), 0.0, None) * self.full_well_e
+        if rng is None:
+            return signal
+        # Poisson is exact but slow for large means; the normal approximation is
+        # indistinguishable above ~50 e- and keeps rendering vectorised.
+        shot = np.where(signal < 50.0, rng.poisson(np.minimum(signal, 50.0)).astype(np.float64),
+                        signal + np.sqrt(signal) * rng.standard_normal(signal.shape))
+        return shot + self.read_noise_e * rng.standard_normal(signal.shape)
+
+    def to_dn(self, linear: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """Digital numbers (uint16) of a linear image or mosaic, clipped like the ADC."""
+        dn = np.rint(self.electrons(linear, rng) * (self.dn_range / self.full_well_e))
+        return np.clip(dn + self.black_level, 0, self.white_level).astype(np.uint16)
+
+    def dn_to_linear(self, dn: np.ndarray) -> np.ndarray:
+        """Black-subtract and scale so that 1.0 is the white level (float32)."""
+        return ((np.asarray(dn, dtype=np.float32) - self.black_level) / self.dn_range).clip(0.0, 1.0)
+
+    def record(self, linear: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """Linear image as this sensor would record it: noise, quantisation and clipping."""
+        return self.dn_to_linear(self.to_dn(linear, rng))
+
+    def saturated(self, linear: np.ndarray) -> np.ndarray:
+        """Mask of pixels at the clipping point (any channel)."""
+        arr = np.asarray(linear)
+        mask = arr >= 1.0 - 0.5 / self.dn_range
+        return mask.any(axis=-1) if arr.ndim == 3 else mask
+
+
+def mosaic(rgb: np.ndarray, cfa: str = "RGGB") -> np.ndarray:
+    """Sample an (H, W, 3) image through a 2x2 colour filter array into an (H, W) mosaic."""
+    if cfa not in CFA_PATTERNS:
+        raise ValueError(f"unknown CFA pattern {cfa}")
+    h, w, _ = rgb.shape
+    channel = {"R": 0, "G": 1, "B": 2}
+    out = np.empty((h, w), dtype=rgb.dtype)
+    for i, (dy, dx) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+        out[dy::2, dx::2] = rgb[dy::2, dx::2, channel[cfa[i]]]
+    return out

@@ -1,0 +1,240 @@
+"""Parquet tables whose rows carry fixed-shape arrays (frames, decompositions, ...).
+
+One row per frame. Scalar columns are ordinary Parquet columns; each array column holds
+the row's array as little-endian raw bytes of a fixed dtype and shape, declared in the
+file's key-value metadata under ``lightning_pipe``. Writing streams row groups, reading
+streams batches, so memory is bounded by a batch whatever the sequence length.
+The layout of every table kind is documented in ``docs/formats.md``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from lightning_pipe import __version__
+from lightning_pipe.atomic import atomic_path
+from lightning_pipe.errors import InputError
+
+METADATA_KEY = b"lightning_pipe"
+SCHEMA_VERSION = 1
+
+_SCALAR_TYPES: dict[str, pa.DataType] = {
+    "int32": pa.int32(),
+    "int64": pa.int64(),
+    "float32": pa.float32(),
+    "float64": pa.float64(),
+    "string": pa.string(),
+}
+
+
+@dataclass(frozen=True)
+class ArraySpec:
+    """An array column: every row holds one array of ``shape`` and ``dtype``."""
+
+    name: str
+    shape: tuple[int, ...]
+    dtype: str = "float16"
+    nullable: bool = False
+
+    @property
+    def nbytes(self) -> int:
+        return int(np.prod(self.shape)) * np.dtype(self.dtype).itemsize
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "shape": list(self.shape), "dtype": self.dtype,
+                "nullable": self.nullable}
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> ArraySpec:
+        return cls(str(d["name"]), tuple(int(s) for s in d["shape"]), str(d["dtype"]),
+                   bool(d.get("nullable", False)))
+
+
+class TensorTableWriter:
+    """Stream rows into a Parquet file that appears atomically when closed cleanly.
+
+    Use as a context manager; an exception inside the block leaves no file behind.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        kind: str,
+        arrays: Sequence[ArraySpec],
+        scalars: Mapping[str, str],
+        metadata: Mapping[str, Any] | None = None,
+        rows_per_group: int = 16,
+    ):
+        self.path = Path(path)
+        self.kind = kind
+        self.arrays = list(arrays)
+        self.scalars = dict(scalars)
+        for name, type_name in self.scalars.items():
+            if type_name not in _SCALAR_TYPES:
+                raise ValueError(f"scalar column {name}: unknown type {type_name}")
+        meta = {
+            "schema_version": SCHEMA_VERSION,
+            "kind": kind,
+            "package_version": __version__,
+            "arrays": [a.to_json() for a in self.arrays],
+            **(dict(metadata) if metadata else {}),
+        }
+        fields = [pa.field(n, _SCALAR_TYPES[t], nullable=False) for n, t in self.scalars.items()]
+        fields += [pa.field(a.name, pa.binary(), nullable=a.nullable) for a in self.arrays]
+        self.schema = pa.schema(fields, metadata={METADATA_KEY: json.dumps(meta).encode()})
+        self.rows_per_group = rows_per_group
+        self._buffer: list[dict[str, Any]] = []
+        self._ctx = None
+        self._writer: pq.ParquetWriter | None = None
+        self.rows_written = 0
+
+    def __enter__(self) -> TensorTableWriter:
+        self._ctx = atomic_path(self.path)
+        tmp = self._ctx.__enter__()
+        self._writer = pq.ParquetWriter(tmp, self.schema, compression="zstd")
+        return self
+
+    def append(self, **values: Any) -> None:
+        """Add one row: every scalar column and every non-nullable array by name."""
+        row: dict[str, Any] = {}
+        for name in self.scalars:
+            if name not in values:
+                raise ValueError(f"{self.path}: row lacks scalar column {name}")
+            row[name] = values[name]
+        for spec in self.arrays:
+            value = values.get(spec.name)
+            if value is None:
+                if not spec.nullable:
+                    raise ValueError(f"{self.path}: row lacks array column {spec.name}")
+                row[spec.name] = None
+                continue
+            arr = np.asarray(value)
+            if arr.shape != spec.shape:
+                raise ValueError(
+                    f"{self.path}: array {spec.name} has shape {arr.shape}, expected {spec.shape}"
+                )
+            row[spec.name] = np.ascontiguousarray(arr, dtype=np.dtype(spec.dtype).newbyteorder("<")).tobytes()
+        self._buffer.append(row)
+        if len(self._buffer) >= self.rows_per_group:
+            self._flush()
+
+    def _flush(self) -> None:
+        if not self._buffer or self._writer is None:
+            return
+        columns = {name: [r[name] for r in self._buffer] for name in self.schema.names}
+        self._writer.write_table(pa.Table.from_pydict(columns, schema=self.schema))
+        self.rows_written += len(self._buffer)
+        self._buffer.clear()
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        assert self._ctx is not None and self._writer is not None
+        try:
+            if exc_type is None:
+                self._flush()
+            self._writer.close()
+        finally:
+            self._ctx.__exit__(exc_type, exc, tb)
+
+
+class TensorTableReader:
+    """Read a table written by :class:`TensorTableWriter`, checking what it claims to be."""
+
+    def __init__(self, path: str | Path, kind: str | None = None):
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise InputError(self.path, "file does not exist")
+        try:
+            self._file = pq.ParquetFile(self.path)
+        except (pa.ArrowInvalid, OSError) as exc:
+            raise InputError(self.path, f"not a readable Parquet file ({exc})") from exc
+        raw = (self._file.schema_arrow.metadata or {}).get(METADATA_KEY)
+        if raw is None:
+            raise InputError(self.path, "Parquet file has no lightning_pipe metadata")
+        try:
+            self.metadata: dict[str, Any] = json.loads(raw)
+        except json.JSONDecodeError as exc:
+            raise InputError(self.path, f"corrupt lightning_pipe metadata ({exc})") from exc
+        if kind is not None and self.metadata.get("kind") != kind:
+            raise InputError(
+                self.path, f"holds a '{self.metadata.get('kind')}' table, expected '{kind}'"
+            )
+        self.kind = self.metadata.get("kind")
+        self.arrays = {a["name"]: ArraySpec.from_json(a) for a in self.metadata.get("arrays", [])}
+        self.num_rows = self._file.metadata.num_rows
+
+    def __len__(self) -> int:
+        return self.num_rows
+
+    def column(self, name: str) -> np.ndarray:
+        """A whole scalar column (cheap: array columns are not read)."""
+        if name in self.arrays:
+            raise ValueError(f"{name} is an array column; use iter_batches or take")
+        if name not in self._file.schema_arrow.names:
+            raise InputError(self.path, f"has no column '{name}'")
+        return self._file.read(columns=[name]).column(name).to_numpy()
+
+    def _decode(self, name: str, values: pa.Array) -> np.ndarray:
+        spec = self.arrays[name]
+        out = np.full((len(values), *spec.shape), np.nan, dtype=np.float32) \
+            if spec.nullable else np.empty((len(values), *spec.shape), dtype=spec.dtype)
+        for i, buf in enumerate(values.to_pylist()):
+            if buf is None:
+                if not spec.nullable:
+                    raise InputError(self.path, f"row {i}: array {name} is missing")
+                continue
+            if len(buf) != spec.nbytes:
+                raise InputError(
+                    self.path,
+                    f"array {name} holds {len(buf)} bytes, expected {spec.nbytes} for shape {spec.shape}",
+                )
+            out[i] = np.frombuffer(buf, dtype=np.dtype(spec.dtype).newbyteorder("<")).reshape(spec.shape)
+        return out
+
+    def iter_batches(
+        self, names: Sequence[str], batch_size: int = 16
+    ) -> Iterator[dict[str, np.ndarray]]:
+        """Yield dicts of column name -> stacked values, ``batch_size`` rows at a time."""
+        for name in names:
+            if name not in self._file.schema_arrow.names:
+                raise InputError(self.path, f"has no column '{name}'")
+        for batch in self._file.iter_batches(batch_size=batch_size, columns=list(names)):
+            yield {
+                name: self._decode(name, batch.column(name)) if name in self.arrays
+                else batch.column(name).to_numpy()
+                for name in names
+            }
+
+    def take(self, rows: Sequence[int], names: Sequence[str]) -> dict[str, np.ndarray]:
+        """Random access to a few rows (reads only the row groups that hold them)."""
+        rows = [int(r) for r in rows]
+        if any(r < 0 or r >= self.num_rows for r in rows):
+            raise IndexError(f"{self.path}: row index out of range 0..{self.num_rows - 1}")
+        starts = np.cumsum([0] + [self._file.metadata.row_group(g).num_rows
+                                  for g in range(self._file.num_row_groups)])
+        groups = sorted({int(np.searchsorted(starts, r, side="right") - 1) for r in rows})
+        table = self._file.read_row_groups(groups, columns=list(names))
+        offsets = {g: int(starts[g]) for g in groups}
+        base, position = [], 0
+        for g in groups:
+            base.append((offsets[g], position))
+            position += self._file.metadata.row_group(g).num_rows
+        local = []
+        for r in rows:
+            for start, pos in reversed(base):
+                if r >= start:
+                    local.append(pos + r - start)
+                    break
+        picked = table.take(pa.array(local))
+        return {
+            name: self._decode(name, picked.column(name).combine_chunks()) if name in self.arrays
+            else picked.column(name).to_numpy()
+            for name in names
+        }
