@@ -40,14 +40,20 @@ def relight(ambient: np.ndarray, light: np.ndarray, colour: np.ndarray,
 
 
 def decomposition_writer(path: str | Path, height: int, width: int,
-                         metadata: Mapping[str, Any], rows_per_group: int = 16
-                         ) -> TensorTableWriter:
-    """Writer for a decomposition table (metadata must hold ``light_colour``)."""
+                         metadata: Mapping[str, Any], stereo: bool = False,
+                         rows_per_group: int = 16) -> TensorTableWriter:
+    """Writer for a decomposition table (metadata must hold ``light_colour``).
+
+    A stereo table also holds ``ambient_right`` and ``light_right``.
+    """
     if len(metadata.get("light_colour", ())) != 3:
         raise ValueError("decomposition metadata needs light_colour (3 floats)")
     arrays = [ArraySpec("ambient", (height, width, 3)), ArraySpec("light", (height, width, 1))]
+    if stereo:
+        arrays += [ArraySpec("ambient_right", (height, width, 3)),
+                   ArraySpec("light_right", (height, width, 1))]
     scalars = {"frame_index": "int32", "timestamp_ns": "int64"}
-    meta = {"height": height, "width": width, **metadata}
+    meta = {"height": height, "width": width, "stereo": stereo, **metadata}
     return TensorTableWriter(path, DECOMPOSITION_KIND, arrays, scalars, meta, rows_per_group)
 
 
@@ -64,6 +70,7 @@ class DecompositionTable:
         if colour.shape != (3,) or not np.all(np.isfinite(colour)):
             raise InputError(self.path, "metadata light_colour must be 3 finite numbers")
         self.light_colour = colour
+        self.stereo = bool(self.metadata.get("stereo", False))
 
     def __len__(self) -> int:
         return len(self.table)
@@ -72,12 +79,18 @@ class DecompositionTable:
     def timestamps_ns(self) -> np.ndarray:
         return self.table.column("timestamp_ns")
 
-    def iter_components(self, batch_size: int = 8, start: int = 0, stop: int | None = None
+    def iter_components(self, batch_size: int = 8, start: int = 0, stop: int | None = None,
+                        right: bool = False
                         ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Yield (frame_index (B,), ambient (B,H,W,3), light (B,H,W,1)) for rows start..stop."""
+        if right and not self.stereo:
+            raise InputError(self.path, "has no right-camera decomposition")
+        names = ["ambient_right", "light_right"] if right else ["ambient", "light"]
         stop = len(self) if stop is None else min(stop, len(self))
         row = 0
-        for batch in self.table.iter_batches(["frame_index", "ambient", "light"], batch_size):
+        for raw in self.table.iter_batches(["frame_index", *names], batch_size):
+            batch = {"frame_index": raw["frame_index"], "ambient": raw[names[0]],
+                     "light": raw[names[1]]}
             n = len(batch["frame_index"])
             lo, hi = max(start - row, 0), min(stop - row, n)
             row += n
@@ -88,14 +101,17 @@ class DecompositionTable:
                 break
 
     def iter_relit(self, levels: Sequence[float], batch_size: int = 8, start: int = 0,
-                   stop: int | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+                   stop: int | None = None, right: bool = False
+                   ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """Yield (frame_index (B,), images (B, K, H, W, 3)) clipped like the sensor."""
-        for idx, ambient, light in self.iter_components(batch_size, start, stop):
+        for idx, ambient, light in self.iter_components(batch_size, start, stop, right):
             yield idx, relight(ambient, light, self.light_colour, np.asarray(levels))
 
-    def relit_at(self, rows: Sequence[int], levels: Sequence[float]) -> np.ndarray:
+    def relit_at(self, rows: Sequence[int], levels: Sequence[float], right: bool = False
+                 ) -> np.ndarray:
         """Frames ``rows[i]`` each at its own level ``levels[i]`` -> (N, H, W, 3)."""
-        got = self.table.take(rows, ["ambient", "light"])
+        names = ["ambient_right", "light_right"] if right else ["ambient", "light"]
+        got = self.table.take(rows, names)
         k = np.asarray(levels, dtype=np.float32).reshape(-1, 1, 1, 1)
-        out = got["ambient"].astype(np.float32) + k * got["light"].astype(np.float32) * self.light_colour
+        out = got[names[0]].astype(np.float32) + k * got[names[1]].astype(np.float32) * self.light_colour
         return np.clip(out, 0.0, 1.0)
