@@ -1,0 +1,76 @@
+# lightning-pipe default configuration: the virtual robot's default scenario set.
+# Validated against workflow/schemas/config.schema.yaml (which also fills defaults).
+# Add a recorded sequence: put data/sequences/<name>.mcap in place and add an entry
+# under `sequences` with `source: recorded` (see README).
+
+seed: 0
+
+# Candidate light levels K (the paper: 0 %, 10 %, ..., 100 %).
+levels: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
+
+# Power model P(k) = slope * k + intercept watts (the paper's LED).
+power:
+  slope: 21.3636
+  intercept: 9.5455
+
+# Offline sequences. role: train (oracle tuning and policy training) or eval (held out).
+sequences:
+  darklab:
+    source: sim
+    scenario: darklab
+    role: train
+    frames: 200
+    seed: 11
+  corridor_window:
+    source: sim
+    scenario: corridor_window
+    role: train
+    frames: 200
+    seed: 12
+  metal_door_entry:
+    source: sim
+    scenario: metal_door_entry
+    role: train
+    frames: 200
+    seed: 13
+  office_loop:
+    source: sim
+    scenario: office_loop
+    role: eval
+    frames: 200
+    seed: 14
+  tunnel_in:
+    source: sim
+    scenario: tunnel_in
+    role: eval
+    frames: 200
+    seed: 15
+
+# Recording defaults for every sequence (a sequence entry may override any of them).
+recording:
+  capture_level: 0.5
+  references: [0.0, 1.0]
+  stereo: false
+  association_tolerance_ms: 5.0
+  topics:
+    image: /cam0/image_raw
+    image_right: /cam1/image_raw
+    camera_info: /cam0/camera_info
+    camera_info_right: /cam1/camera_info
+    pose: /ground_truth/pose
+    level: /light/level
+
+# Static scenes (CLID fine-tuning and the fidelity table) and MIT-layout pre-training pairs.
+static:
+  source: sim
+  scenes: 48
+  levels: [0.0, 0.25, 0.5, 0.75, 1.0]
+  width: 160
+  height: 120
+  heldout_fraction: 0.25
+mit:
+  source: sim          # sim: generate the layout; or a path to the real dataset root
+  scenes: 48
+  mip: 2
+  width: 160
+  height: 120

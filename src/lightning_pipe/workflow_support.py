@@ -1,0 +1,108 @@
+"""Pure helpers the Snakemake workflow imports: config checks beyond the JSON schema,
+per-sequence settings, recording names, and the code version of a stage.
+
+Snakemake reruns a job when its params change, but not when code inside an imported package
+changes; each rule therefore carries ``code_version(<stage modules>)`` as a param.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from lightning_pipe.errors import ConfigError
+
+PACKAGE_ROOT = Path(__file__).resolve().parent
+# Modules every stage depends on: a change here reruns everything.
+SHARED_MODULES = ("store.py", "frames.py", "relight.py", "sensor.py", "imaging.py",
+                  "atomic.py", "errors.py", "trajectory.py")
+
+
+def level_tag(prefix: str, level: float) -> str:
+    """``level_tag('ref', 0.5) == 'ref050'``: recordings named by percent, three digits."""
+    percent = round(float(level) * 100)
+    if not 0 <= percent <= 100 or abs(percent - float(level) * 100) > 1e-6:
+        raise ConfigError("levels", f"{level} is not a whole percent in [0, 1]")
+    return f"{prefix}{percent:03d}"
+
+
+def code_version(*parts: str) -> str:
+    """sha256 (16 hex digits) of the stage's source files plus the shared modules.
+
+    ``parts`` are paths relative to the package (a module file or a subpackage directory).
+    """
+    digest = hashlib.sha256()
+    files: list[Path] = []
+    for part in (*SHARED_MODULES, *parts):
+        path = PACKAGE_ROOT / part
+        if path.is_dir():
+            files += sorted(path.rglob("*.py"))
+        elif path.is_file():
+            files.append(path)
+        else:
+            raise FileNotFoundError(f"code_version: no module {part} in {PACKAGE_ROOT}")
+    for f in files:
+        digest.update(str(f.relative_to(PACKAGE_ROOT)).encode())
+        digest.update(f.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(dict(base))
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def sequence_settings(config: Mapping[str, Any], seq: str) -> dict[str, Any]:
+    """A sequence's entry merged over ``config['recording']`` defaults."""
+    if seq not in config["sequences"]:
+        raise ConfigError(f"sequences.{seq}", "no such sequence")
+    return _merge(config.get("recording", {}), config["sequences"][seq])
+
+
+def _require(cond: bool, key: str, problem: str) -> None:
+    if not cond:
+        raise ConfigError(key, problem)
+
+
+def check_config(config: Mapping[str, Any]) -> None:
+    """Checks the JSON schema cannot express; each failure names the key."""
+    levels = [float(k) for k in config["levels"]]
+    _require(levels == sorted(levels) and len(set(levels)) == len(levels), "levels",
+             "must be strictly increasing")
+    for k in levels:
+        level_tag("k", k)
+    sequences = config["sequences"]
+    _require(len(sequences) > 0, "sequences", "needs at least one sequence")
+    roles = {s: e["role"] for s, e in sequences.items()}
+    _require("train" in roles.values(), "sequences",
+             "needs at least one sequence with role: train (oracle tuning, policy training)")
+    for seq, entry in sequences.items():
+        _require(all(c.isalnum() or c in "_-" for c in seq), f"sequences.{seq}",
+                 "names may hold letters, digits, '_' and '-' only")
+        settings = sequence_settings(config, seq)
+        if entry["source"] == "sim":
+            _require("scenario" in entry, f"sequences.{seq}.scenario",
+                     "a simulated sequence needs a scenario name")
+        else:
+            _require("path" in entry, f"sequences.{seq}.path",
+                     "a recorded sequence needs the path of its MCAP bag")
+        for k in settings["references"]:
+            level_tag("ref", k)
+        _require(0.0 < settings["capture_level"] <= 1.0, f"sequences.{seq}.capture_level",
+                 "the capture level must be in (0, 1]: CLID decomposes a lit frame")
+
+
+def sequences_with_role(config: Mapping[str, Any], role: str) -> list[str]:
+    return [s for s, e in config["sequences"].items() if e["role"] == role]
+
+
+def flatten(items: Iterable[Iterable[str]]) -> list[str]:
+    return [x for group in items for x in group]

@@ -1,0 +1,105 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: lightning-pipe configuration (config.yaml)
+type: object
+additionalProperties: false
+properties:
+  seed:
+    type: integer
+    minimum: 0
+    default: 0
+    description: master seed; every stage derives its seeds from it
+  levels:
+    type: array
+    items: {type: number, minimum: 0, maximum: 1}
+    minItems: 2
+    default: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
+  power:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      slope: {type: number, minimum: 0, default: 21.3636}
+      intercept: {type: number, minimum: 0, default: 9.5455}
+  sequences:
+    type: object
+    minProperties: 1
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [source, role]
+      properties:
+        source: {enum: [sim, recorded]}
+        scenario: {type: string}
+        role: {enum: [train, eval]}
+        frames: {type: integer, minimum: 2}
+        seed: {type: integer, minimum: 0}
+        path: {type: string, description: MCAP bag of a recorded sequence}
+        reference_paths:
+          type: object
+          additionalProperties: {type: string}
+          description: "recorded reference bags by name, e.g. {ref000: data/.../dark.mcap}"
+        capture_level: {type: number, exclusiveMinimum: 0, maximum: 1}
+        references: {type: array, items: {type: number, minimum: 0, maximum: 1}}
+        stereo: {type: boolean}
+        association_tolerance_ms: {type: number, exclusiveMinimum: 0}
+        topics: {$ref: "#/$defs/topics"}
+        sensor: {$ref: "#/$defs/sensor"}
+  recording:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      capture_level: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
+      references:
+        type: array
+        items: {type: number, minimum: 0, maximum: 1}
+        default: [0.0, 1.0]
+      stereo: {type: boolean, default: false}
+      association_tolerance_ms: {type: number, exclusiveMinimum: 0, default: 5.0}
+      topics: {$ref: "#/$defs/topics", default: {}}
+      sensor: {$ref: "#/$defs/sensor", default: {}}
+  static:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      source: {type: string, default: sim, description: "sim, or a directory in the data/static layout"}
+      scenes: {type: integer, minimum: 4, default: 48}
+      levels:
+        type: array
+        items: {type: number, minimum: 0, maximum: 1}
+        default: [0.0, 0.25, 0.5, 0.75, 1.0]
+      width: {type: integer, minimum: 16, default: 160}
+      height: {type: integer, minimum: 16, default: 120}
+      heldout_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.25}
+  mit:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      source: {type: string, default: sim, description: "sim, or the root of the MIT Multi-Illumination dataset"}
+      scenes: {type: integer, minimum: 1, default: 48}
+      mip: {type: integer, minimum: 0, maximum: 5, default: 2}
+      width: {type: integer, minimum: 16, default: 160}
+      height: {type: integer, minimum: 16, default: 120}
+$defs:
+  topics:
+    type: object
+    additionalProperties: false
+    properties:
+      image: {type: string}
+      image_right: {type: string}
+      camera_info: {type: string}
+      camera_info_right: {type: string}
+      pose: {type: string}
+      level: {type: string}
+  sensor:
+    type: object
+    additionalProperties: false
+    properties:
+      black_level: {type: integer, minimum: 0}
+      white_level: {type: integer, minimum: 1}
+      bit_depth: {type: integer, minimum: 8, maximum: 16}
+      cfa: {enum: [RGGB, BGGR, GBRG, GRBG]}
+      full_well_e: {type: number, exclusiveMinimum: 0}
+      read_noise_e: {type: number, minimum: 0}
