@@ -1,0 +1,474 @@
+"""MCAP bag of a camera run -> frame table (``results/frames/{seq}/{rec}.parquet``) + gt.tum.
+
+Two streaming passes over the bag. The first reads every message's stamps, sizes and
+encodings, the poses, levels and CameraInfo, and decides everything — which frames have a
+pose, their level, the sensor levels, the intrinsics — so that bad input is refused before
+anything is written. The second decodes images one at a time and streams rows to the table,
+so memory is bounded by one row group whatever the sequence length.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.formats import ros2_msgs
+from lightning_pipe.formats.encodings import ENCODINGS, Encoding, lookup
+from lightning_pipe.formats.rosbag import (
+    SENSOR_METADATA_NAME,
+    BagReader,
+    PinholeCalibration,
+    Topics,
+    calibration_from_camera_info,
+    image_pixels,
+)
+from lightning_pipe.frames import POSE_COLUMNS, frame_writer
+from lightning_pipe.ingest.demosaic import decode_linear
+from lightning_pipe.ingest.params import (
+    build_sensor,
+    file_fingerprint,
+    get_bool,
+    get_choice,
+    get_number,
+    sensor_overrides,
+)
+from lightning_pipe.sensor import SensorModel
+from lightning_pipe.trajectory import write_tum
+
+log = logging.getLogger(__name__)
+
+IMAGE_TYPE = ros2_msgs.IMAGE[0]
+CAMERA_INFO_TYPE = ros2_msgs.CAMERA_INFO[0]
+POSE_TYPE = ros2_msgs.POSE_STAMPED[0]
+LEVEL_TYPES = ("std_msgs/msg/Float32", "std_msgs/msg/Float64")
+
+SEQUENCE_PARAMS = {"topics", "stereo", "sensor", "capture_level", "association_tolerance_ms",
+                   "pose_association", "interpolation_max_gap_ms", "chunk_frames"}
+
+
+@dataclass(frozen=True)
+class SequenceParams:
+    """What ingest of one recording may be told (the recording's block of config.yaml)."""
+
+    topics: Topics = field(default_factory=Topics)
+    stereo: bool = True                 # ingest the right camera when the bag has one
+    sensor: Mapping[str, float] = field(default_factory=dict)  # overrides the bag's record
+    capture_level: float | None = None  # level when the bag has no level topic
+    tolerance_ns: int = 5_000_000       # pose association tolerance
+    pose_association: str = "nearest"   # or "interpolate"
+    max_gap_ns: int = 250_000_000       # interpolate only between poses this close
+    chunk_frames: int = 16              # rows per Parquet row group = memory bound
+
+    @classmethod
+    def from_json(cls, params: Mapping[str, Any]) -> SequenceParams:
+        unknown = sorted(set(params) - SEQUENCE_PARAMS)
+        if unknown:
+            raise ConfigError(unknown[0], f"unknown parameter; known: {sorted(SEQUENCE_PARAMS)}")
+        return cls(
+            topics=Topics.from_json(params.get("topics")),
+            stereo=get_bool(params, "stereo", True),
+            sensor=sensor_overrides(params),
+            capture_level=get_number(params, "capture_level", None, minimum=0.0, maximum=1.0),
+            tolerance_ns=int(round(get_number(params, "association_tolerance_ms", 5.0,
+                                              minimum=0.0) * 1e6)),
+            pose_association=get_choice(params, "pose_association", "nearest",
+                                        ("nearest", "interpolate")),
+            max_gap_ns=int(round(get_number(params, "interpolation_max_gap_ms", 250.0,
+                                            minimum=0.0, strict_min=True) * 1e6)),
+            chunk_frames=get_number(params, "chunk_frames", 16, minimum=1, integer=True),
+        )
+
+
+# ----------------------------------------------------------------- pure association
+
+def _slerp(q0: np.ndarray, q1: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Row-wise spherical interpolation of unit quaternions (x y z w), shortest path."""
+    dot = np.sum(q0 * q1, axis=1)
+    q1 = np.where(dot[:, None] < 0, -q1, q1)
+    dot = np.abs(dot).clip(-1.0, 1.0)
+    theta = np.arccos(dot)
+    sin = np.sin(theta)
+    near = sin < 1e-9
+    safe = np.where(near, 1.0, sin)
+    a = np.where(near, 1.0 - w, np.sin((1.0 - w) * theta) / safe)
+    b = np.where(near, w, np.sin(w * theta) / safe)
+    out = a[:, None] * q0 + b[:, None] * q1
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def associate_poses(image_ns: np.ndarray, pose_ns: np.ndarray, poses: np.ndarray,
+                    tolerance_ns: int, mode: str = "nearest",
+                    max_gap_ns: int = 250_000_000) -> tuple[np.ndarray, np.ndarray]:
+    """Pose of each image stamp: (valid mask (N,), poses (N, 7)).
+
+    ``nearest``: the closest pose, valid within ``tolerance_ns``. ``interpolate``: linear
+    position and slerped rotation between the poses bracketing the stamp when they are at
+    most ``max_gap_ns`` apart; otherwise the nearest pose within tolerance.
+    ``pose_ns`` must be sorted and free of duplicates.
+    """
+    image_ns = np.asarray(image_ns, dtype=np.int64)
+    n = len(image_ns)
+    out = np.full((n, 7), np.nan)
+    if len(pose_ns) == 0 or n == 0:
+        return np.zeros(n, dtype=bool), out
+    after = np.searchsorted(pose_ns, image_ns, side="left").clip(0, len(pose_ns) - 1)
+    before = (after - 1).clip(0, None)
+    d_after = np.abs(pose_ns[after] - image_ns)
+    d_before = np.abs(pose_ns[before] - image_ns)
+    nearest = np.where(d_before <= d_after, before, after)
+    valid = np.minimum(d_before, d_after) <= tolerance_ns
+    out[valid] = poses[nearest[valid]]
+    if mode == "interpolate":
+        lo = np.searchsorted(pose_ns, image_ns, side="right") - 1
+        hi = lo + 1
+        inside = (lo >= 0) & (hi < len(pose_ns))
+        lo_c, hi_c = lo.clip(0, len(pose_ns) - 1), hi.clip(0, len(pose_ns) - 1)
+        gap = pose_ns[hi_c] - pose_ns[lo_c]
+        bracket = inside & (gap <= max_gap_ns) & (gap > 0)
+        if bracket.any():
+            i0, i1 = lo_c[bracket], hi_c[bracket]
+            w = (image_ns[bracket] - pose_ns[i0]) / gap[bracket]
+            p0, p1 = poses[i0], poses[i1]
+            out[bracket, :3] = p0[:, :3] + w[:, None] * (p1[:, :3] - p0[:, :3])
+            out[bracket, 3:] = _slerp(p0[:, 3:], p1[:, 3:], w)
+        valid = valid | bracket
+    return valid, out
+
+
+def levels_at(query_ns: np.ndarray, level_ns: np.ndarray, level_values: np.ndarray
+              ) -> np.ndarray:
+    """Latest level at or before each query time (NaN before the first level message)."""
+    if len(level_ns) == 0:
+        return np.full(len(query_ns), np.nan, dtype=np.float64)
+    order = np.argsort(level_ns, kind="stable")
+    level_ns, level_values = np.asarray(level_ns)[order], np.asarray(level_values)[order]
+    idx = np.searchsorted(level_ns, query_ns, side="right") - 1
+    return np.where(idx >= 0, level_values[idx.clip(0, None)], np.nan)
+
+
+# ---------------------------------------------------------------------- first pass
+
+@dataclass
+class _Camera:
+    """What the first pass learns of one image topic."""
+
+    name: str
+    spec: Encoding | None = None
+    size: tuple[int, int] | None = None  # (height, width)
+    stamps: list[int] = field(default_factory=list)
+    log_times: list[int] = field(default_factory=list)
+
+    def add(self, source: Path, log_ns: int, msg: Any) -> None:
+        stamp = ros2_msgs.stamp_to_ns(msg.header.stamp)
+        spec = lookup(msg.encoding)
+        if spec is None:
+            raise InputError(source, f"{self.name} image at stamp {stamp} ns has unsupported "
+                                     f"encoding '{msg.encoding}'; supported: {sorted(ENCODINGS)}")
+        size = (int(msg.height), int(msg.width))
+        if self.spec is None:
+            if size[0] <= 0 or size[1] <= 0:
+                raise InputError(source, f"{self.name} image has empty size {size}")
+            self.spec, self.size = spec, size
+        elif spec != self.spec:
+            raise InputError(source, f"{self.name} image at stamp {stamp} ns has encoding "
+                                     f"{spec.name}, earlier frames {self.spec.name}")
+        elif size != self.size:
+            raise InputError(source, f"{self.name} image at stamp {stamp} ns is "
+                                     f"{size[1]}x{size[0]}, earlier frames "
+                                     f"{self.size[1]}x{self.size[0]} (mismatched sizes)")
+        if self.stamps and stamp <= self.stamps[-1]:
+            raise InputError(source, f"{self.name} image stamps do not increase "
+                                     f"({self.stamps[-1]} then {stamp} ns)")
+        self.stamps.append(stamp)
+        self.log_times.append(log_ns)
+
+
+@dataclass(frozen=True)
+class SequencePlan:
+    """Everything decided before writing: which frames, their poses and levels, the camera."""
+
+    encoding: Encoding
+    height: int
+    width: int
+    stereo: bool
+    calibration: PinholeCalibration
+    sensor: SensorModel
+    stamps_ns: np.ndarray        # (T,) kept frames
+    poses: np.ndarray            # (T, 7)
+    levels: np.ndarray           # (T,)
+    capture_level: float
+    levels_from: str
+    frames_total: int
+    frames_dropped_unposed: int
+    frames_dropped_unpaired: int
+
+
+def _recorded_sensor(bag: BagReader) -> dict[str, Any]:
+    record = bag.metadata.get(SENSOR_METADATA_NAME)
+    if record is None:
+        return {}
+    out: dict[str, Any] = {}
+    for name, text in record.items():
+        if name == "cfa":
+            out[name] = text
+            continue
+        try:
+            number = float(text)
+        except ValueError as exc:
+            raise InputError(bag.path, f"metadata {SENSOR_METADATA_NAME}: {name} = {text!r} "
+                                       "is not a number") from exc
+        out[name] = int(number) if name in ("bit_depth", "black_level", "white_level") else number
+    return out
+
+
+def plan_sequence(bag: BagReader, params: SequenceParams) -> SequencePlan:
+    """First pass: read all but the pixels, check everything, decide every row."""
+    topics, source = params.topics, bag.path
+    bag.require_topic(topics.image, IMAGE_TYPE, "image")
+    stereo = params.stereo and topics.image_right in bag.topics
+    if params.stereo and not stereo:
+        log.info("%s: no right image topic %s; ingesting the left camera only",
+                 source, topics.image_right)
+    if stereo:
+        bag.require_topic(topics.image_right, IMAGE_TYPE, "right image")
+        bag.require_topic(topics.camera_info_right, CAMERA_INFO_TYPE, "right camera_info")
+    bag.require_topic(topics.camera_info, CAMERA_INFO_TYPE, "camera_info")
+    bag.require_topic(topics.pose, POSE_TYPE, "ground-truth pose")
+    have_levels = topics.level in bag.topics
+    if have_levels and bag.topics[topics.level].schema not in LEVEL_TYPES:
+        raise InputError(source, f"level topic '{topics.level}' has type "
+                                 f"{bag.topics[topics.level].schema}, expected {LEVEL_TYPES}")
+    if not have_levels and params.capture_level is None:
+        raise InputError(source, f"no level topic '{topics.level}' and no capture_level "
+                                 f"parameter; topics in the bag: {bag.describe_topics()}")
+
+    left, right = _Camera("left"), _Camera("right")
+    infos: dict[str, Any] = {}
+    pose_ns: list[int] = []
+    pose_rows: list[list[float]] = []
+    level_ns: list[int] = []
+    level_values: list[float] = []
+    wanted = [topics.image, topics.camera_info, topics.pose]
+    if stereo:
+        wanted += [topics.image_right, topics.camera_info_right]
+    if have_levels:
+        wanted.append(topics.level)
+    for topic, log_ns, msg in bag.messages(wanted):
+        if topic == topics.image:
+            left.add(source, log_ns, msg)
+        elif stereo and topic == topics.image_right:
+            right.add(source, log_ns, msg)
+        elif topic in (topics.camera_info, topics.camera_info_right):
+            infos.setdefault(topic, msg)
+        elif topic == topics.pose:
+            p, q = msg.pose.position, msg.pose.orientation
+            pose_ns.append(ros2_msgs.stamp_to_ns(msg.header.stamp))
+            pose_rows.append([p.x, p.y, p.z, q.x, q.y, q.z, q.w])
+        elif topic == topics.level:
+            value = float(msg.data)
+            if not 0.0 <= value <= 1.0:  # also refuses NaN
+                raise InputError(source, f"level message at {log_ns} ns holds {value}, "
+                                         "outside [0, 1]")
+            level_ns.append(log_ns)
+            level_values.append(value)
+
+    if not left.stamps:
+        raise InputError(source, f"image topic '{topics.image}' holds no messages")
+    assert left.spec is not None and left.size is not None
+    if stereo:
+        if not right.stamps:
+            raise InputError(source, f"right image topic '{topics.image_right}' holds no messages")
+        if right.spec != left.spec or right.size != left.size:
+            raise InputError(source, f"left and right images differ: left {left.spec.name} "
+                                     f"{left.size[1]}x{left.size[0]}, right {right.spec.name} "
+                                     f"{right.size[1]}x{right.size[0]} (mismatched sizes)")
+    height, width = left.size
+
+    calibration = _calibration(source, infos.get(topics.camera_info),
+                               infos.get(topics.camera_info_right) if stereo else None,
+                               height, width, topics)
+
+    stamps = np.asarray(left.stamps, dtype=np.int64)
+    frames_total = len(stamps)
+    paired = np.isin(stamps, np.asarray(right.stamps, dtype=np.int64)) if stereo \
+        else np.ones(frames_total, dtype=bool)
+    if stereo and not paired.any():
+        raise InputError(source, "no left image has a right image with the same stamp")
+
+    if not pose_ns:
+        raise InputError(source, f"pose topic '{topics.pose}' holds no messages")
+    pose_arr = np.asarray(pose_rows, dtype=np.float64)
+    if not np.all(np.isfinite(pose_arr)):
+        raise InputError(source, "ground-truth poses hold NaN or infinite values")
+    norms = np.linalg.norm(pose_arr[:, 3:], axis=1)
+    if np.any(np.abs(norms - 1.0) > 1e-2):
+        raise InputError(source, "ground-truth pose quaternions are not unit length")
+    pose_arr[:, 3:] /= norms[:, None]
+    pose_t = np.asarray(pose_ns, dtype=np.int64)
+    order = np.argsort(pose_t, kind="stable")
+    pose_t, pose_arr = pose_t[order], pose_arr[order]
+    unique = np.concatenate([[True], np.diff(pose_t) > 0])
+    pose_t, pose_arr = pose_t[unique], pose_arr[unique]
+
+    posed, poses = associate_poses(stamps, pose_t, pose_arr, params.tolerance_ns,
+                                   params.pose_association, params.max_gap_ns)
+    keep = posed & paired
+    dropped_unposed = int((~posed).sum())
+    dropped_unpaired = int((posed & ~paired).sum())
+    if dropped_unposed:
+        log.warning("%s: dropped %d of %d frames without a pose within %.1f ms",
+                    source, dropped_unposed, frames_total, params.tolerance_ns / 1e6)
+    if dropped_unpaired:
+        log.warning("%s: dropped %d frames without a right image of the same stamp",
+                    source, dropped_unpaired)
+    if not keep.any():
+        raise InputError(source, f"no frame has a pose within {params.tolerance_ns / 1e6:g} ms "
+                                 f"({len(pose_t)} poses over {pose_t[0] / 1e9:.3f}–"
+                                 f"{pose_t[-1] / 1e9:.3f} s, images over {stamps[0] / 1e9:.3f}–"
+                                 f"{stamps[-1] / 1e9:.3f} s)")
+
+    log_times = np.asarray(left.log_times, dtype=np.int64)[keep]
+    levels = levels_at(log_times, np.asarray(level_ns, dtype=np.int64),
+                       np.asarray(level_values, dtype=np.float64))
+    levels_from = "topic" if have_levels else "params"
+    if np.isnan(levels).any():
+        if params.capture_level is None:
+            first = int(np.flatnonzero(np.isnan(levels))[0])
+            raise InputError(source, f"frame at {stamps[keep][first]} ns comes before any level "
+                                     f"message on '{topics.level}' and no capture_level "
+                                     "parameter is given")
+        levels = np.where(np.isnan(levels), params.capture_level, levels)
+    if params.capture_level is not None:
+        capture_level = params.capture_level
+    else:
+        capture_level = Counter(np.round(levels, 6).tolist()).most_common(1)[0][0]
+
+    encoding = left.spec
+    sensor = build_sensor(source, params.sensor, _recorded_sensor(bag), encoding.cfa, log)
+    max_sample = np.iinfo(encoding.dtype).max
+    if sensor.white_level > max_sample:
+        raise InputError(source, f"white level {sensor.white_level} exceeds the {encoding.bits}-bit "
+                                 f"samples of {encoding.name}")
+    return SequencePlan(
+        encoding=encoding, height=height, width=width, stereo=stereo,
+        calibration=calibration, sensor=sensor, stamps_ns=stamps[keep], poses=poses[keep],
+        levels=levels.astype(np.float32), capture_level=float(capture_level),
+        levels_from=levels_from, frames_total=frames_total,
+        frames_dropped_unposed=dropped_unposed, frames_dropped_unpaired=dropped_unpaired,
+    )
+
+
+def _calibration(source: Path, info: Any, right_info: Any, height: int, width: int,
+                 topics: Topics) -> PinholeCalibration:
+    if info is None:
+        raise InputError(source, f"camera_info topic '{topics.camera_info}' holds no messages")
+    for name, msg in (("camera_info", info), ("right camera_info", right_info)):
+        if msg is None:
+            continue
+        if (int(msg.width), int(msg.height)) not in ((width, height), (0, 0)):
+            raise InputError(source, f"{name} says {msg.width}x{msg.height} but the images are "
+                                     f"{width}x{height} (mismatched sizes)")
+    try:
+        calibration = calibration_from_camera_info(info, right_info)
+    except ValueError as exc:
+        raise InputError(source, f"unusable CameraInfo ({exc})") from exc
+    if right_info is not None and calibration.baseline_m <= 0:
+        raise InputError(source, f"right CameraInfo P[3] = {right_info.p[3]} gives baseline "
+                                 f"{calibration.baseline_m} m; expected P[3] = -fx·baseline < 0")
+    return PinholeCalibration(width, height, calibration.fx, calibration.fy, calibration.cx,
+                              calibration.cy, calibration.baseline_m)
+
+
+# --------------------------------------------------------------------- second pass
+
+def assemble_frames(events: Iterable[tuple[str, int, Any]], stamps_ns: np.ndarray,
+                    left_topic: str, right_topic: str | None,
+                    decode: Callable[[Any], np.ndarray], source: str | Path,
+                    max_pending: int = 64) -> Iterator[tuple[int, np.ndarray, np.ndarray | None]]:
+    """Yield (frame_index, left, right) in frame order as the image messages stream past.
+
+    Only frames of ``stamps_ns`` are decoded; a left image waits for its right mate in a
+    buffer of at most ``max_pending`` frames, so memory stays bounded.
+    """
+    index_of = {int(s): i for i, s in enumerate(stamps_ns)}
+    pending: dict[int, list[np.ndarray | None]] = {}
+    next_index = 0
+    for topic, _log_ns, msg in events:
+        index = index_of.get(ros2_msgs.stamp_to_ns(msg.header.stamp))
+        if index is None or index < next_index:
+            continue
+        slot = pending.setdefault(index, [None, None])
+        slot[0 if topic == left_topic else 1] = decode(msg)
+        while next_index in pending and pending[next_index][0] is not None and (
+                right_topic is None or pending[next_index][1] is not None):
+            left, right = pending.pop(next_index)
+            assert left is not None
+            yield next_index, left, right
+            next_index += 1
+        if len(pending) > max_pending:
+            raise InputError(source, f"more than {max_pending} frames wait for their left or "
+                                     "right image; the bag's cameras are too far out of step")
+    if next_index != len(stamps_ns):
+        raise InputError(source, f"only {next_index} of {len(stamps_ns)} planned frames were "
+                                 "found on the second pass (file changed while reading?)")
+
+
+def ingest_sequence(bag_path: str | Path, out_path: str | Path, gt_tum: str | Path | None,
+                    params: SequenceParams) -> SequencePlan:
+    """Write the frame table (and optionally the TUM ground truth) of one bag."""
+    from tqdm import tqdm
+
+    bag = BagReader(bag_path)
+    plan = plan_sequence(bag, params)
+    source = file_fingerprint(bag.path)
+    metadata = {
+        "intrinsics": plan.calibration.intrinsics,
+        "baseline_m": plan.calibration.baseline_m,
+        "sensor": plan.sensor.to_json(),
+        "encoding": plan.encoding.name,
+        "capture_level": plan.capture_level,
+        "levels_from": plan.levels_from,
+        "topics": params.topics.to_json(),
+        "source": source,
+        "association_tolerance_ns": params.tolerance_ns,
+        "pose_association": params.pose_association,
+        "frames_total": plan.frames_total,
+        "frames_dropped_unposed": plan.frames_dropped_unposed,
+        "frames_dropped_unpaired": plan.frames_dropped_unpaired,
+    }
+    sensor, spec = plan.sensor, plan.encoding
+
+    def decode(msg: Any) -> np.ndarray:
+        try:
+            pixels = image_pixels(msg, spec)
+        except ValueError as exc:
+            stamp = ros2_msgs.stamp_to_ns(msg.header.stamp)
+            raise InputError(bag.path, f"image at stamp {stamp} ns: {exc}") from exc
+        return decode_linear(pixels, spec, sensor.black_level, sensor.white_level)
+
+    topics = params.topics
+    image_topics = [topics.image] + ([topics.image_right] if plan.stereo else [])
+    frames = assemble_frames(bag.messages(image_topics), plan.stamps_ns, topics.image,
+                             topics.image_right if plan.stereo else None, decode, bag.path)
+    with frame_writer(out_path, plan.height, plan.width, metadata, stereo=plan.stereo,
+                      rows_per_group=params.chunk_frames) as writer:
+        for index, left, right in tqdm(frames, total=len(plan.stamps_ns), desc="ingest",
+                                       unit="frame", leave=False):
+            row = {"frame_index": index, "timestamp_ns": int(plan.stamps_ns[index]),
+                   "level": float(plan.levels[index]), "image": left,
+                   **{c: float(v) for c, v in zip(POSE_COLUMNS, plan.poses[index], strict=True)}}
+            if plan.stereo:
+                row["image_right"] = right
+            writer.append(**row)
+    if gt_tum is not None:
+        write_tum(gt_tum, plan.stamps_ns / 1e9, plan.poses)
+    log.info("%s: %d frames (%s, %dx%d, %s) -> %s", bag.path, len(plan.stamps_ns),
+             "stereo" if plan.stereo else "mono", plan.width, plan.height, spec.name, out_path)
+    return plan
