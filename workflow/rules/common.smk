@@ -44,9 +44,43 @@ def recording_path(wildcards):
     return refs.get(rec) or f"data/references/{wildcards.seq}/{rec}.mcap"
 
 
+CONDA_ENV = "../../envs/environment.yaml"
+
+
 def as_json(obj):
     """Stage parameters travel to the command line as one JSON argument."""
     return json.dumps(obj, sort_keys=True)
+
+
+def as_json_arg(value):
+    """A params entry holding JSON: a callable of wildcards, or a constant."""
+    if callable(value):
+        return lambda wildcards: as_json(value(wildcards))
+    return as_json(value)
+
+
+def ingest_params(seq, rec):
+    s = seq_settings(seq)
+    params = {
+        "topics": s["topics"],
+        "stereo": s["stereo"],
+        "association_tolerance_ms": s["association_tolerance_ms"],
+    }
+    if s.get("sensor"):
+        params["sensor"] = s["sensor"]
+    if rec == "capture":
+        params["capture_level"] = s["capture_level"]
+    return params
+
+
+def static_root():
+    src = config["static"]["source"]
+    return "data/static" if src == "sim" else src
+
+
+def mit_root():
+    src = config["mit"]["source"]
+    return "data/mit" if src == "sim" else src
 
 
 def all_targets():

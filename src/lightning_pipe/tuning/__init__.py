@@ -1,0 +1,1 @@
+"""Optuna tuning of the oracle's energy weights against SLAM performance."""

@@ -1,0 +1,77 @@
+"""Optuna tuning of the oracle weights: params, objective, worker split, a shared study."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from lightning_pipe.errors import ConfigError
+from lightning_pipe.tuning import study as tuning
+
+
+def test_objective_caps_failed_runs_and_adds_power():
+    assert tuning.objective_value([0.5, math.inf], [0.5, 1.0], 5.0, 0.0) == pytest.approx(2.75)
+    assert tuning.objective_value([None], [0.4], 3.0, 0.5) == pytest.approx(3.2)
+    with pytest.raises(ValueError):
+        tuning.objective_value([], [], 1.0, 1.0)
+
+
+@given(st.lists(st.floats(0, 100), min_size=1, max_size=5), st.floats(0.1, 10))
+def test_objective_never_exceeds_cap_plus_power(wrmse, cap):
+    value = tuning.objective_value(wrmse, [1.0] * len(wrmse), cap, 1.0)
+    assert value <= cap + 1.0 + 1e-9
+
+
+@given(st.integers(1, 100), st.integers(1, 8))
+def test_worker_shares_add_up(n, workers):
+    shares = [tuning.worker_share(n, workers, w) for w in range(workers)]
+    assert sum(shares) == n and max(shares) - min(shares) <= 1
+
+
+@pytest.mark.parametrize(("raw", "key"), [
+    ({"trials": 0}, "tuning.trials"),
+    ({"bogus": 1}, "tuning.bogus"),
+    ({"space": {"lambda_M": [0.1, 1]}}, "tuning.space.lambda_M"),
+    ({"space": {"lambda_D": [2, 1]}}, "tuning.space.lambda_D"),
+    ({"wrmse_cap": -1}, "tuning.wrmse_cap"),
+])
+def test_bad_params_name_the_key(raw, key):
+    with pytest.raises(ConfigError) as err:
+        tuning.tuning_params(raw)
+    assert err.value.key == key
+
+
+def test_shared_study_finds_the_better_region(tmp_path, monkeypatch):
+    """Two workers share one SQLite study; the best trial is the one the objective favours."""
+
+    def fake_evaluate(weights, ctx, trial_number):
+        # WRMSE is smallest near lambda_D = 1, lambda_S = 0.1; power grows with lambda_P small.
+        wrmse = abs(math.log(weights.lambda_D)) + abs(math.log(weights.lambda_S / 0.1))
+        return {"s": {"C": 1.0, "ATE": wrmse, "WRMSE": wrmse, "mean_level": 0.5,
+                      "power_norm": 0.6, "energy": 0.0}}
+
+    monkeypatch.setattr(tuning, "evaluate_weights", fake_evaluate)
+    params = tuning.tuning_params({"trials": 16, "workers": 2, "startup_trials": 4})
+    ctx = tuning.TrialContext([], np.linspace(0, 1, 3), {}, {}, {}, None, tmp_path, params)
+    storage = tmp_path / "study.sqlite"
+    for worker in range(2):
+        tuning.run_worker(str(storage), "s", ctx, worker, tuning.worker_share(16, 2, worker))
+    best = tuning.best_weights(str(storage), "s")
+    assert best["trials_complete"] == 16
+    assert best["weights"]["lambda_M"] == 1.0
+    values = [t["value"] for t in best["trials"]]
+    assert best["objective"] == min(values)
+    assert best["objective"] < np.median(values)
+
+
+def test_best_of_empty_study_is_a_clear_error(tmp_path):
+    import optuna
+
+    from lightning_pipe.errors import InputError
+
+    storage = tmp_path / "empty.sqlite"
+    optuna.create_study(study_name="e", storage=tuning.open_storage(storage))
+    with pytest.raises(InputError, match="no completed trial"):
+        tuning.best_weights(str(storage), "e")
