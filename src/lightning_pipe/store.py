@@ -208,7 +208,7 @@ class TensorTableReader:
         for batch in self._file.iter_batches(batch_size=batch_size, columns=list(names)):
             yield {
                 name: self._decode(name, batch.column(name)) if name in self.arrays
-                else batch.column(name).to_numpy()
+                else batch.column(name).to_numpy(zero_copy_only=False)
                 for name in names
             }
 

@@ -36,7 +36,7 @@ DEFAULTS: dict[str, Any] = {
     "wrmse_cap": 5.0,        # the cost of a failed or unusable run (metres)
     "power_weight": 0.5,     # objective weight of mean normalised power
     "space": {               # log-uniform bounds of the searched weights (λ_M = 1)
-        "lambda_D": [0.05, 20.0],
+        "lambda_D": [0.1, 200.0],
         "lambda_P": [0.01, 5.0],
         "lambda_S": [0.01, 5.0],
     },

@@ -1,0 +1,152 @@
+"""The oracle's energy terms from the score cache, the weights and the power model.
+
+``U_t(k) = λ_D D_t(k) + λ_P P(k)`` and ``V_t(k, l) = λ_M (1 − M_t,t+1(k, l)) + λ_S |k − l|``,
+with k, l the light *levels* (in [0, 1], not indices) in the smoothness term.
+
+Power is normalised for the cost: ``P(k) = (slope·k + intercept) / (slope + intercept)``,
+i.e. watts divided by the watts at full light, so P(1) = 1 and λ_P weighs a quantity of
+the same order as D and 1 − M whatever the lamp. (The intercept — the robot's draw with
+the light off — shifts every schedule's energy by the same T·λ_P·intercept/P(1), so it
+changes reported energies but never the optimum.) Defaults are the paper's LED,
+21.3636·k + 9.5455 W.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lightning_pipe.errors import ConfigError, InputError
+
+WEIGHT_KEYS = ("lambda_D", "lambda_P", "lambda_M", "lambda_S")
+
+
+@dataclass(frozen=True)
+class Weights:
+    lambda_D: float
+    lambda_P: float
+    lambda_M: float
+    lambda_S: float
+
+    @classmethod
+    def from_mapping(cls, data: Any, key: str = "weights") -> Weights:
+        """Checked weights: all four present, finite, >= 0, not all zero.
+
+        A tuned-weights file may nest them under ``weights`` (``{"weights": {...}, ...}``).
+        """
+        if isinstance(data, Mapping) and "weights" in data and isinstance(data["weights"], Mapping):
+            data = data["weights"]
+            key = f"{key}.weights"
+        if not isinstance(data, Mapping):
+            raise ConfigError(key, f"must be a mapping with {list(WEIGHT_KEYS)}, got {data!r}")
+        values = {}
+        for name in WEIGHT_KEYS:
+            if name not in data:
+                raise ConfigError(f"{key}.{name}", "is missing (need lambda_D, lambda_P, "
+                                                   "lambda_M, lambda_S)")
+            v = data[name]
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"{key}.{name}", f"must be a finite number, got {v!r}")
+            if v < 0:
+                raise ConfigError(f"{key}.{name}", f"must be >= 0 (energy weights are "
+                                                   f"non-negative), got {v!r}")
+            values[name] = float(v)
+        if not any(values.values()):
+            raise ConfigError(key, "all weights are zero: every schedule would be optimal")
+        return cls(**values)
+
+    def to_json(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def read_weights_file(path: str | Path) -> Weights:
+    """Weights from a JSON or YAML file (the tuning stage's output, or hand-written)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "weights file does not exist")
+    text = path.read_text()
+    try:
+        if path.suffix.lower() in (".yaml", ".yml"):
+            import yaml
+
+            data = yaml.safe_load(text)
+        else:
+            data = json.loads(text)
+    except Exception as exc:  # yaml.YAMLError or json.JSONDecodeError
+        raise InputError(path, f"not readable as {path.suffix or 'JSON'} ({exc})") from exc
+    try:
+        return Weights.from_mapping(data, key=str(path))
+    except ConfigError as exc:
+        raise InputError(path, exc.problem if exc.key == str(path) else
+                         f"{exc.key.removeprefix(str(path) + '.')}: {exc.problem}") from exc
+
+
+@dataclass(frozen=True)
+class PowerModel:
+    """Electrical power of the light at level k: ``slope·k + intercept`` watts."""
+
+    slope: float = 21.3636
+    intercept: float = 9.5455
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any] | None, key: str = "power") -> PowerModel:
+        data = {} if data is None else data
+        if not isinstance(data, Mapping):
+            raise ConfigError(key, f"must be a mapping with slope, intercept, got {data!r}")
+        unknown = sorted(set(data) - {"slope", "intercept"})
+        if unknown:
+            raise ConfigError(f"{key}.{unknown[0]}", "unknown parameter; known: slope, intercept")
+        out = {}
+        for name, default in (("slope", cls.slope), ("intercept", cls.intercept)):
+            v = data.get(name, default)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
+                raise ConfigError(f"{key}.{name}", f"must be a finite number >= 0, got {v!r}")
+            out[name] = float(v)
+        if out["slope"] + out["intercept"] <= 0:
+            raise ConfigError(key, "slope + intercept must be > 0 (power at full light)")
+        return cls(**out)
+
+    def watts(self, levels: np.ndarray) -> np.ndarray:
+        return self.slope * np.asarray(levels, np.float64) + self.intercept
+
+    def normalised(self, levels: np.ndarray) -> np.ndarray:
+        """P(k) / P(1): the dimensionless power the energy uses."""
+        return self.watts(levels) / (self.slope + self.intercept)
+
+    def to_json(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def energy_terms(D: np.ndarray, M: np.ndarray, levels: np.ndarray, weights: Weights,
+                 power: PowerModel) -> tuple[np.ndarray, np.ndarray]:
+    """(unary (T, K), pairwise (T−1, K, K)) float64 of the oracle's energy."""
+    D = np.asarray(D, np.float64)
+    M = np.asarray(M, np.float64)
+    levels = np.asarray(levels, np.float64)
+    k = len(levels)
+    if D.ndim != 2 or D.shape[1] != k:
+        raise ValueError(f"D must be (T, {k}), got {D.shape}")
+    if M.shape != (D.shape[0] - 1, k, k):
+        raise ValueError(f"M must be {(D.shape[0] - 1, k, k)}, got {M.shape}")
+    unary = weights.lambda_D * D + weights.lambda_P * power.normalised(levels)[None, :]
+    jump = np.abs(levels[:, None] - levels[None, :])
+    pairwise = weights.lambda_M * (1.0 - M) + weights.lambda_S * jump[None, :, :]
+    return unary, pairwise
+
+
+def schedule_energy_from_scores(scores: Mapping[str, np.ndarray], level_index: np.ndarray,
+                                levels: np.ndarray, weights: Weights | Mapping[str, Any],
+                                power: PowerModel | Mapping[str, Any] | None = None) -> float:
+    """E(k_1:T) of any schedule (oracle, policy, constant) under the oracle's energy."""
+    from lightning_pipe.oracle.dp import schedule_energy
+
+    w = weights if isinstance(weights, Weights) else Weights.from_mapping(weights)
+    p = power if isinstance(power, PowerModel) else PowerModel.from_mapping(power)
+    unary, pairwise = energy_terms(scores["D"], scores["M"], levels, w, p)
+    return schedule_energy(level_index, unary, pairwise)

@@ -1,0 +1,132 @@
+"""The oracle commands end to end on a tiny sequence, and their refusals of bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lightning_pipe.cli import main
+from lightning_pipe.oracle import PowerModel, Weights, energy_terms, schedule_energy
+from lightning_pipe.schedules import read_schedule
+from lightning_pipe.scores.cache import ScoreChunk, read_scores, write_scores
+from lightning_pipe.scores.synthetic import write_synthetic_decomposition
+
+LEVELS = [0.0, 0.5, 1.0]
+SCORES = {"levels": LEVELS, "scorer": {"cell": 8},
+          "matcher": {"nfeatures": 150, "nlevels": 3, "patch_size": 15}}
+WEIGHTS = {"lambda_D": 1.0, "lambda_P": 0.5, "lambda_M": 1.0, "lambda_S": 0.2}
+
+
+@pytest.fixture(scope="module")
+def seq(tmp_path_factory):
+    d = tmp_path_factory.mktemp("oracle")
+    relit = write_synthetic_decomposition(d / "relit.parquet", frames=6, height=72, width=96,
+                                          ambient=0.01, light_gain=2.0)
+    assert main(["scores", "--decomposition", str(relit), "--out", str(d / "scores.npz"),
+                 "--params", json.dumps(SCORES), "--no-progress"]) == 0
+    (d / "weights.json").write_text(json.dumps(WEIGHTS))
+    return d, relit
+
+
+def _oracle(d, relit, out, *extra):
+    return main(["oracle", "--scores", str(d / "scores.npz"), "--decomposition", str(relit),
+                 "--out", str(out), "--params", json.dumps({"levels": LEVELS}), *extra])
+
+
+def test_oracle_writes_the_optimal_schedule_with_its_terms(seq, tmp_path):
+    d, relit = seq
+    out = tmp_path / "oracle.parquet"
+    assert _oracle(d, relit, out, "--weights", str(d / "weights.json")) == 0
+    s = read_schedule(out, LEVELS)
+    assert s.name == "oracle" and len(s) == 6
+    assert s.frame_index.tolist() == list(range(6))
+    assert s.timestamp_ns.tolist() == [t * 100_000_000 for t in range(6)]
+    assert set(s.terms) == {"D", "P", "unary", "match_next", "smooth_next"}
+    w = s.parameters["weights"]
+    assert w == WEIGHTS
+    total = (s.terms["unary"].sum()
+             + np.nansum(w["lambda_M"] * (1 - s.terms["match_next"]) + w["lambda_S"] * s.terms["smooth_next"]))
+    assert total == pytest.approx(s.parameters["energy"])
+    assert np.isnan(s.terms["match_next"][-1])
+    assert s.parameters["energy"] <= min(s.parameters["constant_energies"].values()) + 1e-9
+    cache = read_scores(d / "scores.npz")
+    unary, pairwise = energy_terms(cache.D, cache.M, np.array(LEVELS), Weights(**WEIGHTS),
+                                   PowerModel())
+    assert schedule_energy(s.level_index, unary, pairwise) == pytest.approx(s.parameters["energy"])
+    # weights given as params work the same
+    out2 = tmp_path / "oracle2.parquet"
+    assert main(["oracle", "--scores", str(d / "scores.npz"), "--decomposition", str(relit),
+                 "--out", str(out2), "--params",
+                 json.dumps({"levels": LEVELS, "weights": WEIGHTS})]) == 0
+    assert np.array_equal(read_schedule(out2).level_index, s.level_index)
+
+
+def test_power_weight_drives_the_light_down(seq, tmp_path):
+    d, relit = seq
+    cheap = tmp_path / "cheap.json"
+    cheap.write_text(json.dumps({**WEIGHTS, "lambda_P": 100.0}))
+    assert _oracle(d, relit, tmp_path / "o.parquet", "--weights", str(cheap)) == 0
+    assert read_schedule(tmp_path / "o.parquet").level_index.tolist() == [0] * 6
+
+
+def test_oracle_refuses_bad_input_before_writing(seq, tmp_path, capsys):
+    d, relit = seq
+    out = tmp_path / "o.parquet"
+    assert _oracle(d, relit, out) == 2
+    assert "oracle.weights" in capsys.readouterr().err
+    neg = tmp_path / "neg.json"
+    neg.write_text(json.dumps({**WEIGHTS, "lambda_S": -1}))
+    assert _oracle(d, relit, out, "--weights", str(neg)) == 2
+    assert "lambda_S" in capsys.readouterr().err
+    # a cache for another sequence length
+    other = write_synthetic_decomposition(tmp_path / "other.parquet", frames=5, height=72,
+                                          width=96)
+    assert _oracle(d, other, out, "--weights", str(d / "weights.json")) == 2
+    assert "holds 6 frames, the sequence has 5" in capsys.readouterr().err
+    # NaN scores
+    good = read_scores(d / "scores.npz")
+    m = good.M.copy()
+    m[1, 0, 2] = np.nan
+    write_scores(tmp_path / "nan.npz", ScoreChunk(good.D, m, good.levels, 0, 6, good.meta))
+    assert main(["oracle", "--scores", str(tmp_path / "nan.npz"), "--decomposition", str(relit),
+                 "--out", str(out), "--weights", str(d / "weights.json"),
+                 "--params", json.dumps({"levels": LEVELS})]) == 2
+    assert "non-finite" in capsys.readouterr().err
+    # other levels than the cache's
+    assert main(["oracle", "--scores", str(d / "scores.npz"), "--decomposition", str(relit),
+                 "--out", str(out), "--weights", str(d / "weights.json")]) == 2
+    assert "levels" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_schedule_commands_and_figure(seq, tmp_path):
+    d, relit = seq
+    params = json.dumps({"levels": LEVELS, "feedback": {"period_frames": 2}})
+    assert main(["schedule-constant", "--decomposition", str(relit), "--name", "const050",
+                 "--out", str(tmp_path / "c.parquet"), "--params", params]) == 0
+    c = read_schedule(tmp_path / "c.parquet", LEVELS)
+    assert c.name == "const050" and c.level.tolist() == [0.5] * 6
+    assert main(["schedule-constant", "--decomposition", str(relit), "--level", "0.3",
+                 "--out", str(tmp_path / "x.parquet"), "--params", params]) == 2
+    assert main(["schedule-feedback", "--decomposition", str(relit),
+                 "--out", str(tmp_path / "f.parquet"), "--params", params]) == 0
+    f = read_schedule(tmp_path / "f.parquet", LEVELS)
+    assert f.name == "feedback" and f.parameters["period_frames"] == 2
+    assert f.level_index[0] == 1  # starts at the initial level (0.5)
+    assert main(["oracle", "--scores", str(d / "scores.npz"), "--decomposition", str(relit),
+                 "--out", str(tmp_path / "o.parquet"), "--weights", str(d / "weights.json"),
+                 "--params", params]) == 0
+    png = tmp_path / "fig" / "oracle_seq.png"
+    assert main(["schedule-figure", "--schedule", str(tmp_path / "o.parquet"),
+                 "--compare", str(tmp_path / "f.parquet"), "--decomposition", str(relit),
+                 "--out", str(png), "--title", "seq",
+                 "--params", json.dumps({"levels": LEVELS, "figure": {"insets": 3}})]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    other = write_synthetic_decomposition(tmp_path / "other.parquet", frames=5, height=72,
+                                          width=96)
+    assert main(["schedule-figure", "--schedule", str(tmp_path / "o.parquet"),
+                 "--decomposition", str(other), "--out", str(tmp_path / "bad.png"),
+                 "--params", params]) == 2
+    assert not (tmp_path / "bad.png").exists()
