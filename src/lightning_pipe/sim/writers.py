@@ -1,0 +1,169 @@
+"""Writing what the virtual robot records, in the formats a real robot's data would have:
+ROS 2 MCAP bags of sequences, DNG stills of static scenes (plus EXR ground truth) and
+MIT Multi-Illumination-style EXR pairs. Static and MIT outputs are whole directories that
+appear atomically (written into a temporary sibling, then renamed).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from lightning_pipe.atomic import atomic_path
+from lightning_pipe.formats.dng import write_dng
+from lightning_pipe.formats.exr import write_exr
+from lightning_pipe.formats.rosbag import SequenceBagWriter, Topics
+from lightning_pipe.sensor import SensorModel
+from lightning_pipe.sim.raycast import PinholeCamera
+from lightning_pipe.sim.render import Renderer, render_views
+from lightning_pipe.sim.robot import VirtualRobot, capture_dn, noise_rng
+from lightning_pipe.sim.scenarios import build_scenario, scenario_names
+from lightning_pipe.sim.viewpoints import ViewSampling, sample_viewpoint
+
+log = logging.getLogger(__name__)
+
+STATIC_LEVELS = (0.0, 0.25, 0.5, 0.75, 1.0)
+# Stills are taken from the robot's working distances (the relighting model must learn the
+# falloff it will meet on sequences); MIT-style pairs from closer, like the dataset's.
+VIEWS = {"static": ViewSampling(distance_m=(1.0, 3.5)), "mit": ViewSampling(distance_m=(0.7, 2.5))}
+
+
+@dataclass(frozen=True)
+class SequenceSettings:
+    width: int = 320
+    height: int = 240
+    focal_px: float | None = None     # None: 0.75 * width (240 px at 320 px)
+    stereo: bool = True
+    baseline_m: float = 0.12
+    noise: bool = True
+    frames: int | None = None         # None: the whole path
+    sensor: SensorModel = field(default_factory=SensorModel)
+    topics: Topics = field(default_factory=Topics)
+
+
+def write_sequence(path: str | Path, scenario: str, seed: int, level: float,
+                   settings: SequenceSettings = SequenceSettings()) -> dict[str, Any]:  # noqa: B008
+    """Record scenario ``scenario`` (variant ``seed``) at a fixed light ``level`` into an
+    MCAP bag at ``path``. Same seed: same scene and path at any level; the sensor noise
+    differs per level. Returns a summary (frames, length, duration)."""
+    robot = VirtualRobot(scenario, seed, width=settings.width, height=settings.height,
+                         focal_px=settings.focal_px, stereo=settings.stereo,
+                         baseline_m=settings.baseline_m, sensor=settings.sensor,
+                         noise=settings.noise)
+    n = len(robot) if settings.frames is None else min(settings.frames, len(robot))
+    sensor = settings.sensor
+    with SequenceBagWriter(path, robot.calibration, sensor, topics=settings.topics,
+                           stereo=settings.stereo) as bag:
+        for i in tqdm(range(n), desc=f"simulate {scenario} @ {level:.2f}", unit="frame",
+                      leave=False):
+            stamp = int(robot.trajectory.stamps_ns[i])
+            views = robot.views(i)
+            mosaics = [capture_dn(a, s, level, sensor,
+                                  noise_rng(robot.noise_seed, i, level, cam)
+                                  if settings.noise else None)
+                       for cam, (a, s) in enumerate(views)]
+            bag.write_frame(stamp, mosaics[0], mosaics[1] if settings.stereo else None, level)
+            bag.write_pose(stamp, robot.trajectory.pose7[i])
+    positions = robot.trajectory.positions[:n]
+    summary = {"scenario": scenario, "seed": seed, "level": level, "frames": n,
+               "length_m": float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum()),
+               "duration_s": (n - 1) / robot.scenario.path.rate_hz}
+    log.info("%s: %d frames of %s (seed %d) at level %.2f, %.1f m", path, n, scenario, seed,
+             level, summary["length_m"])
+    return summary
+
+
+@dataclass(frozen=True)
+class StillSettings:
+    width: int = 160
+    height: int = 120
+    scenarios: tuple[str, ...] = ()           # empty: all scenarios
+    ambient_jitter: tuple[float, float] = (0.5, 2.0)  # log-uniform ambient scale per scene
+
+
+def _still_views(count: int, seed: int, settings: StillSettings, purpose: str):
+    """Yield (scene name, A, S) for ``count`` random viewpoints of random scenarios."""
+    names = settings.scenarios or scenario_names()
+    camera = PinholeCamera.scaled(settings.width, settings.height)
+    built: dict[tuple[str, int], Any] = {}
+    for j in range(count):
+        rng = np.random.default_rng([int(seed), j, 7 if purpose == "mit" else 5])  # own streams
+        name = names[int(rng.integers(len(names)))]
+        variant = int(rng.integers(4))
+        key = (name, variant)
+        if key not in built:
+            built[key] = build_scenario(name, variant)
+        scenario = built[key]
+        lo, hi = np.log(settings.ambient_jitter)
+        scale = float(np.exp(rng.uniform(lo, hi)))
+        renderer = Renderer(scenario.scene, camera, ambient_scale=scale)
+        pose = sample_viewpoint(scenario.scene, rng, VIEWS[purpose])
+        (ambient, light), = render_views(renderer, pose, stereo=False)
+        yield f"{purpose}{j:04d}_{name}", ambient, light
+
+
+def write_static(out_dir: str | Path, count: int, seed: int,
+                 levels: Sequence[float] = STATIC_LEVELS,
+                 settings: StillSettings = StillSettings(),  # noqa: B008
+                 sensor: SensorModel | None = None) -> dict[str, Any]:
+    """Static scenes: ``{scene}/level_LLL.dng`` per level, ``ambient.exr`` and ``light.exr``
+    (A and S in the linear unit, full resolution), and ``manifest.json``; the whole
+    directory appears atomically."""
+    sensor = sensor or SensorModel()
+    scenes: list[str] = []
+    with atomic_path(out_dir) as tmp:
+        tmp.mkdir(parents=True)
+        views = _still_views(count, seed, settings, "static")
+        for j, (scene, ambient, light) in enumerate(tqdm(views, total=count,
+                                                         desc="static scenes", leave=False)):
+            folder = tmp / scene
+            folder.mkdir()
+            for level in levels:
+                rng = noise_rng(seed, 100_000 + j, level)
+                dn = capture_dn(ambient, light, level, sensor, rng)
+                write_dng(folder / f"level_{round(level * 100):03d}.dng", dn, sensor)
+            write_exr(folder / "ambient.exr", ambient)
+            write_exr(folder / "light.exr", light)
+            scenes.append(scene)
+        manifest = {"scenes": scenes, "levels": [float(v) for v in levels],
+                    "height": settings.height, "width": settings.width,
+                    "source": "lightning_pipe.sim", "seed": int(seed),
+                    "sensor": sensor.to_json()}
+        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    log.info("%s: %d static scenes at %s", out_dir, len(scenes), list(levels))
+    return manifest
+
+
+def mit_size(mip: int) -> tuple[int, int]:
+    """(height, width) of the MIT Multi-Illumination images at mip level ``mip``."""
+    return 4000 // 2**mip, 6000 // 2**mip
+
+
+def write_mit(out_dir: str | Path, count: int, seed: int, mip: int = 5,
+              settings: StillSettings | None = None) -> list[str]:
+    """MIT layout pairs: ``{scene}/dir_0_mip{m}.exr`` (ambient only) and ``dir_2_mip{m}.exr``
+    (ambient plus the co-located light at full power), linear HDR float (unclipped, no
+    sensor noise, like the dataset's merged exposures). The directory appears atomically."""
+    if settings is None:
+        h, w = mit_size(mip)
+        settings = StillSettings(width=w, height=h)
+    scenes: list[str] = []
+    with atomic_path(out_dir) as tmp:
+        tmp.mkdir(parents=True)
+        views = _still_views(count, seed, settings, "mit")
+        for scene, ambient, light in tqdm(views, total=count, desc="MIT pairs", leave=False):
+            folder = tmp / scene
+            folder.mkdir()
+            write_exr(folder / f"dir_0_mip{mip}.exr", ambient)
+            write_exr(folder / f"dir_2_mip{mip}.exr", ambient + light)
+            scenes.append(scene)
+    log.info("%s: %d MIT-layout pairs (mip %d, %dx%d)", out_dir, len(scenes), mip,
+             settings.width, settings.height)
+    return scenes

@@ -1,0 +1,160 @@
+"""The simulator's commands: bags, static stills and MIT pairs on disk; bad input refused
+before anything is written; directories appear atomically."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lightning_pipe.cli import main
+from lightning_pipe.formats.dng import read_dng
+from lightning_pipe.formats.exr import read_exr
+from lightning_pipe.sim.robot import VirtualRobot
+
+SMALL = {"width": 32, "height": 24, "frames": 3}
+
+
+def _read_bag(path: Path) -> dict[str, list]:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    out: dict[str, list] = {}
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        for _, channel, _, msg in reader.iter_decoded_messages():
+            out.setdefault(channel.topic, []).append(msg)
+    out["_metadata"] = [meta]
+    return out
+
+
+def test_sequence_bag_holds_frames_poses_levels(tmp_path: Path):
+    bag = tmp_path / "seq.mcap"
+    assert main(["simulate-sequence", "--scenario", "darklab", "--out", str(bag), "--seed", "2",
+                 "--params", json.dumps(SMALL)]) == 0
+    topics = _read_bag(bag)
+    for name in ("/cam0/image_raw", "/cam1/image_raw", "/cam0/camera_info", "/ground_truth/pose",
+                 "/light/level"):
+        assert len(topics[name]) == 3, name
+    assert "lightning_pipe.sensor" in topics["_metadata"][0]
+    image = topics["/cam0/image_raw"][0]
+    assert (image.encoding, image.width, image.height) == ("bayer_rggb16", 32, 24)
+    assert topics["/light/level"][0].data == pytest.approx(0.5)
+    info = topics["/cam1/camera_info"][0]
+    assert info.p[3] == pytest.approx(-info.k[0] * 0.12)
+    # The bag holds exactly what the robot records (same seed, same noise).
+    robot = VirtualRobot("darklab", seed=2, width=32, height=24)
+    frame = robot.frame(1, 0.5)
+    pixels = np.frombuffer(bytes(topics["/cam0/image_raw"][1].data), "<u2").reshape(24, 32)
+    np.testing.assert_array_equal(pixels, frame.mosaic)
+    pose = topics["/ground_truth/pose"][1].pose
+    np.testing.assert_allclose([pose.position.x, pose.position.y, pose.position.z,
+                                pose.orientation.x, pose.orientation.y, pose.orientation.z,
+                                pose.orientation.w], frame.pose, atol=1e-12)
+    assert topics["/ground_truth/pose"][1].header.stamp.nanosec == frame.stamp_ns % 10**9
+
+
+def test_reference_levels_share_the_path(tmp_path: Path):
+    paths = {}
+    for level in ("0.0", "1.0"):
+        paths[level] = tmp_path / f"ref{level}.mcap"
+        assert main(["simulate-sequence", "--scenario", "tunnel_in", "--level", level,
+                     "--out", str(paths[level]), "--params",
+                     json.dumps({**SMALL, "stereo": False})]) == 0
+    dark, bright = _read_bag(paths["0.0"]), _read_bag(paths["1.0"])
+    assert "/cam1/image_raw" not in dark
+    for a, b in zip(dark["/ground_truth/pose"], bright["/ground_truth/pose"], strict=True):
+        assert a.pose.position.x == b.pose.position.x
+    mean = [np.frombuffer(bytes(t["/cam0/image_raw"][0].data), "<u2").mean() for t in (dark, bright)]
+    assert mean[1] > mean[0] + 50
+
+
+@pytest.mark.parametrize("argv, key", [
+    (["--scenario", "atlantis"], "scenario"),
+    (["--scenario", "darklab", "--level", "1.5"], "level"),
+    (["--scenario", "darklab", "--params", '{"width": 33, "height": 24}'], "width"),
+    (["--scenario", "darklab", "--params", '{"widht": 32}'], "widht"),
+    (["--scenario", "darklab", "--params", '{"sensor": {"black_level": -1}}'], "sensor"),
+    (["--scenario", "darklab", "--params", '{"sensor": {"cfa": "XXXX"}}'], "sensor.cfa"),
+    (["--scenario", "darklab", "--params", '{"topics": {"image": "nope"}}'], "topics.image"),
+    (["--scenario", "darklab", "--params", "[1, 2]"], "params"),
+])
+def test_bad_sequence_arguments_write_nothing(tmp_path: Path, capsys, argv, key):
+    out = tmp_path / "x.mcap"
+    assert main(["simulate-sequence", "--out", str(out), *argv]) == 2
+    assert key in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_static_scenes_layout_and_ground_truth(tmp_path: Path):
+    root = tmp_path / "static"
+    assert main(["simulate-static", "--out", str(root), "--count", "2", "--width", "32",
+                 "--height", "24", "--params", '{"levels": [0.0, 0.5, 1.0]}']) == 0
+    manifest = json.loads((root / "manifest.json").read_text())
+    assert manifest["levels"] == [0.0, 0.5, 1.0] and (manifest["height"], manifest["width"]) == (24, 32)
+    assert len(manifest["scenes"]) == 2
+    for scene in manifest["scenes"]:
+        folder = root / scene
+        assert sorted(p.name for p in folder.iterdir()) == [
+            "ambient.exr", "level_000.dng", "level_050.dng", "level_100.dng", "light.exr"]
+        ambient, light = read_exr(folder / "ambient.exr"), read_exr(folder / "light.exr")
+        assert ambient.shape == light.shape == (24, 32, 3) and light.min() >= 0
+        raws = [read_dng(folder / f"level_{p:03d}.dng") for p in (0, 50, 100)]
+        assert all(r.cfa == "RGGB" and r.mosaic.shape == (24, 32) for r in raws)
+        # The recorded stills follow A + k S: the mean signal grows with the level.
+        means = [float(r.mosaic.mean()) for r in raws]
+        assert means[0] < means[1] < means[2]
+
+
+def test_static_directory_appears_atomically(tmp_path: Path, monkeypatch):
+    import lightning_pipe.sim.writers as writers
+
+    calls = {"n": 0}
+    real = writers.write_exr
+
+    def failing(path, rgb):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise RuntimeError("disk full")
+        real(path, rgb)
+
+    monkeypatch.setattr(writers, "write_exr", failing)
+    root = tmp_path / "static"
+    with pytest.raises(RuntimeError):
+        main(["simulate-static", "--out", str(root), "--count", "3", "--width", "32",
+              "--height", "24"])
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_static_and_mit_arguments(tmp_path: Path):
+    out = str(tmp_path / "o")
+    assert main(["simulate-static", "--out", out, "--count", "0"]) == 2
+    assert main(["simulate-static", "--out", out, "--width", "15"]) == 2
+    assert main(["simulate-static", "--out", out, "--width", "16", "--height", "12"]) == 2
+    assert main(["simulate-static", "--out", out, "--params", '{"levels": [0.333]}']) == 2
+    assert main(["simulate-static", "--out", out, "--params", '{"scenarios": ["moon"]}']) == 2
+    assert main(["simulate-mit", "--out", out, "--params", '{"ambient_jitter": [2, 1]}']) == 2
+    assert main(["simulate-mit", "--out", out, "--mip", "-1"]) == 2
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_mit_pairs(tmp_path: Path):
+    root = tmp_path / "mit"
+    assert main(["simulate-mit", "--out", str(root), "--count", "2", "--mip", "6",
+                 "--params", '{"scenarios": ["office_loop", "kitchen_loop"]}']) == 0
+    scenes = sorted(p.name for p in root.iterdir())
+    assert len(scenes) == 2 and all(("office" in s) or ("kitchen" in s) for s in scenes)
+    for scene in scenes:
+        ambient = read_exr(root / scene / "dir_0_mip6.exr")
+        flash = read_exr(root / scene / "dir_2_mip6.exr")
+        assert ambient.shape == (62, 93, 3)              # 4000 // 64, 6000 // 64
+        assert (flash >= ambient - 1e-6).all() and (flash - ambient).max() > 0
+
+
+def test_scenario_listing(capsys):
+    assert main(["simulate-scenarios"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert len(rows) >= 7 and all(150 <= r["frames"] <= 250 for r in rows)

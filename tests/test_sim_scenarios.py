@@ -1,0 +1,118 @@
+"""Scenario registry: paths at walking speed and 10 Hz, scenes that challenge both fixed
+levels, the fixed exposure, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lightning_pipe.imaging import LUMA
+from lightning_pipe.sim.motion import PathSpec, chaikin, pose7_to_matrix, walk
+from lightning_pipe.sim.raycast import PinholeCamera
+from lightning_pipe.sim.render import EXPOSURE_PER_NIT, Renderer, render_views
+from lightning_pipe.sim.scenarios import build_scenario, scenario_names
+
+NAMES = scenario_names()
+
+
+def test_registry_has_at_least_seven_distinct_scenarios():
+    assert len(NAMES) >= 7
+    assert {"darklab", "corridor_window", "metal_door_entry", "tunnel_in", "office_loop",
+            "kitchen_loop", "dark_hall"} <= set(NAMES)
+    with pytest.raises(KeyError):
+        build_scenario("atlantis")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_trajectory_walks_at_walking_speed_at_10hz(name):
+    scenario = build_scenario(name, 0)
+    traj = scenario.trajectory()
+    assert 150 <= len(traj) <= 250
+    assert 15.0 <= traj.length_m <= 25.0
+    assert np.all(np.diff(traj.stamps_ns) == 100_000_000)
+    speed = np.linalg.norm(np.diff(traj.positions, axis=0), axis=1) / 0.1
+    assert speed.min() >= 0.45 and speed.max() <= 1.25
+    assert traj.positions[:, 2].min() >= 0.6 and traj.positions[:, 2].max() <= 1.0
+    # Camera-to-world in the optical frame: z forward, nearly horizontal; y down.
+    forward, down = traj.matrices[:, :3, 2], traj.matrices[:, :3, 1]
+    assert np.abs(forward[:, 2]).max() < np.sin(np.radians(8))
+    assert (down[:, 2] < -0.95).all()
+    np.testing.assert_allclose(np.linalg.norm(traj.pose7[:, 3:], axis=1), 1.0, atol=1e-9)
+    np.testing.assert_allclose(pose7_to_matrix(traj.pose7[17]), traj.matrices[17], atol=1e-9)
+    # Yaw changes smoothly (no jumps between frames).
+    yaw = np.unwrap(np.arctan2(forward[:, 1], forward[:, 0]))
+    assert np.abs(np.diff(yaw)).max() < np.radians(12)
+    assert np.abs(yaw[-1] - yaw[0]) > np.radians(60) or name in ("tunnel_in",)  # it turns
+    for p in traj.positions:
+        assert scenario.scene.inside_free_space(p, clearance=0.25), (name, p)
+
+
+def test_chaikin_keeps_ends_and_stays_inside_the_polygon():
+    pts = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0]])
+    smooth = chaikin(pts, 4)
+    np.testing.assert_allclose(smooth[[0, -1]], pts[[0, -1]])
+    assert smooth[:, 0].max() <= 4.0 and smooth[:, 1].min() >= 0.0
+
+
+def test_walk_is_deterministic_and_validates():
+    spec = PathSpec(((0.0, 0.0), (3.0, 0.0), (3.0, 3.0)))
+    a = walk(spec, np.random.default_rng(5))
+    b = walk(spec, np.random.default_rng(5))
+    np.testing.assert_array_equal(a.matrices, b.matrices)
+    with pytest.raises(ValueError):
+        PathSpec(((0.0, 0.0),))
+    with pytest.raises(ValueError):
+        PathSpec(((0.0, 0.0), (1.0, 0.0)), cruise_mps=2.0)
+
+
+def test_same_seed_same_scene_and_path():
+    a, b = build_scenario("office_loop", 2), build_scenario("office_loop", 2)
+    assert a.scene.quads == b.scene.quads and a.scene.lights == b.scene.lights
+    np.testing.assert_array_equal(a.trajectory().pose7, b.trajectory().pose7)
+    c = build_scenario("office_loop", 3)
+    assert not np.allclose(a.trajectory().pose7[50], c.trajectory().pose7[50])
+
+
+@pytest.fixture(scope="module")
+def frames_by_scenario():
+    camera = PinholeCamera.scaled(48, 36)
+    out = {}
+    for name in NAMES:
+        scenario = build_scenario(name, 0)
+        renderer = Renderer(scenario.scene, camera)
+        rows = []
+        for pose in scenario.trajectory().matrices[::6]:
+            (ambient, flash), = render_views(renderer, pose, stereo=False)
+            rows.append((ambient, flash, renderer.reflective_mask(renderer.surface_ids(pose))))
+        out[name] = rows
+    return out
+
+
+def test_neither_fixed_level_is_always_right(frames_by_scenario):
+    for name, rows in frames_by_scenario.items():
+        starved = [(np.clip(a, 0, 1) @ LUMA < 0.02).mean() > 0.5 for a, _, _ in rows]
+        blown = [((a + s >= 1).any(-1) & refl).mean() >= 0.005 for a, s, refl in rows]
+        assert any(starved), f"{name}: 0 % never starves"
+        assert any(blown), f"{name}: 100 % never saturates a reflective surface"
+        if name not in ("darklab", "dark_hall"):  # the two dark ones starve throughout
+            assert not all(starved), f"{name}: 0 % always starves"
+
+
+def test_fixed_exposure_is_neutral_on_average_at_half_power(frames_by_scenario):
+    means = [np.mean(np.clip(a + 0.5 * s, 0, 1) @ LUMA)
+             for rows in frames_by_scenario.values() for a, s, _ in rows]
+    assert 0.14 <= np.mean(means) <= 0.23  # 0.18 at the calibration resolution
+    assert EXPOSURE_PER_NIT > 0
+
+
+def test_exposure_calibration_finds_the_neutral_gain():
+    from lightning_pipe.sim.exposure import calibrate_exposure, radiance_frames
+
+    camera = PinholeCamera.scaled(24, 18)
+    gain = calibrate_exposure(["darklab", "kitchen_loop"], stride=40, camera=camera)
+    frames = radiance_frames(["darklab", "kitchen_loop"], 0.5, 40, camera)
+    mean = np.mean([np.mean(np.clip(f * gain, 0, 1) @ LUMA) for f in frames])
+    assert mean == pytest.approx(0.18, abs=1e-3)
+    brighter = calibrate_exposure(["darklab", "kitchen_loop"], stride=40, camera=camera,
+                                  target=0.3)
+    assert brighter > gain
