@@ -60,6 +60,14 @@ recording:
     pose: /ground_truth/pose
     level: /light/level
 
+# The virtual robot's camera (simulated sequences).
+sim:
+  width: 320
+  height: 240
+  focal_px: 240.0
+  baseline_m: 0.12
+  noise: true
+
 # Static scenes (CLID fine-tuning and the fidelity table) and MIT-layout pre-training pairs.
 static:
   source: sim
@@ -71,6 +79,50 @@ static:
 mit:
   source: sim          # sim: generate the layout; or a path to the real dataset root
   scenes: 48
-  mip: 2
+  mip: 5
   width: 160
   height: 120
+
+# Image utility D[t, k] and matching score M[t, k, l] caches.
+scores:
+  chunks: 2            # jobs per sequence (frames split with one shared boundary frame)
+  batch_frames: 4
+  scorer: {name: stability}
+  matcher: {name: orb, nfeatures: 500, geometry: fundamental}
+
+# The oracle and the baseline schedules.
+oracle:
+  weights: tuned       # "tuned" (Optuna, results/tuning/weights.yaml) or {lambda_D, lambda_P, lambda_M, lambda_S}
+  feedback: {target: 0.45, kp: 0.5, ki: 1.0, period_frames: 10, initial_level: 0.5}
+  figure: {insets: 5}
+
+# SLAM: real ORB-SLAM3 (pyorbslam3), monocular like the paper's MASt3R-SLAM.
+slam:
+  backend: orbslam3          # or external (MASt3R-SLAM-style: image folder + calib -> TUM)
+  mode: mono                 # stereo needs recording.stereo: true
+  repeats: 3                 # runs of each headline condition (ORB-SLAM3 is not deterministic)
+  sweep_repeats: 1           # runs of each other constant level (the level sweep)
+  seed: 0
+  vocabulary:                # trained from the training sequences' frames (DBoW2 text format)
+    branching: 10
+    depth: 5
+    frame_stride: 2
+    seed: 0
+
+# Trajectory metrics.
+evaluation:
+  min_run: 10                # OK frames in a row that count as sustained tracking
+  max_time_diff_s: 0.01
+
+# Optuna (TPE) tuning of the oracle weights on the training sequences.
+tuning:
+  trials: 12
+  workers: 2
+  seed: 0
+  startup_trials: 4
+  wrmse_cap: 5.0
+  power_weight: 0.5
+
+# ILC policy.
+policy:
+  enabled: true

@@ -73,6 +73,96 @@ def ingest_params(seq, rec):
     return params
 
 
+def sim_params(seq):
+    """The simulator's parameters for a sequence (camera, sensor, length)."""
+    s = seq_settings(seq)
+    params = {**config["sim"], "stereo": s["stereo"], "topics": s["topics"]}
+    if s.get("frames"):
+        params["frames"] = s["frames"]
+    if s.get("sensor"):
+        params["sensor"] = s["sensor"]
+    return params
+
+
+def scores_params():
+    block = {k: v for k, v in config["scores"].items() if k != "chunks"}
+    return {**block, "levels": LEVELS, "seed": config["seed"]}
+
+
+def oracle_params():
+    block = {k: v for k, v in config["oracle"].items() if k != "weights"}
+    return {**block, "levels": LEVELS, "power": config["power"], "seed": config["seed"]}
+
+
+def oracle_weights_file():
+    """Tuned weights (Optuna) unless the config fixes them by hand."""
+    if config["oracle"]["weights"] == "tuned":
+        return "results/tuning/weights.yaml"
+    return "results/tuning/fixed_weights.yaml"
+
+
+def slam_params():
+    return {k: v for k, v in config["slam"].items()
+            if k not in ("vocabulary", "sweep_repeats", "vocabulary_path")}
+
+
+def vocabulary_file():
+    """The project's own trained vocabulary, or the official ORBvoc.txt from config."""
+    return config["slam"].get("vocabulary_path") or "results/slam/vocabulary/orbvoc.txt"
+
+
+def vocabulary_frames():
+    return [f"results/frames/{s}/capture.parquet" for s in TRAIN_SEQUENCES]
+
+
+def relit_conditions(seq):
+    """Schedules of a sequence that SLAM runs on (relit from the decomposition)."""
+    names = [level_tag("const", k) for k in LEVELS] + ["feedback", "oracle"]
+    if config["policy"]["enabled"]:
+        names.append("ilc")
+    return names
+
+
+def real_conditions(seq):
+    return [level_tag("real", k) for k in seq_settings(seq)["references"]]
+
+
+def condition_repeats(cond):
+    """Headline conditions repeat ``slam.repeats`` times; the level sweep ``sweep_repeats``."""
+    if cond.startswith("const") and cond not in ("const000", "const100"):
+        return config["slam"]["sweep_repeats"]
+    return config["slam"]["repeats"]
+
+
+def condition_inputs(wildcards):
+    seq, cond = wildcards.seq, wildcards.cond
+    runs = [f"results/slam/{seq}/{cond}/run{r}" for r in range(condition_repeats(cond))]
+    if cond.startswith("real"):
+        rec = "ref" + cond[4:]
+        return {"runs": runs, "gt": f"results/frames/{seq}/{rec}.tum",
+                "levels": f"results/frames/{seq}/{rec}.parquet"}
+    return {"runs": runs, "gt": f"results/frames/{seq}/capture.tum",
+            "levels": f"results/schedules/{seq}/{cond}.parquet"}
+
+
+def tuning_inputs(wildcards):
+    return {
+        "scores": [f"results/scores/{s}.npz" for s in TRAIN_SEQUENCES],
+        "decompositions": [f"results/relit/{s}.parquet" for s in TRAIN_SEQUENCES],
+        "gt": [f"results/frames/{s}/capture.tum" for s in TRAIN_SEQUENCES],
+        "vocab": vocabulary_file(),
+    }
+
+
+def tuning_sequence_args(wildcards):
+    """--sequence name=scores,decomposition,gt for each training sequence."""
+    return " ".join(
+        f"--sequence {s}=results/scores/{s}.npz,results/relit/{s}.parquet,"
+        f"results/frames/{s}/capture.tum"
+        for s in TRAIN_SEQUENCES
+    )
+
+
 def static_root():
     src = config["static"]["source"]
     return "data/static" if src == "sim" else src

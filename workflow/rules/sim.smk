@@ -1,0 +1,80 @@
+# The virtual robot: recordings in the formats a real robot writes (simulated sources only).
+
+
+rule simulate_sequence:
+    output:
+        "data/sequences/{seq}.mcap",
+    params:
+        scenario=lambda wc: seq_settings(wc.seq)["scenario"],
+        seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
+        level=lambda wc: seq_settings(wc.seq)["capture_level"],
+        stage=as_json_arg(lambda wc: sim_params(wc.seq)),
+        code=code_version("sim", "formats"),
+    log:
+        "logs/sim/{seq}/capture.log",
+    benchmark:
+        "benchmarks/sim/{seq}/capture.tsv"
+    threads: 1
+    conda:
+        CONDA_ENV
+    shell:
+        "lightning-pipe simulate-sequence --scenario {params.scenario} --seed {params.seed} "
+        "--level {params.level} --out {output} --params {params.stage:q} > {log} 2>&1"
+
+
+use rule simulate_sequence as simulate_reference with:
+    output:
+        "data/references/{seq}/{ref}.mcap",
+    params:
+        scenario=lambda wc: seq_settings(wc.seq)["scenario"],
+        seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
+        level=lambda wc: int(wc.ref[3:]) / 100,
+        stage=as_json_arg(lambda wc: sim_params(wc.seq)),
+        code=code_version("sim", "formats"),
+    log:
+        "logs/sim/{seq}/{ref}.log",
+    benchmark:
+        "benchmarks/sim/{seq}/{ref}.tsv"
+
+
+rule simulate_static:
+    output:
+        directory("data/static"),
+    params:
+        count=config["static"]["scenes"],
+        width=config["static"]["width"],
+        height=config["static"]["height"],
+        seed=config["seed"],
+        stage=as_json_arg({"levels": config["static"]["levels"]}),
+        code=code_version("sim", "formats"),
+    log:
+        "logs/sim/static.log",
+    benchmark:
+        "benchmarks/sim/static.tsv"
+    threads: 1
+    conda:
+        CONDA_ENV
+    shell:
+        "lightning-pipe simulate-static --out {output} --count {params.count} "
+        "--width {params.width} --height {params.height} --seed {params.seed} "
+        "--params {params.stage:q} > {log} 2>&1"
+
+
+rule simulate_mit:
+    output:
+        directory("data/mit"),
+    params:
+        count=config["mit"]["scenes"],
+        mip=config["mit"]["mip"],
+        seed=config["seed"] + 1,
+        code=code_version("sim", "formats"),
+    log:
+        "logs/sim/mit.log",
+    benchmark:
+        "benchmarks/sim/mit.tsv"
+    threads: 1
+    conda:
+        CONDA_ENV
+    shell:
+        "lightning-pipe simulate-mit --out {output} --count {params.count} --mip {params.mip} "
+        "--seed {params.seed} > {log} 2>&1"

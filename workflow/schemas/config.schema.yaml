@@ -58,6 +58,16 @@ properties:
       association_tolerance_ms: {type: number, exclusiveMinimum: 0, default: 5.0}
       topics: {$ref: "#/$defs/topics", default: {}}
       sensor: {$ref: "#/$defs/sensor", default: {}}
+  sim:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      width: {type: integer, minimum: 32, multipleOf: 2, default: 320}
+      height: {type: integer, minimum: 32, multipleOf: 2, default: 240}
+      focal_px: {type: number, exclusiveMinimum: 0, default: 240.0}
+      baseline_m: {type: number, exclusiveMinimum: 0, default: 0.12}
+      noise: {type: boolean, default: true}
   static:
     type: object
     additionalProperties: false
@@ -79,9 +89,58 @@ properties:
     properties:
       source: {type: string, default: sim, description: "sim, or the root of the MIT Multi-Illumination dataset"}
       scenes: {type: integer, minimum: 1, default: 48}
-      mip: {type: integer, minimum: 0, maximum: 5, default: 2}
+      mip: {type: integer, minimum: 0, maximum: 5, default: 5}
       width: {type: integer, minimum: 16, default: 160}
       height: {type: integer, minimum: 16, default: 120}
+  scores:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      chunks: {type: integer, minimum: 1, default: 2}
+      batch_frames: {type: integer, minimum: 1, default: 4}
+      scorer:
+        type: object
+        required: [name]
+        default: {name: stability}
+        properties: {name: {enum: [stability, maps, r2d2]}}
+      matcher:
+        type: object
+        required: [name]
+        default: {name: orb}
+        properties: {name: {enum: [orb, mast3r]}}
+  oracle:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      weights:
+        default: tuned
+        oneOf:
+          - const: tuned
+          - type: object
+            additionalProperties: false
+            required: [lambda_D, lambda_P, lambda_M, lambda_S]
+            properties:
+              lambda_D: {type: number, minimum: 0}
+              lambda_P: {type: number, minimum: 0}
+              lambda_M: {type: number, minimum: 0}
+              lambda_S: {type: number, minimum: 0}
+      feedback:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          target: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+          kp: {type: number, minimum: 0}
+          ki: {type: number, minimum: 0}
+          period_frames: {type: integer, minimum: 1}
+          initial_level: {type: number, minimum: 0, maximum: 1}
+          deadband: {type: number, minimum: 0}
+      figure:
+        type: object
+        default: {}
+        properties: {insets: {type: integer, minimum: 0, maximum: 12}}
 $defs:
   topics:
     type: object

@@ -21,6 +21,49 @@ def _json(text: str | None, key: str) -> dict:
     return value
 
 
+def _study_of(args: argparse.Namespace) -> tuple[str, str]:
+    """(storage, study name) from --study-file (written by tune-init) or the flags."""
+    from lightning_pipe.errors import InputError
+
+    if not args.study_file:
+        return args.storage, args.study
+    try:
+        info = json.loads(Path(args.study_file).read_text())
+        return info["storage"], info["study"]
+    except (OSError, json.JSONDecodeError, KeyError) as exc:
+        raise InputError(args.study_file, f"not a study file written by tune-init ({exc})") from exc
+
+
+def cmd_init(args: argparse.Namespace) -> int:
+    """A fresh, uniquely named study: reruns never mix trials of earlier runs."""
+    import hashlib
+    import time
+
+    from lightning_pipe.atomic import write_text_atomic
+    from lightning_pipe.tuning.study import create_study, tuning_params
+
+    params = tuning_params(_json(args.params, "tuning"))
+    digest = hashlib.sha256((json.dumps(params, sort_keys=True) + str(time.time_ns())).encode())
+    name = f"oracle-weights-{time.strftime('%Y%m%dT%H%M%S')}-{digest.hexdigest()[:8]}"
+    create_study(args.storage, name)
+    write_text_atomic(args.out, json.dumps({"storage": args.storage, "study": name,
+                                            "params": params}, indent=2) + "\n")
+    return 0
+
+
+def cmd_weights_file(args: argparse.Namespace) -> int:
+    """Hand-fixed weights (config oracle.weights) in the tuned file's format."""
+    import yaml
+
+    from lightning_pipe.atomic import write_text_atomic
+    from lightning_pipe.oracle.energy import Weights
+
+    weights = Weights.from_mapping(_json(args.weights, "oracle.weights"), key="oracle.weights")
+    write_text_atomic(args.out, yaml.safe_dump({"weights": weights.to_json(),
+                                                "source": "config oracle.weights"}))
+    return 0
+
+
 def cmd_worker(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -44,9 +87,10 @@ def cmd_worker(args: argparse.Namespace) -> int:
                        Path(args.vocab) if args.vocab else None,
                        Path(args.work_dir), params)
     n = worker_share(params["trials"], params["workers"], args.worker)
-    ran = run_worker(args.storage, args.study, ctx, args.worker, n) if n else 0
+    storage, study = _study_of(args)
+    ran = run_worker(storage, study, ctx, args.worker, n) if n else 0
     write_text_atomic(args.out, json.dumps({"worker": args.worker, "trials": ran,
-                                            "study": args.study}) + "\n")
+                                            "study": study}) + "\n")
     return 0
 
 
@@ -56,16 +100,28 @@ def cmd_best(args: argparse.Namespace) -> int:
     from lightning_pipe.atomic import write_text_atomic
     from lightning_pipe.tuning.study import best_weights
 
-    best = best_weights(args.storage, args.study)
+    best = best_weights(*_study_of(args))
     write_text_atomic(args.out, yaml.safe_dump(best, sort_keys=False))
     return 0
 
 
 def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
+    i = subparsers.add_parser("tune-init", parents=[common],
+                              help="create a fresh Optuna study for the oracle weights")
+    i.add_argument("--storage", required=True, help="SQLite file holding the studies")
+    i.add_argument("--params", help="JSON tuning params")
+    i.add_argument("--out", required=True, help="study file (storage + study name)")
+    i.set_defaults(func=cmd_init)
+
+    w = subparsers.add_parser("weights-file", parents=[common],
+                              help="write hand-fixed oracle weights in the tuned file's format")
+    w.add_argument("--weights", required=True, help="JSON {lambda_D, lambda_P, lambda_M, lambda_S}")
+    w.add_argument("--out", required=True)
+    w.set_defaults(func=cmd_weights_file)
+
     p = subparsers.add_parser("tune-worker", parents=[common],
                               help="run this worker's share of the Optuna trials")
-    p.add_argument("--storage", required=True, help="SQLite file of the shared study")
-    p.add_argument("--study", default="oracle-weights")
+    _study_arguments(p)
     p.add_argument("--worker", type=int, default=0)
     p.add_argument("--sequence", action="append", required=True,
                    help="name=scores.npz,decomposition.parquet,gt.tum (training sequences only)")
@@ -81,7 +137,12 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 
     b = subparsers.add_parser("tune-best", parents=[common],
                               help="write the best trial's weights (YAML)")
-    b.add_argument("--storage", required=True)
-    b.add_argument("--study", default="oracle-weights")
+    _study_arguments(b)
     b.add_argument("--out", required=True)
     b.set_defaults(func=cmd_best)
+
+
+def _study_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--study-file", help="study file written by tune-init")
+    p.add_argument("--storage", help="SQLite file of the study (without --study-file)")
+    p.add_argument("--study", default="oracle-weights", help="study name (without --study-file)")

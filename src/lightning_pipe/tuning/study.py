@@ -190,6 +190,12 @@ def open_storage(path: str | Path):
                                       engine_kwargs={"connect_args": {"timeout": 120}})
 
 
+def create_study(path: str | Path, name: str) -> None:
+    import optuna
+
+    optuna.create_study(study_name=name, storage=open_storage(path), direction="minimize")
+
+
 def worker_share(n_trials: int, workers: int, worker: int) -> int:
     """Trials of one worker: an even split, the first workers taking the remainder."""
     if not 0 <= worker < workers:

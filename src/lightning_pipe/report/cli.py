@@ -1,0 +1,44 @@
+"""``tables``: assemble every table of the paper into one directory (``results/tables``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+
+def cmd_tables(args: argparse.Namespace) -> int:
+    from lightning_pipe.atomic import atomic_path
+    from lightning_pipe.errors import InputError
+    from lightning_pipe.report.slam_tables import write_online_table, write_slam_tables
+
+    roles = json.loads(args.roles) if args.roles else {}
+    with atomic_path(args.out_dir) as tmp:
+        tmp.mkdir(parents=True)
+        if args.sequences:
+            write_slam_tables(args.eval_dir, tmp, args.sequences, roles, args.conditions,
+                              args.with_ilc)
+        if args.online_runs:
+            write_online_table(args.online_eval_dir, tmp, args.online_runs)
+        for extra in args.include or []:
+            src = Path(extra)
+            if not src.is_file():
+                raise InputError(src, "table to include does not exist")
+            shutil.copy2(src, tmp / src.name)
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
+    p = subparsers.add_parser("tables", parents=[common],
+                              help="assemble the paper's tables (csv, md, tex) in one directory")
+    p.add_argument("--eval-dir", default="results/eval", help="offline condition files")
+    p.add_argument("--sequences", nargs="*", default=[], help="offline sequences (rows)")
+    p.add_argument("--roles", help="JSON {sequence: train|eval}")
+    p.add_argument("--conditions", nargs="*", default=[], help="conditions of the sweep table")
+    p.add_argument("--with-ilc", action="store_true", help="add the offline ILC column")
+    p.add_argument("--online-eval-dir", default="results/eval/online")
+    p.add_argument("--online-runs", nargs="*", default=[], help="online runs (Table III rows)")
+    p.add_argument("--include", nargs="*", help="finished tables to copy in (e.g. relighting)")
+    p.add_argument("--out-dir", required=True)
+    p.set_defaults(func=cmd_tables)

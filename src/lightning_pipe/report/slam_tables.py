@@ -1,0 +1,169 @@
+"""The paper's SLAM tables from condition files (``results/eval/…/{cond}.json``).
+
+Table II (oracle vs the fixed baselines, per offline sequence), the level sweep with the
+feedback controller and real reference recordings, and Table III (online closed-loop runs).
+Every cell is the median over repeats; the spread (min–max) is shown beside it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from lightning_pipe.evaluation.aggregate import read_condition
+from lightning_pipe.report.tables import write_table
+
+
+def _median(cond: Mapping[str, Any], key: str) -> float:
+    value = cond["summary"][key]["median"]
+    if value is None:
+        return math.inf if key == "WRMSE" else math.nan
+    return float(value)
+
+
+def _cell(cond: Mapping[str, Any] | None, key: str, digits: int) -> str:
+    """``median [min–max]`` over repeats; ``∞`` for a lost track, ``–`` if not run."""
+    if cond is None:
+        return "–"
+    s = cond["summary"][key]
+
+    def fmt(v: float | None) -> str:
+        if v is None:
+            return "∞" if key == "WRMSE" else "n/a"
+        return "∞" if math.isinf(v) else f"{v:.{digits}f}"
+
+    if s["n"] + s.get("n_undefined", 0) <= 1 or s["min"] == s["max"]:
+        return fmt(s["median"])
+    return f"{fmt(s['median'])} [{fmt(s['min'])}–{fmt(s['max'])}]"
+
+
+def load_conditions(eval_dir: str | Path, names: Sequence[str], conditions: Sequence[str]
+                    ) -> dict[str, dict[str, dict[str, Any]]]:
+    """{name: {condition: condition dict}} for the files that exist."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for name in names:
+        out[name] = {}
+        for cond in conditions:
+            path = Path(eval_dir) / name / f"{cond}.json"
+            if path.is_file():
+                out[name][cond] = read_condition(path)
+    return out
+
+
+def beats_both(conds: Mapping[str, Mapping[str, Any]], candidate: str,
+               low: str = "const000", high: str = "const100") -> bool | None:
+    """Whether ``candidate``'s median WRMSE is below both fixed baselines' (None: missing)."""
+    if not all(c in conds for c in (candidate, low, high)):
+        return None
+    w = _median(conds[candidate], "WRMSE")
+    return w < _median(conds[low], "WRMSE") and w < _median(conds[high], "WRMSE")
+
+
+def oracle_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
+                 roles: Mapping[str, str], with_ilc: bool) -> pd.DataFrame:
+    """Table II: per sequence, 0 % / OIS / 100 % (C, WRMSE), OIS light and power (+ ILC)."""
+    rows = []
+    for seq, c in conds.items():
+        row = {"Sequence": seq, "Role": roles.get(seq, "")}
+        for label, name in (("0%", "const000"), ("OIS", "oracle"), ("100%", "const100")):
+            row[f"{label} C"] = _cell(c.get(name), "C", 2)
+            row[f"{label} WRMSE"] = _cell(c.get(name), "WRMSE", 3)
+        if with_ilc:
+            row["ILC C"] = _cell(c.get("ilc"), "C", 2)
+            row["ILC WRMSE"] = _cell(c.get("ilc"), "WRMSE", 3)
+        oracle = c.get("oracle")
+        row["OIS light μ (%)"] = f"{oracle['light_mean_percent']:.0f}" if oracle else "–"
+        row["OIS power P (W)"] = f"{oracle['power_w']:.1f}" if oracle else "–"
+        verdict = beats_both(c, "oracle")
+        row["OIS beats both"] = {True: "yes", False: "no", None: "–"}[verdict]
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def sweep_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
+                conditions: Sequence[str]) -> pd.DataFrame:
+    """Every condition of every sequence: C, ATE, WRMSE, light and power, with spreads."""
+    rows = []
+    for seq, c in conds.items():
+        for name in conditions:
+            cond = c.get(name)
+            if cond is None:
+                continue
+            rows.append({"Sequence": seq, "Schedule": name,
+                         "C": _cell(cond, "C", 2), "ATE (m)": _cell(cond, "ATE", 3),
+                         "WRMSE": _cell(cond, "WRMSE", 3),
+                         "Light μ (%)": f"{cond['light_mean_percent']:.0f}",
+                         "Power P (W)": f"{cond['power_w']:.1f}",
+                         "Runs": len(cond["runs"]), "Failed runs": cond["runs_failed"]})
+    return pd.DataFrame(rows)
+
+
+def best_fixed_level(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
+                     constants: Sequence[str]) -> pd.DataFrame:
+    """Is there one best fixed level? Mean rank of each constant level's WRMSE over sequences."""
+    rows = []
+    for seq, c in conds.items():
+        present = [n for n in constants if n in c]
+        if not present:
+            continue
+        ranked = sorted(present, key=lambda n: (_median(c[n], "WRMSE"), n))
+        for rank, name in enumerate(ranked, start=1):
+            rows.append({"Sequence": seq, "Schedule": name, "rank": rank})
+    if not rows:
+        return pd.DataFrame(columns=["Schedule", "mean rank", "best on"])
+    df = pd.DataFrame(rows)
+    summary = df.groupby("Schedule")["rank"].mean().rename("mean rank").reset_index()
+    best = df[df["rank"] == 1].groupby("Schedule").size().rename("best on")
+    summary = summary.merge(best, on="Schedule", how="left").fillna({"best on": 0})
+    summary["best on"] = summary["best on"].astype(int)
+    return summary.sort_values(["mean rank", "Schedule"]).reset_index(drop=True)
+
+
+def online_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> pd.DataFrame:
+    """Table III: per online run, 0 % / ILC / 100 % (C, WRMSE), ILC light and power."""
+    rows = []
+    for run, c in conds.items():
+        row = {"Run": run}
+        for label, name in (("0%", "fixed000"), ("ILC", "ilc"), ("100%", "fixed100")):
+            row[f"{label} C"] = _cell(c.get(name), "C", 2)
+            row[f"{label} WRMSE"] = _cell(c.get(name), "WRMSE", 3)
+        ilc = c.get("ilc")
+        row["ILC light μ (%)"] = f"{ilc['light_mean_percent']:.1f}" if ilc else "–"
+        row["ILC power P (W)"] = f"{ilc['power_w']:.2f}" if ilc else "–"
+        if all(n in c for n in ("ilc", "fixed000", "fixed100")):
+            ilc_c = _median(c["ilc"], "C")
+            row["ILC tracks further than both"] = "yes" if (
+                ilc_c > _median(c["fixed000"], "C") and ilc_c > _median(c["fixed100"], "C")
+            ) else "no"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def write_slam_tables(eval_dir: str | Path, out_dir: str | Path, sequences: Sequence[str],
+                      roles: Mapping[str, str], conditions: Sequence[str],
+                      with_ilc: bool) -> list[Path]:
+    conds = load_conditions(eval_dir, sequences, conditions)
+    out_dir = Path(out_dir)
+    paths = write_table(oracle_table(conds, roles, with_ilc), out_dir / "oracle",
+                        "Oracle-derived optimal intensity schedule (OIS): SLAM performance "
+                        "(median [min–max] over repeats)")
+    paths += write_table(sweep_table(conds, conditions), out_dir / "oracle_sweep",
+                         "Every schedule: constant levels, brightness feedback, oracle, ILC, "
+                         "and the real reference recordings")
+    constants = [c for c in conditions if c.startswith("const")]
+    paths += write_table(best_fixed_level(conds, constants), out_dir / "best_fixed_level",
+                         "Is there a best fixed level? Mean WRMSE rank over sequences",
+                         float_format="{:.2f}")
+    return paths
+
+
+def write_online_table(eval_dir: str | Path, out_dir: str | Path, runs: Sequence[str]
+                       ) -> list[Path]:
+    conds = load_conditions(eval_dir, runs, ("fixed000", "ilc", "fixed100"))
+    return write_table(online_table(conds), Path(out_dir) / "online",
+                       "Active illumination control with ILC, online in the virtual robot "
+                       "(median [min–max] over repeats)")
