@@ -1,0 +1,229 @@
+"""Behaviour-cloning tuples from oracle schedules: (I_t under k*_{t-Δ}, k*_{t-Δ}) -> k*_t.
+
+At deployment a command is held for Δ frames, so the image the policy sees at a decision
+was taken under the level decided Δ frames earlier. Training tuples reproduce exactly that
+at several strides Δ: the decomposition of frame t is relit at the oracle's level of frame
+t-Δ and recorded as the camera would (the scorers' capture path: CFA, optional noise, ADC
+clipping, demosaic), reduced to the policy's input size, and labelled with the oracle's
+level at t.
+
+Oracle schedules hold levels for long stretches, so most strides of a frame lead to the
+same previous level and hence the *same* observation. The table therefore holds one row
+per distinct observation (sequence, t, k*_{t-Δ}) with the strides that produced it and
+their count (``multiplicity``); training weights each row by it, which is exactly the
+multi-stride mixture, at a fraction of the rendering and encoder cost. Rows are streamed
+frame by frame, so memory stays at one batch of full-size frames whatever the length.
+"""
+
+from __future__ import annotations
+
+import logging
+import zlib
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from lightning_pipe.errors import InputError
+from lightning_pipe.policy.params import PolicyParams
+from lightning_pipe.policy.preprocess import policy_input
+from lightning_pipe.relight import DecompositionTable, relight
+from lightning_pipe.schedules import Schedule, read_schedule
+from lightning_pipe.scores.capture import record_linear, sensor_from_metadata
+from lightning_pipe.sensor import SensorModel
+from lightning_pipe.store import ArraySpec, TensorTableReader, TensorTableWriter
+
+log = logging.getLogger(__name__)
+
+TUPLES_KIND = "policy_tuples"
+TUPLE_SCALARS = {"sequence": "string", "frame_index": "int32", "timestamp_ns": "int64",
+                 "previous_level": "float32", "previous_index": "int32",
+                 "target_level": "float32", "target_index": "int32",
+                 "strides": "string", "multiplicity": "int32"}
+_BATCH_COLUMNS = ("image", "previous_level", "target_index", "multiplicity")
+
+
+def tuple_plan(level_index: np.ndarray, strides: Sequence[int]) -> np.ndarray:
+    """All (t, Δ, previous index k*_{t-Δ}, target index k*_t) with t - Δ >= 0, by t then Δ.
+
+    Returns an (N, 4) int64 array.
+    """
+    idx = np.asarray(level_index, dtype=np.int64)
+    rows = [(t, d, idx[t - d], idx[t]) for t in range(len(idx)) for d in sorted(strides)
+            if t - d >= 0]
+    return np.asarray(rows, dtype=np.int64).reshape(-1, 4)
+
+
+def observation_plan(plan: np.ndarray) -> list[tuple[int, int, int, tuple[int, ...]]]:
+    """Distinct observations (t, previous index, target index, strides) of a tuple plan,
+    ordered by t then previous index."""
+    groups: dict[tuple[int, int], list[int]] = {}
+    targets: dict[int, int] = {}
+    for t, stride, prev, target in np.asarray(plan, dtype=np.int64).reshape(-1, 4):
+        groups.setdefault((int(t), int(prev)), []).append(int(stride))
+        targets[int(t)] = int(target)
+    return [(t, prev, targets[t], tuple(sorted(s))) for (t, prev), s in sorted(groups.items())]
+
+
+def parse_strides(text: str) -> tuple[int, ...]:
+    return tuple(int(s) for s in str(text).split(",") if s)
+
+
+@dataclass(frozen=True)
+class SequenceSource:
+    """One sequence's inputs: its CLID decomposition and its oracle schedule."""
+
+    name: str
+    decomposition: Path
+    schedule: Path
+
+
+@dataclass
+class _Opened:
+    source: SequenceSource
+    table: DecompositionTable
+    schedule: Schedule
+    sensor: SensorModel
+
+
+def open_sequence(source: SequenceSource, params: PolicyParams) -> _Opened:
+    """Open and cross-check a decomposition and its schedule (same frames, known levels)."""
+    table = DecompositionTable(source.decomposition)
+    schedule = read_schedule(source.schedule, params.levels)
+    if len(schedule) != len(table):
+        raise InputError(source.schedule, f"schedule has {len(schedule)} frames, the "
+                                          f"decomposition {source.decomposition} has {len(table)}")
+    frames = table.table.column("frame_index").astype(np.int64)
+    if not np.array_equal(frames, schedule.frame_index):
+        i = int(np.argmax(frames != schedule.frame_index))
+        raise InputError(source.schedule, f"row {i}: frame_index {schedule.frame_index[i]} does "
+                                          f"not match the decomposition's {frames[i]}")
+    return _Opened(source, table, schedule,
+                   sensor_from_metadata(table.metadata, str(source.decomposition)))
+
+
+def check_finite(path: Path, frame_rows: np.ndarray, *arrays: np.ndarray) -> None:
+    """Refuse a batch of a decomposition holding NaN or infinity, naming the first frame."""
+    for arr in arrays:
+        bad = ~np.isfinite(arr).reshape(len(arr), -1).all(axis=1)
+        if bad.any():
+            raise InputError(path, f"frame {int(frame_rows[np.argmax(bad)])}: decomposition "
+                                   f"holds NaN or infinite values")
+
+
+def frame_rng(seed: int, sequence: str, frame: int, level_index: int) -> np.random.Generator:
+    """Noise of one capture (frame t under level k): a pure function of where it sits, so it
+    does not depend on batching, on stride, or on the order sequences are listed in."""
+    return np.random.default_rng([seed, zlib.crc32(sequence.encode()), frame, level_index])
+
+
+def as_captured(linear: np.ndarray, sensor: SensorModel, rng: np.random.Generator | None
+                ) -> np.ndarray:
+    """A relit image as the camera would record it: the scorers' capture path (CFA, noise
+    when ``rng``, ADC clipping, demosaic), so policy, oracle scores and SLAM see alike."""
+    return record_linear(linear, sensor, rng)
+
+
+def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: PolicyParams,
+                 batch_size: int = 8) -> dict[str, int]:
+    """Stream every sequence's observations into ``path``.
+
+    Returns ``{"tuples": N, "observations": rows}``. All inputs are opened and
+    cross-checked before anything is written.
+    """
+    opened = [open_sequence(s, params) for s in sources]
+    names = [o.source.name for o in opened]
+    if len(set(names)) != len(names):
+        raise InputError(str(path), f"sequence names repeat: {names}")
+    plans = [tuple_plan(o.schedule.level_index, params.strides) for o in opened]
+    observations = [observation_plan(p) for p in plans]
+    total = int(sum(len(p) for p in plans))
+    rows = int(sum(len(o) for o in observations))
+    if total == 0:
+        raise InputError(str(sources[0].schedule) if sources else str(path),
+                         f"no tuples: every sequence is shorter than the smallest stride "
+                         f"{min(params.strides)}")
+    levels = np.asarray(params.levels, dtype=np.float32)
+    h, w = params.input_height, params.input_width
+    metadata = {
+        "levels": [float(k) for k in levels], "strides": list(params.strides),
+        "input_width": w, "input_height": h, "sensor_noise": params.sensor_noise,
+        "seed": params.seed, "tuples": total, "observations": rows,
+        "sequences": {o.source.name: {"frames": len(o.table),
+                                      "decomposition": str(o.source.decomposition),
+                                      "schedule": str(o.source.schedule)} for o in opened},
+    }
+    with TensorTableWriter(path, TUPLES_KIND, [ArraySpec("image", (h, w, 3))], TUPLE_SCALARS,
+                           metadata, rows_per_group=64) as writer, \
+            tqdm(total=rows, desc="policy tuples", unit="obs", leave=False) as bar:
+        for o, obs in zip(opened, observations, strict=True):
+            by_frame: dict[int, list[tuple[int, int, int, tuple[int, ...]]]] = {}
+            for item in obs:
+                by_frame.setdefault(item[0], []).append(item)
+            stamps = o.schedule.timestamp_ns
+            t = 0  # row number; open_sequence checked that schedule rows are the same frames
+            for frame_rows, ambient, light in o.table.iter_components(batch_size):
+                check_finite(o.table.path, frame_rows, ambient, light)
+                for j in range(len(frame_rows)):
+                    for _, prev, target, strides in by_frame.get(t, []):
+                        image = relight(ambient[j], light[j], o.table.light_colour,
+                                        float(levels[prev]), clip=False)
+                        rng = (frame_rng(params.seed, o.source.name, t, prev)
+                               if params.sensor_noise else None)
+                        small = policy_input(as_captured(image, o.sensor, rng), w, h)
+                        writer.append(sequence=o.source.name, frame_index=int(frame_rows[j]),
+                                      timestamp_ns=int(stamps[t]),
+                                      previous_level=float(levels[prev]), previous_index=prev,
+                                      target_level=float(levels[target]), target_index=target,
+                                      strides=",".join(str(s) for s in strides),
+                                      multiplicity=len(strides), image=small)
+                        bar.update(1)
+                    t += 1
+            log.info("%s: %d tuples as %d distinct observations from %d frames",
+                     o.source.name, len(plans[names.index(o.source.name)]), len(obs), len(o.table))
+    return {"tuples": total, "observations": rows}
+
+
+class TupleTable:
+    """Read access to a ``policy_tuples`` table, checked against the params in use."""
+
+    def __init__(self, path: str | Path, params: PolicyParams | None = None):
+        self.table = TensorTableReader(path, kind=TUPLES_KIND)
+        self.path = self.table.path
+        self.metadata = self.table.metadata
+        spec = self.table.arrays.get("image")
+        if spec is None or len(spec.shape) != 3 or spec.shape[2] != 3:
+            raise InputError(self.path, "tuples table lacks an (H, W, 3) image column")
+        self.height, self.width = spec.shape[0], spec.shape[1]
+        if params is not None:
+            if (self.width, self.height) != (params.input_width, params.input_height):
+                raise InputError(self.path, f"tuples are {self.width}x{self.height}, the config "
+                                            f"asks for {params.input_width}x{params.input_height}")
+            found = [float(k) for k in self.metadata.get("levels", [])]
+            if len(found) != params.num_levels or not np.allclose(found, params.levels,
+                                                                  atol=1e-6):
+                raise InputError(self.path, f"tuples were made for levels {found}, the config "
+                                            f"has {list(params.levels)}")
+
+    def __len__(self) -> int:
+        return len(self.table)
+
+    def scalars(self) -> dict[str, np.ndarray]:
+        return {name: self.table.column(name) for name in TUPLE_SCALARS}
+
+    def _decode(self, batch: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        batch["image"] = batch["image"].astype(np.float32)
+        if not np.all(np.isfinite(batch["image"])):
+            raise InputError(self.path, "tuple images hold NaN or infinite values")
+        return batch
+
+    def iter_batches(self, batch_size: int = 64) -> Iterator[dict[str, np.ndarray]]:
+        """Yield dicts: ``image`` (B, H, W, 3) float32, ``previous_level``, ``target_index``,
+        ``multiplicity``, in row order."""
+        for batch in self.table.iter_batches(list(_BATCH_COLUMNS), batch_size):
+            yield self._decode(batch)
+
+    def rows(self, rows: Sequence[int]) -> dict[str, np.ndarray]:
+        return self._decode(self.table.take(rows, list(_BATCH_COLUMNS)))

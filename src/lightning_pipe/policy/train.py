@@ -1,0 +1,302 @@
+"""Behaviour cloning of the oracle: cross-entropy on policy tuples, seeded, logged per epoch.
+
+With a frozen encoder (default) the pooled CLID features of every tuple are computed once,
+streaming over the tuple table, and only the small head is trained on them: the whole run
+fits the 2-core CPU budget. With ``finetune_encoder`` the encoder is trained too (lower
+learning rate), streaming shuffled row groups each epoch so memory stays bounded.
+
+Each row of the tuple table is a distinct observation standing for ``multiplicity``
+(stride) tuples; its loss is weighted by that count, so training sees the multi-stride
+mixture. Class imbalance: oracle schedules sit on a few levels for long stretches, so the
+loss is also weighted by clipped inverse class frequency (``class_weighting:
+inverse_frequency``); optional label smoothing is separate (``label_smoothing``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import time
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from lightning_pipe.atomic import write_text_atomic
+from lightning_pipe.clid.checkpoint import file_sha256, load_encoder
+from lightning_pipe.errors import InputError
+from lightning_pipe.policy.checkpoint import policy_config, save_policy
+from lightning_pipe.policy.data import TupleTable
+from lightning_pipe.policy.model import IlluminationPolicy, parameter_count
+from lightning_pipe.policy.params import PolicyParams
+
+log = logging.getLogger(__name__)
+
+MAX_CLASS_WEIGHT = 10.0
+LOG_COLUMNS = ("epoch", "train_loss", "train_accuracy", "val_loss", "val_accuracy",
+               "learning_rate", "seconds")
+
+
+def class_weights(targets: np.ndarray, num_levels: int, mode: str,
+                  multiplicity: np.ndarray | None = None) -> np.ndarray:
+    """Per-class loss weights; mean weight per training tuple is 1.
+
+    ``inverse_frequency``: w_c ∝ 1 / n_c for classes present (n_c counts tuples, i.e.
+    rows weighted by ``multiplicity``), clipped to ``MAX_CLASS_WEIGHT`` times the smallest
+    weight (a class seen twice must not dominate); absent classes get weight 0.
+    """
+    counts = np.bincount(np.asarray(targets, dtype=np.int64), weights=multiplicity,
+                         minlength=num_levels)[:num_levels]
+    weights = np.zeros(num_levels, dtype=np.float64)
+    present = counts > 0
+    if mode == "none":
+        weights[present] = 1.0
+    else:
+        weights[present] = 1.0 / counts[present]
+        weights = np.minimum(weights, MAX_CLASS_WEIGHT * weights[present].min())
+    weights *= counts.sum() / max(float((weights * counts).sum()), 1e-12)
+    return weights.astype(np.float32)
+
+
+def split_rows(scalars: dict[str, np.ndarray], frames_per_sequence: dict[str, int],
+               fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Train / validation rows: the last ``fraction`` of each sequence's frames is validation.
+
+    A time split, not a random one: neighbouring frames are near-duplicates, so a random
+    split would measure memorisation.
+    """
+    rows = np.arange(len(scalars["frame_index"]))
+    if fraction <= 0:
+        return rows, rows[:0]
+    sequence = np.asarray(scalars["sequence"]).astype(str)
+    cut = np.array([int(np.floor((1.0 - fraction) * frames_per_sequence[s])) for s in sequence])
+    val = scalars["frame_index"] >= cut
+    return rows[~val], rows[val]
+
+
+class WeightedCrossEntropy(nn.Module):
+    """Cross-entropy with class weights and per-row weights (multiplicities).
+
+    Normalised by the total weight, so it equals the class-weighted mean over the tuples
+    the rows stand for.
+    """
+
+    def __init__(self, class_weight: torch.Tensor, label_smoothing: float = 0.0):
+        super().__init__()
+        self.register_buffer("class_weight", class_weight)
+        self.label_smoothing = label_smoothing
+
+    def forward(self, logits: torch.Tensor, target: torch.Tensor, row_weight: torch.Tensor
+                ) -> torch.Tensor:
+        per_row = nn.functional.cross_entropy(logits, target, weight=self.class_weight,
+                                              reduction="none",
+                                              label_smoothing=self.label_smoothing)
+        total = (self.class_weight[target] * row_weight).sum().clamp(min=1e-12)
+        return (per_row * row_weight).sum() / total
+
+
+@torch.no_grad()
+def extract_features(model: IlluminationPolicy, tuples: TupleTable, batch_size: int = 32
+                     ) -> dict[str, torch.Tensor]:
+    """Pooled features, previous levels, targets and multiplicities of every row (streamed)."""
+    model.eval()
+    out: dict[str, list[torch.Tensor]] = {"features": [], "previous": [], "target": [],
+                                          "multiplicity": []}
+    with tqdm(total=len(tuples), desc="policy features", unit="obs", leave=False) as bar:
+        for batch in tuples.iter_batches(batch_size):
+            image = torch.from_numpy(batch["image"]).permute(0, 3, 1, 2)
+            p = torch.from_numpy(batch["previous_level"].astype(np.float32)).view(-1, 1)
+            out["features"].append(model.features(image, p))
+            out["previous"].append(p)
+            out["target"].append(torch.from_numpy(batch["target_index"].astype(np.int64)))
+            out["multiplicity"].append(torch.from_numpy(batch["multiplicity"].astype(np.float32)))
+            bar.update(len(p))
+    return {k: torch.cat(v) for k, v in out.items()}
+
+
+def _shuffled_row_batches(rows: np.ndarray, batch_size: int, rng: np.random.Generator,
+                          group: int = 64, buffer_groups: int = 8) -> Iterator[np.ndarray]:
+    """Row numbers in a bounded-memory shuffle: random chunks of the table, mixed in a buffer."""
+    chunks = [rows[(rows >= g) & (rows < g + group)] for g in range(0, int(rows.max()) + 1, group)]
+    chunks = [c for c in chunks if len(c)]
+    order = rng.permutation(len(chunks))
+    for start in range(0, len(order), buffer_groups):
+        pool = np.concatenate([chunks[i] for i in order[start:start + buffer_groups]])
+        pool = pool[rng.permutation(len(pool))]
+        for b in range(0, len(pool), batch_size):
+            yield np.sort(pool[b:b + batch_size])
+
+
+def _loss_and_accuracy(logits: torch.Tensor, target: torch.Tensor, weight: torch.Tensor,
+                       loss_fn: WeightedCrossEntropy) -> tuple[float, float, float, float]:
+    """(loss·norm, correct tuples, norm, tuples) of a batch, for weighted means over batches
+    (norm = Σ class weight · multiplicity, the loss's own normaliser)."""
+    norm = float((loss_fn.class_weight[target] * weight).sum())
+    correct = float(((logits.argmax(1) == target).float() * weight).sum())
+    return float(loss_fn(logits, target, weight)) * norm, correct, norm, float(weight.sum())
+
+
+def _evaluate_head(model: IlluminationPolicy, data: dict[str, torch.Tensor], rows: torch.Tensor,
+                   loss_fn: WeightedCrossEntropy) -> tuple[float, float]:
+    if len(rows) == 0:
+        return float("nan"), float("nan")
+    model.eval()
+    with torch.no_grad():
+        logits = model.head(data["features"][rows], data["previous"][rows])
+        loss, correct, norm, count = _loss_and_accuracy(
+            logits, data["target"][rows], data["multiplicity"][rows], loss_fn)
+    return loss / max(norm, 1e-12), correct / max(count, 1e-12)
+
+
+def _evaluate_images(model: IlluminationPolicy, tuples: TupleTable, rows: np.ndarray,
+                     loss_fn: WeightedCrossEntropy, batch_size: int) -> tuple[float, float]:
+    if len(rows) == 0:
+        return float("nan"), float("nan")
+    model.eval()
+    sums = np.zeros(4)
+    with torch.no_grad():
+        for b in range(0, len(rows), batch_size):
+            batch = tuples.rows(rows[b:b + batch_size])
+            logits = model(torch.from_numpy(batch["image"]).permute(0, 3, 1, 2),
+                           torch.from_numpy(batch["previous_level"].astype(np.float32)))
+            sums += _loss_and_accuracy(logits,
+                                       torch.from_numpy(batch["target_index"].astype(np.int64)),
+                                       torch.from_numpy(batch["multiplicity"].astype(np.float32)),
+                                       loss_fn)
+    return sums[0] / max(sums[2], 1e-12), sums[1] / max(sums[3], 1e-12)
+
+
+def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: PolicyParams,
+                 output: str | Path, log_csv: str | Path) -> dict[str, Any]:
+    """Train ILC on a tuple table; write the checkpoint and the per-epoch log CSV."""
+    started = time.perf_counter()
+    tuples = TupleTable(tuples_path, params)
+    encoder = load_encoder(clid_checkpoint)
+    torch.manual_seed(params.seed)
+    model = IlluminationPolicy(encoder, params.num_levels, params.hidden, params.dropout)
+    scalars = tuples.scalars()
+    frames = {name: int(v["frames"]) for name, v in tuples.metadata.get("sequences", {}).items()}
+    missing = set(np.asarray(scalars["sequence"]).astype(str)) - set(frames)
+    if missing:
+        raise InputError(tuples.path, f"metadata lacks frame counts of sequences {sorted(missing)}")
+    train_rows, val_rows = split_rows(scalars, frames, params.validation_fraction)
+    if len(train_rows) == 0:
+        raise InputError(tuples.path, "no training tuples left after the validation split")
+    targets = scalars["target_index"].astype(np.int64)
+    multiplicity = scalars["multiplicity"].astype(np.float64)
+    weights = class_weights(targets[train_rows], params.num_levels, params.class_weighting,
+                            multiplicity[train_rows])
+    loss_fn = WeightedCrossEntropy(torch.from_numpy(weights), params.label_smoothing)
+    plain_loss = WeightedCrossEntropy(torch.from_numpy(weights))
+
+    data = extract_features(model, tuples)
+    model.head.set_standardisation(data["features"][train_rows])
+    rng = np.random.default_rng(params.seed)
+    generator = torch.Generator().manual_seed(params.seed)
+    if params.finetune_encoder:
+        groups = [{"params": model.encoder.parameters(), "lr": params.encoder_learning_rate},
+                  {"params": model.head.parameters(), "lr": params.learning_rate}]
+    else:
+        for p in model.encoder.parameters():
+            p.requires_grad_(False)
+        groups = [{"params": model.head.parameters(), "lr": params.learning_rate}]
+    optimiser = torch.optim.AdamW(groups, weight_decay=params.weight_decay)
+    steps_per_epoch = int(np.ceil(len(train_rows) / params.batch_size))
+    scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(
+        optimiser, T_max=max(1, params.epochs * steps_per_epoch))
+    train_t = torch.from_numpy(train_rows)
+    val_t = torch.from_numpy(val_rows)
+    log_rows: list[dict[str, Any]] = []
+    best: tuple[float, int, dict[str, torch.Tensor]] | None = None
+    for epoch in tqdm(range(1, params.epochs + 1), desc="policy epochs", leave=False):
+        epoch_start = time.perf_counter()
+        model.train()
+        running = np.zeros(4)
+        if params.finetune_encoder:
+            for rows in _shuffled_row_batches(train_rows, params.batch_size, rng):
+                batch = tuples.rows(rows)
+                logits = model(torch.from_numpy(batch["image"]).permute(0, 3, 1, 2),
+                               torch.from_numpy(batch["previous_level"].astype(np.float32)))
+                target_b = torch.from_numpy(batch["target_index"].astype(np.int64))
+                weight_b = torch.from_numpy(batch["multiplicity"].astype(np.float32))
+                loss = loss_fn(logits, target_b, weight_b)
+                optimiser.zero_grad(set_to_none=True)
+                loss.backward()
+                optimiser.step()
+                scheduler.step()
+                running += _loss_and_accuracy(logits.detach(), target_b, weight_b, plain_loss)
+        else:
+            order = train_t[torch.randperm(len(train_t), generator=generator)]
+            for b in range(0, len(order), params.batch_size):
+                rows_b = order[b:b + params.batch_size]
+                loss = loss_fn(model.head(data["features"][rows_b], data["previous"][rows_b]),
+                               data["target"][rows_b], data["multiplicity"][rows_b])
+                optimiser.zero_grad(set_to_none=True)
+                loss.backward()
+                optimiser.step()
+                scheduler.step()
+        if params.finetune_encoder:
+            # Running metrics of the epoch's batches: a second pass over the training
+            # images would double the cost of an epoch.
+            train_loss = running[0] / max(running[2], 1e-12)
+            train_acc = running[1] / max(running[3], 1e-12)
+            val_loss, val_acc = _evaluate_images(model, tuples, val_rows, plain_loss,
+                                                 params.batch_size)
+        else:
+            train_loss, train_acc = _evaluate_head(model, data, train_t, plain_loss)
+            val_loss, val_acc = _evaluate_head(model, data, val_t, plain_loss)
+        # Plain Python numbers: the summary goes into a weights_only checkpoint.
+        log_rows.append({"epoch": epoch, "train_loss": float(train_loss),
+                         "train_accuracy": float(train_acc), "val_loss": float(val_loss),
+                         "val_accuracy": float(val_acc),
+                         "learning_rate": float(optimiser.param_groups[-1]["lr"]),
+                         "seconds": time.perf_counter() - epoch_start})
+        log.debug("epoch %d: train loss %.4f acc %.3f, val loss %.4f acc %.3f", epoch,
+                  train_loss, train_acc, val_loss, val_acc)
+        if len(val_rows) and (best is None or val_loss < best[0]):
+            best = (val_loss, epoch,
+                    {k: v.detach().clone() for k, v in model.state_dict().items()})
+    if best is not None:
+        model.load_state_dict(best[2])
+    model.eval()
+    seconds = time.perf_counter() - started
+    summary = {
+        "observations": len(tuples), "tuples": int(multiplicity.sum()),
+        "train_tuples": int(multiplicity[train_rows].sum()),
+        "val_tuples": int(multiplicity[val_rows].sum()),
+        "class_counts": np.bincount(targets[train_rows], weights=multiplicity[train_rows],
+                                    minlength=params.num_levels).astype(int).tolist(),
+        "class_weights": [float(w) for w in weights],
+        "parameters": parameter_count(model),
+        "trainable_parameters": parameter_count(model.head) + (
+            parameter_count(model.encoder) if params.finetune_encoder else 0),
+        "final": log_rows[-1],
+        "kept_epoch": best[1] if best is not None else params.epochs,
+        "kept_by": "lowest validation loss" if best is not None else "last epoch",
+        "train_seconds": seconds, "threads": torch.get_num_threads(),
+    }
+    write_log_csv(log_csv, log_rows)
+    save_policy(output, model, policy_config(params, encoder.config),
+                {"params": params.to_json(), "training": summary,
+                 "clid_checkpoint": {"path": str(clid_checkpoint),
+                                     "sha256": file_sha256(clid_checkpoint)}})
+    summary["checkpoint_bytes"] = Path(output).stat().st_size
+    log.info("policy: %d parameters (%d trained), %.1f s, final train acc %.3f, val acc %.3f, "
+             "%.2f MB on disk", summary["parameters"], summary["trainable_parameters"], seconds,
+             log_rows[-1]["train_accuracy"], log_rows[-1]["val_accuracy"],
+             summary["checkpoint_bytes"] / 1e6)
+    return summary
+
+
+def write_log_csv(path: str | Path, rows: Sequence[dict[str, Any]]) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(LOG_COLUMNS))
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+    write_text_atomic(path, buf.getvalue())

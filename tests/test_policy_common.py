@@ -1,0 +1,75 @@
+"""Tiny inputs for the policy tests: a stand-in CLID checkpoint, decompositions, schedules.
+
+The synthetic sequence has a known "oracle": ambient brightness swings over time and the
+oracle's level is high when the scene is dark, low when it is bright, so a working policy
+can learn it from the relit image and the previous level.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from lightning_pipe.clid.checkpoint import save_checkpoint
+from lightning_pipe.clid.config import ModelConfig
+from lightning_pipe.clid.model import CLIDNet
+from lightning_pipe.policy.data import SequenceSource
+from lightning_pipe.policy.params import PolicyParams
+from lightning_pipe.relight import decomposition_writer
+from lightning_pipe.schedules import Schedule, write_schedule
+from lightning_pipe.sensor import SensorModel
+
+H, W = 24, 32
+LEVELS = (0.0, 0.25, 0.5, 0.75, 1.0)
+TINY_CLID = ModelConfig(depth=2, base_channels=4, max_channels=16)
+
+
+def tiny_params(**over) -> PolicyParams:
+    base = {"levels": list(LEVELS), "strides": [2, 3], "input_width": 16, "input_height": 12,
+            "hidden": [16], "epochs": 20, "batch_size": 16, "decision_interval": 3,
+            "learning_rate": 3e-3}
+    base.update(over)
+    return PolicyParams.from_json(base)
+
+
+def tiny_clid_checkpoint(path: Path, seed: int = 0) -> Path:
+    import torch
+
+    torch.manual_seed(seed)
+    save_checkpoint(path, CLIDNet(TINY_CLID), {"stage": "test"})
+    return path
+
+
+def brightness(t: np.ndarray, period: float = 20.0, phase: float = 0.0) -> np.ndarray:
+    return 0.5 + 0.45 * np.sin(2 * np.pi * t / period + phase)
+
+
+def oracle_indices(b: np.ndarray, num_levels: int = len(LEVELS)) -> np.ndarray:
+    return np.clip(np.rint((1.0 - b) * (num_levels - 1)), 0, num_levels - 1).astype(np.int32)
+
+
+def write_sequence(root: Path, name: str, frames: int = 30, seed: int = 0, phase: float = 0.0,
+                   levels=LEVELS, nan_frame: int | None = None) -> SequenceSource:
+    """A decomposition table and its oracle schedule under ``root``."""
+    rng = np.random.default_rng(seed)
+    texture = rng.uniform(0.2, 1.0, size=(H, W, 3)).astype(np.float32)
+    t = np.arange(frames)
+    b = brightness(t, phase=phase)
+    decomposition = root / f"{name}_relit.parquet"
+    meta = {"light_colour": [1.0, 0.9, 0.8], "sensor": SensorModel().to_json(),
+            "capture_level": 0.5}
+    with decomposition_writer(decomposition, H, W, meta) as writer:
+        for i in t:
+            ambient = 0.6 * b[i] * texture
+            if nan_frame is not None and i == nan_frame:
+                ambient = ambient.copy()
+                ambient[0, 0, 0] = np.nan
+            light = 0.5 * texture[..., :1]
+            writer.append(frame_index=int(i), timestamp_ns=int(i) * 100_000_000,
+                          ambient=ambient, light=light)
+    idx = oracle_indices(b, len(levels))
+    schedule = root / f"{name}_oracle.parquet"
+    write_schedule(schedule, Schedule("oracle", t, t * 100_000_000, idx, levels,
+                                      parameters={"test": True}))
+    return SequenceSource(name, decomposition, schedule)

@@ -1,0 +1,136 @@
+"""Behaviour-cloning tuples: the stride plan, the relit inputs, and refusal of bad inputs."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_policy_common import LEVELS, tiny_params, write_sequence
+
+from lightning_pipe.errors import InputError
+from lightning_pipe.policy.data import (
+    SequenceSource,
+    TupleTable,
+    as_captured,
+    observation_plan,
+    parse_strides,
+    tuple_plan,
+    write_tuples,
+)
+from lightning_pipe.policy.preprocess import ImageProblem, policy_input
+from lightning_pipe.relight import DecompositionTable
+from lightning_pipe.schedules import Schedule, read_schedule, write_schedule
+from lightning_pipe.sensor import SensorModel
+
+
+@given(st.lists(st.integers(0, 10), min_size=0, max_size=40),
+       st.sets(st.integers(1, 12), min_size=1, max_size=5))
+def test_plan_pairs_each_frame_with_the_level_held_since_t_minus_stride(idx, strides):
+    idx = np.asarray(idx, dtype=np.int64)
+    plan = tuple_plan(idx, sorted(strides))
+    assert len(plan) == sum(max(0, len(idx) - d) for d in strides)
+    for t, d, prev, target in plan:
+        assert t - d >= 0 and prev == idx[t - d] and target == idx[t]
+
+
+@given(st.lists(st.integers(0, 4), min_size=0, max_size=40),
+       st.sets(st.integers(1, 12), min_size=1, max_size=5))
+def test_observations_group_the_tuples_without_losing_any(idx, strides):
+    plan = tuple_plan(np.asarray(idx), sorted(strides))
+    obs = observation_plan(plan)
+    assert sum(len(s) for *_, s in obs) == len(plan)
+    assert len({(t, prev) for t, prev, _, _ in obs}) == len(obs)
+    expanded = sorted((t, d, prev, target) for t, prev, target, s in obs for d in s)
+    assert expanded == sorted(map(tuple, plan.tolist()))
+
+
+def test_tuples_are_the_relit_frame_at_the_previous_oracle_level(tmp_path):
+    params = tiny_params(sensor_noise=False)
+    src = write_sequence(tmp_path, "a", frames=12)
+    counts = write_tuples(tmp_path / "tuples.parquet", [src], params)
+    assert counts["tuples"] == (12 - 2) + (12 - 3)
+    table = TupleTable(tmp_path / "tuples.parquet", params)
+    assert len(table) == counts["observations"] < counts["tuples"]
+    sc = table.scalars()
+    assert sc["multiplicity"].sum() == counts["tuples"]
+    oracle = read_schedule(src.schedule)
+    decomposition = DecompositionTable(src.decomposition)
+    for row in range(len(table)):
+        t = int(sc["frame_index"][row])
+        for d in parse_strides(sc["strides"][row]):
+            assert sc["previous_index"][row] == oracle.level_index[t - d]
+        assert sc["target_index"][row] == oracle.level_index[t]
+    for row in (0, 5, len(table) - 1):
+        t, prev = int(sc["frame_index"][row]), int(sc["previous_index"][row])
+        relit = decomposition.relit_at([t], [LEVELS[prev]])[0]
+        expected = policy_input(as_captured(relit, SensorModel(), None), 16, 12)
+        got = table.rows([row])["image"][0]
+        np.testing.assert_allclose(got, expected, atol=2e-3)  # float16 storage
+
+
+def test_sensor_noise_is_seeded(tmp_path):
+    src = write_sequence(tmp_path, "a", frames=8)
+    for name, seed in (("x", 0), ("y", 0), ("z", 1)):
+        write_tuples(tmp_path / f"{name}.parquet", [src], tiny_params(seed=seed))
+    img = {n: TupleTable(tmp_path / f"{n}.parquet").rows([3])["image"] for n in "xyz"}
+    np.testing.assert_array_equal(img["x"], img["y"])
+    assert not np.array_equal(img["x"], img["z"])
+
+
+def test_schedule_of_another_length_is_refused_before_writing(tmp_path):
+    a = write_sequence(tmp_path, "a", frames=10)
+    t = np.arange(7)
+    short = tmp_path / "short.parquet"
+    write_schedule(short, Schedule("oracle", t, t * 10, np.zeros(7, np.int32), LEVELS))
+    out = tmp_path / "tuples.parquet"
+    with pytest.raises(InputError, match="7 frames"):
+        write_tuples(out, [SequenceSource("a", a.decomposition, short)], tiny_params())
+    assert not out.exists()
+
+
+def test_schedule_for_other_levels_is_refused(tmp_path):
+    src = write_sequence(tmp_path, "a", frames=10, levels=(0.0, 0.5, 1.0))
+    with pytest.raises(InputError, match="level"):
+        write_tuples(tmp_path / "t.parquet", [src], tiny_params())
+
+
+def test_nan_in_decomposition_leaves_no_output(tmp_path):
+    src = write_sequence(tmp_path, "a", frames=10, nan_frame=6)
+    out = tmp_path / "tuples.parquet"
+    with pytest.raises(InputError, match="frame 6"):
+        write_tuples(out, [src], tiny_params())
+    assert not out.exists() and not list(tmp_path.glob(".tuples*"))
+
+
+def test_too_short_sequences_and_bad_files(tmp_path):
+    src = write_sequence(tmp_path, "a", frames=2)
+    with pytest.raises(InputError, match="no tuples"):
+        write_tuples(tmp_path / "t.parquet", [src], tiny_params())
+    (tmp_path / "junk.parquet").write_bytes(b"not parquet")
+    with pytest.raises(InputError, match="Parquet"):
+        read_schedule(tmp_path / "junk.parquet")
+    with pytest.raises(InputError):
+        TupleTable(src.decomposition)  # a decomposition is not a tuple table
+
+
+def test_tuple_table_of_another_config_is_refused(tmp_path):
+    src = write_sequence(tmp_path, "a", frames=8)
+    write_tuples(tmp_path / "t.parquet", [src], tiny_params())
+    with pytest.raises(InputError, match="asks for"):
+        TupleTable(tmp_path / "t.parquet", tiny_params(input_width=20))
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(2, 50), st.integers(2, 50))
+def test_policy_input_resizes_any_image_and_keeps_the_range(h, w):
+    rng = np.random.default_rng(h * 100 + w)
+    image = rng.uniform(0, 1.2, size=(h, w, 3)).astype(np.float32)
+    out = policy_input(image, 16, 12)
+    assert out.shape == (12, 16, 3) and out.dtype == np.float32
+    assert out.min() >= 0.0 and out.max() <= 1.0
+
+
+@pytest.mark.parametrize("image", [np.zeros((8, 8)), np.zeros((8, 8, 4)), np.zeros((8, 8, 1)),
+                                   np.full((8, 8, 3), np.nan), np.zeros((8, 8, 3), np.uint8)])
+def test_policy_input_refuses_unusable_images(image):
+    with pytest.raises(ImageProblem):
+        policy_input(image, 16, 12)

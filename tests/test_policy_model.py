@@ -1,0 +1,168 @@
+"""ILC network, training and checkpoints: it learns the synthetic oracle, is seeded, and
+refuses checkpoints of another config."""
+
+import csv
+
+import numpy as np
+import pytest
+import torch
+from test_policy_common import TINY_CLID, tiny_clid_checkpoint, tiny_params, write_sequence
+
+from lightning_pipe.clid.checkpoint import load_encoder
+from lightning_pipe.errors import InputError
+from lightning_pipe.policy.checkpoint import load_policy
+from lightning_pipe.policy.data import write_tuples
+from lightning_pipe.policy.model import IlluminationPolicy, pooled_width
+from lightning_pipe.policy.train import class_weights, split_rows, train_policy
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    root = tmp_path_factory.mktemp("policy")
+    params = tiny_params(epochs=40, validation_fraction=0.25)
+    clid = tiny_clid_checkpoint(root / "clid.pt")
+    sources = [write_sequence(root, "a", 40, seed=0), write_sequence(root, "b", 40, seed=1, phase=2.0)]
+    write_tuples(root / "tuples.parquet", sources, params)
+    summary = train_policy(root / "tuples.parquet", clid, params, root / "policy.pt", root / "log.csv")
+    return root, params, summary
+
+
+def test_training_learns_the_oracle_and_logs_every_epoch(trained):
+    root, params, summary = trained
+    rows = list(csv.DictReader((root / "log.csv").read_text().splitlines()))
+    assert [int(r["epoch"]) for r in rows] == list(range(1, params.epochs + 1))
+    assert float(rows[-1]["train_loss"]) < 0.8 * float(rows[0]["train_loss"])
+    # 5 classes: chance is 0.2; a frozen random-init tiny encoder still resolves brightness.
+    assert summary["final"]["train_accuracy"] > 0.5
+    assert summary["val_tuples"] > 0 and summary["kept_by"] == "lowest validation loss"
+    assert summary["trainable_parameters"] < summary["parameters"]  # encoder frozen
+
+
+def test_frozen_encoder_keeps_the_clid_weights(trained):
+    root, _, _ = trained
+    model, meta = load_policy(root / "policy.pt")
+    clid = load_encoder(root / "clid.pt")
+    for name, tensor in clid.state_dict().items():
+        torch.testing.assert_close(model.encoder.state_dict()[name], tensor)
+    assert meta["clid_checkpoint"]["sha256"]
+
+
+def test_training_is_deterministic(tmp_path, trained):
+    root, params, _ = trained
+    train_policy(root / "tuples.parquet", root / "clid.pt", params, tmp_path / "again.pt",
+                 tmp_path / "log.csv")
+    a, _ = load_policy(root / "policy.pt")
+    b, _ = load_policy(tmp_path / "again.pt")
+    for (name, x), y in zip(a.state_dict().items(), b.state_dict().values(), strict=True):
+        torch.testing.assert_close(x, y, msg=name)
+
+
+def test_checkpoint_of_another_config_is_refused(trained):
+    root, _, _ = trained
+    with pytest.raises(InputError, match="levels"):
+        load_policy(root / "policy.pt", tiny_params(levels=[0.0, 0.5, 1.0]))
+    with pytest.raises(InputError, match="input size"):
+        load_policy(root / "policy.pt", tiny_params(input_width=24))
+
+
+def test_damaged_checkpoints_are_refused(tmp_path, trained):
+    root, _, _ = trained
+    (tmp_path / "junk.pt").write_bytes(b"junk")
+    with pytest.raises(InputError, match="not a readable"):
+        load_policy(tmp_path / "junk.pt")
+    with pytest.raises(InputError, match="format"):
+        load_policy(root / "clid.pt")  # a CLID checkpoint is not a policy
+    payload = torch.load(root / "policy.pt", weights_only=True)
+    payload["state_dict"]["head.mlp.0.weight"] = torch.zeros(3, 3)
+    torch.save(payload, tmp_path / "wrong.pt")
+    with pytest.raises(InputError, match="wrong shape"):
+        load_policy(tmp_path / "wrong.pt")
+    payload = torch.load(root / "policy.pt", weights_only=True)
+    payload["state_dict"]["head.mlp.0.bias"][0] = float("nan")
+    torch.save(payload, tmp_path / "nan.pt")
+    with pytest.raises(InputError, match="NaN"):
+        load_policy(tmp_path / "nan.pt")
+
+
+def test_network_shapes_and_previous_level_matters():
+    from lightning_pipe.clid.model import CLIDEncoder
+
+    torch.manual_seed(0)
+    model = IlluminationPolicy(CLIDEncoder(TINY_CLID), 7, [8], 0.0).eval()
+    image = torch.rand(3, 3, 13, 17)  # sizes that are not multiples of 2**depth
+    prev = torch.tensor([[0.0], [0.5], [1.0]])
+    assert model.features(image, prev).shape == (3, pooled_width(model.encoder))
+    logits = model(image, prev)
+    assert logits.shape == (3, 7) and torch.isfinite(logits).all()
+    same = model(image[:1].expand(2, -1, -1, -1), torch.tensor([[0.0], [1.0]]))
+    assert not torch.allclose(same[0], same[1])
+
+
+def test_class_weights_balance_the_classes():
+    targets = np.array([0] * 90 + [1] * 9 + [3] * 1)
+    w = class_weights(targets, 5, "inverse_frequency")
+    counts = np.bincount(targets, minlength=5)
+    assert w[2] == 0 and w[4] == 0
+    assert np.isclose((w * counts).sum(), len(targets))  # mean weight per sample is 1
+    assert w[0] < w[1] <= w[3] <= 10 * w[0] + 1e-6  # clipped at 10x the smallest
+    np.testing.assert_allclose(class_weights(targets, 5, "none")[[0, 1, 3]], 1.0)
+
+
+def test_validation_split_is_by_time():
+    sc = {"sequence": np.array(["a"] * 10 + ["b"] * 4), "frame_index": np.r_[np.arange(10), np.arange(4)]}
+    train, val = split_rows(sc, {"a": 10, "b": 4}, 0.25)
+    assert set(val) == {7, 8, 9, 13} and len(train) + len(val) == 14
+
+
+def test_command_line_tuples_and_train(tmp_path):
+    import json
+
+    from lightning_pipe.cli import main
+
+    params = json.dumps(tiny_params(epochs=3).to_json())
+    clid = tiny_clid_checkpoint(tmp_path / "clid.pt")
+    a = write_sequence(tmp_path, "a", 12)
+    tuples = tmp_path / "tuples.parquet"
+    assert main(["policy-tuples", "--sequence", "a", str(a.decomposition), str(a.schedule),
+                 "--output", str(tuples), "--params", params]) == 0
+    out = tmp_path / "policy" / "model.pt"
+    assert main(["policy-train", "--tuples", str(tuples), "--clid", str(clid), "--output",
+                 str(out), "--log-csv", str(tmp_path / "policy" / "log.csv"), "--summary",
+                 str(tmp_path / "policy" / "summary.json"), "--params", params]) == 0
+    summary = json.loads((tmp_path / "policy" / "summary.json").read_text())
+    assert summary["checkpoint_bytes"] == out.stat().st_size and summary["parameters"] > 0
+    # A bad key is named before anything is read or written.
+    assert main(["policy-train", "--tuples", str(tuples), "--clid", str(clid), "--output",
+                 str(tmp_path / "x.pt"), "--log-csv", str(tmp_path / "x.csv"),
+                 "--params", '{"epochs": -1}']) == 2
+    assert not (tmp_path / "x.pt").exists()
+    # A CLID checkpoint that is not one is refused by name.
+    (tmp_path / "bad.pt").write_bytes(b"\0" * 10)
+    assert main(["policy-train", "--tuples", str(tuples), "--clid", str(tmp_path / "bad.pt"),
+                 "--output", str(tmp_path / "x.pt"), "--log-csv", str(tmp_path / "x.csv"),
+                 "--params", params]) == 2
+
+
+def test_multiplicity_weight_equals_repeating_the_row():
+    from lightning_pipe.policy.train import WeightedCrossEntropy
+
+    torch.manual_seed(0)
+    logits, target = torch.randn(4, 5), torch.tensor([0, 1, 1, 3])
+    loss = WeightedCrossEntropy(torch.tensor([1.0, 2.0, 0.5, 1.0, 3.0]), 0.1)
+    repeated = loss(logits[[0, 1, 1, 1, 2, 3, 3]], target[[0, 1, 1, 1, 2, 3, 3]], torch.ones(7))
+    weighted = loss(logits, target, torch.tensor([1.0, 3.0, 1.0, 2.0]))
+    torch.testing.assert_close(repeated, weighted)
+
+
+def test_finetuning_moves_the_encoder(tmp_path, trained):
+    root, _, _ = trained
+    params = tiny_params(epochs=2, finetune_encoder=True, validation_fraction=0.25)
+    summary = train_policy(root / "tuples.parquet", root / "clid.pt", params,
+                           tmp_path / "ft.pt", tmp_path / "log.csv")
+    assert summary["trainable_parameters"] == summary["parameters"]
+    model, _ = load_policy(tmp_path / "ft.pt")
+    clid = load_encoder(root / "clid.pt")
+    moved = [not torch.allclose(model.encoder.state_dict()[k], v) for k, v in clid.state_dict().items()]
+    assert any(moved)
+    rows = list(csv.DictReader((tmp_path / "log.csv").read_text().splitlines()))
+    assert len(rows) == 2 and all(np.isfinite(float(r["val_loss"])) for r in rows)
