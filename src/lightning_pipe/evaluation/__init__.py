@@ -1,0 +1,1 @@
+"""Trajectory metrics (ATE, trajectory ratio C, WRMSE, light, power) and their aggregation."""

@@ -1,0 +1,123 @@
+"""Subcommands ``slam-vocab`` (train an ORB vocabulary) and ``slam-run`` (one SLAM run)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import time
+from pathlib import Path
+from typing import Any
+
+from lightning_pipe.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+
+def parse_params(text: str | None, key: str) -> dict[str, Any]:
+    """``--params`` JSON object (the stage's config block); ConfigError when it is not."""
+    if not text:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(key, f"--params is not valid JSON ({exc})") from exc
+    if not isinstance(value, dict):
+        raise ConfigError(key, "--params must be a JSON object")
+    return value
+
+
+def cmd_vocab(args: argparse.Namespace) -> int:
+    import numpy as np
+    from tqdm import tqdm
+
+    from lightning_pipe.atomic import write_text_atomic
+    from lightning_pipe.frames import FrameTable
+    from lightning_pipe.imaging import linear_to_gray8
+    from lightning_pipe.slam.settings import DEFAULTS
+    from lightning_pipe.slam.vocabulary import orb_descriptors, train_vocabulary, vocab_params
+
+    params = vocab_params(parse_params(args.params, "slam.vocabulary"))
+    tables = [FrameTable(p) for p in args.frames]     # opening checks every input first
+    orb = DEFAULTS["orb"]
+    documents = []
+    started = time.perf_counter()
+    for table in tables:
+        rows = np.arange(0, len(table), params["frame_stride"])
+        if params["max_frames"] is not None and len(rows) > params["max_frames"]:
+            rows = rows[np.linspace(0, len(rows) - 1, params["max_frames"]).astype(int)]
+        wanted = set(rows.tolist())
+        row = 0
+        for _, images in tqdm(table.iter_images(), desc=f"ORB {table.path.name}",
+                              unit="batch", disable=None, leave=False):
+            for img in images:
+                if row in wanted:
+                    documents.append(orb_descriptors(
+                        linear_to_gray8(img), n_features=params["features_per_frame"],
+                        scale_factor=orb["scale_factor"], n_levels=orb["n_levels"],
+                        fast_threshold=orb["ini_th_fast"]))
+                row += 1
+    extract_s = time.perf_counter() - started
+    n_desc = sum(len(d) for d in documents)
+    if n_desc < params["branching"]:
+        raise ConfigError("slam.vocabulary", f"the frames gave only {n_desc} ORB descriptors: "
+                                             "too few to train a vocabulary")
+    log.info("training a k=%d L=%d vocabulary on %d descriptors from %d frames",
+             params["branching"], params["depth"], n_desc, len(documents))
+    started = time.perf_counter()
+    vocab = train_vocabulary(documents, params["branching"], params["depth"],
+                             params["iterations"], params["seed"])
+    train_s = time.perf_counter() - started
+    vocab.write(args.out)
+    summary = {"params": params, "frames": len(documents), "descriptors": int(n_desc),
+               "nodes": vocab.num_nodes, "words": vocab.num_words,
+               "extract_s": round(extract_s, 2), "train_s": round(train_s, 2),
+               "inputs": [str(p) for p in args.frames]}
+    log.info("vocabulary: %d words, trained in %.1f s", vocab.num_words, train_s)
+    if args.summary:
+        write_text_atomic(args.summary, json.dumps(summary, indent=2) + "\n")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from lightning_pipe.slam.runner import run_slam
+    from lightning_pipe.slam.settings import slam_params
+    from lightning_pipe.slam.sources import open_source
+
+    params = slam_params(parse_params(args.params, "slam"))
+    if (args.frames is None) == (args.decomposition is None):
+        raise ConfigError("slam", "give --frames, or --decomposition with --schedule")
+    if args.decomposition is not None and args.schedule is None:
+        raise ConfigError("slam", "--decomposition needs --schedule")
+    if args.frames is not None and args.schedule is not None:
+        raise ConfigError("slam", "--frames plays a recording as it is: it takes no --schedule")
+    if args.repeat < 0:
+        raise ConfigError("slam.repeats", "--repeat must be >= 0")
+    source = open_source(frames=args.frames, decomposition=args.decomposition,
+                         schedule=args.schedule)
+    status = run_slam(source, args.out, params, repeat=args.repeat, vocab=args.vocab)
+    print(json.dumps({k: status[k] for k in ("ok", "reason", "frames_ok", "frames_total")}))
+    return 0     # a failed run is a result (status.json), not a failed command
+
+
+def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
+    p = subparsers.add_parser("slam-vocab", parents=[common],
+                              help="train a DBoW2 ORB vocabulary (ORBvoc text format) from frames")
+    p.add_argument("--frames", nargs="+", required=True, type=Path,
+                   help="frame tables (results/frames/{seq}/{rec}.parquet)")
+    p.add_argument("--out", required=True, type=Path, help="vocabulary text file to write")
+    p.add_argument("--summary", type=Path, help="also write training statistics (JSON)")
+    p.add_argument("--params", help="slam.vocabulary block as a JSON object")
+    p.set_defaults(func=cmd_vocab)
+
+    p = subparsers.add_parser("slam-run", parents=[common],
+                              help="one SLAM run of a condition -> run directory")
+    p.add_argument("--frames", type=Path, help="frame table played as recorded")
+    p.add_argument("--decomposition", type=Path, help="decomposition table (results/relit)")
+    p.add_argument("--schedule", type=Path, help="schedule Parquet driving the decomposition")
+    p.add_argument("--vocab", type=Path, help="ORB vocabulary (trained or ORBvoc.txt)")
+    p.add_argument("--out", required=True, type=Path,
+                   help="run directory to write (results/slam/{seq}/{sched}/run{r})")
+    p.add_argument("--repeat", type=int, default=0, help="repeat index r (recorded; seeds)")
+    p.add_argument("--params", help="slam block as a JSON object")
+    p.set_defaults(func=cmd_run)

@@ -1,0 +1,281 @@
+"""One SLAM run of one condition: frames in, ``results/slam/{seq}/{sched}/run{r}/`` out.
+
+The run directory holds ``trajectory.tum`` (camera-to-world poses of the frames the tracker
+reported ``OK``, as it reported them at that frame), ``states.csv`` (one row per frame fed:
+``frame_index, timestamp_s, state, tracked_points``), ``status.json`` and ``backend.log``
+(everything the engine printed), plus the engine's settings file. The directory appears
+atomically. A crash, abort, hang or timeout of the engine is a *failed run in the results*
+(``ok: false`` with the reason; partial states and trajectory kept); only bad input or bad
+parameters raise, before anything is written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import shlex
+import shutil
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lightning_pipe import __version__
+from lightning_pipe.atomic import atomic_path
+from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.slam.process import log_tail, run_with_timeout
+from lightning_pipe.slam.settings import pace_seconds, write_orbslam3_settings
+from lightning_pipe.slam.sources import FrameSource
+from lightning_pipe.slam.vocabulary import check_vocabulary_file
+from lightning_pipe.slam.worker import STATES_HEADER
+from lightning_pipe.trajectory import read_tum
+
+log = logging.getLogger(__name__)
+
+WORK_DIR = "_work"     # scratch inside the temporary run directory, removed before publishing
+WORKER_ARGV = (sys.executable, "-m", "lightning_pipe.slam.worker")   # + job.json
+
+
+def default_timeout_s(n_frames: int) -> float:
+    """A hang-catching limit well above a paced run's length (60 s + 0.5 s per frame)."""
+    return 60.0 + 0.5 * n_frames
+
+
+def _complete_lines(path: Path, header: str | None = None) -> int:
+    """Cut a file written by a crashed process back to its last full line; count data lines."""
+    if not path.exists():
+        path.write_text(header or "")
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        data = data[: data.rfind(b"\n") + 1]
+        path.write_bytes(data)
+    if header and not data.startswith(header.encode()):
+        path.write_text(header + data.decode(errors="replace"))
+        data = path.read_bytes()
+    lines = [ln for ln in data.decode(errors="replace").splitlines() if ln.strip()]
+    return len(lines) - (1 if header else 0)
+
+
+def _count_ok(states_csv: Path) -> int:
+    lines = states_csv.read_text().splitlines()[1:]
+    return sum(1 for ln in lines if ln.split(",")[2:3] == ["OK"])
+
+
+def _source_record(source: FrameSource) -> dict[str, Any]:
+    return {"kind": source.kind, "path": str(source.path),
+            "schedule": str(source.schedule_path) if source.schedule_path else None,
+            "frames": len(source), "height": source.height, "width": source.width,
+            "light_mean": float(np.mean(source.levels)) if len(source) else None}
+
+
+def _check_mode(source: FrameSource, params: Mapping[str, Any]) -> float | None:
+    """The stereo baseline when the run is stereo (InputError when the input cannot be)."""
+    if params["mode"] != "stereo":
+        return None
+    if not source.stereo:
+        raise InputError(source.path, "stereo mode needs right-camera images; this table has "
+                                      "none (set slam.mode: mono)")
+    if source.baseline_m is None:
+        raise InputError(source.path, "stereo mode needs metadata baseline_m")
+    return source.baseline_m
+
+
+def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any],
+             repeat: int = 0, vocab: str | Path | None = None) -> dict[str, Any]:
+    """Run the configured backend once; returns the status written to ``status.json``."""
+    baseline = _check_mode(source, params)
+    if params["backend"] == "orbslam3":
+        if vocab is None:
+            raise ConfigError("slam.vocabulary", "the orbslam3 backend needs a vocabulary file")
+        check_vocabulary_file(vocab)
+    seed = int(params["seed"]) + int(repeat)
+    timeout = params["timeout_s"] if params["timeout_s"] is not None \
+        else default_timeout_s(len(source))
+    status: dict[str, Any] = {
+        "ok": False, "reason": "", "backend": params["backend"], "mode": params["mode"],
+        "repeat": int(repeat), "seed": seed, "timeout_s": float(timeout),
+        "sensor_noise": bool(params["sensor_noise"]), "input": _source_record(source),
+        "package_version": __version__,
+    }
+    started = time.perf_counter()
+    with atomic_path(out_dir) as tmp:
+        tmp.mkdir(parents=True)
+        work = tmp / WORK_DIR
+        work.mkdir()
+        noise_seed = seed if params["sensor_noise"] and source.kind == "decomposition" else None
+        if params["backend"] == "orbslam3":
+            status.update(_run_orbslam3(source, tmp, work, Path(vocab), params, baseline,
+                                        noise_seed, timeout))
+        else:
+            name = "lp_" + hashlib.sha1(str(Path(out_dir).resolve()).encode()).hexdigest()[:12]
+            status.update(_run_external(source, tmp, work, params, noise_seed, timeout, name))
+        shutil.rmtree(work)
+        status["total_s"] = round(time.perf_counter() - started, 3)
+        (tmp / "status.json").write_text(json.dumps(status, indent=2) + "\n")
+    level = logging.INFO if status["ok"] else logging.WARNING
+    log.log(level, "%s run %d: %s (%d/%d frames OK, %.1f s)", params["backend"], repeat,
+            status["reason"], status.get("frames_ok", 0), len(source), status["total_s"])
+    return status
+
+
+def _render(source: FrameSource, work: Path, stereo: bool, noise_seed: int | None
+            ) -> tuple[Path, Path | None, float]:
+    began = time.perf_counter()
+    left = source.render_gray8(work / "left.npy", noise_seed=noise_seed)
+    right = source.render_gray8(work / "right.npy", right=True, noise_seed=noise_seed) \
+        if stereo else None
+    return left, right, time.perf_counter() - began
+
+
+def _run_orbslam3(source: FrameSource, run_dir: Path, work: Path, vocab: Path,
+                  params: Mapping[str, Any], baseline: float | None,
+                  noise_seed: int | None, timeout: float) -> dict[str, Any]:
+    fps = int(params["fps"]) if params["fps"] is not None else source.fps()
+    settings = run_dir / "orbslam3.yaml"
+    write_orbslam3_settings(settings, source.intrinsics, source.width, source.height, fps,
+                            params, baseline_m=baseline)
+    left, right, render_s = _render(source, work, baseline is not None, noise_seed)
+    np.save(work / "timestamps.npy", source.timestamps_ns.astype(np.float64) * 1e-9)
+    np.save(work / "frame_index.npy", source.frame_index.astype(np.int64))
+    states, trajectory = run_dir / "states.csv", run_dir / "trajectory.tum"
+    done = work / "done.json"
+    pace = pace_seconds(params)
+    job = {"vocab": str(vocab.resolve()), "settings": str(settings.resolve()),
+           "left": str(left), "right": str(right) if right else None,
+           "timestamps": str(work / "timestamps.npy"),
+           "frame_index": str(work / "frame_index.npy"), "pace_s": pace,
+           "states": str(states), "trajectory": str(trajectory), "done": str(done)}
+    job_path = work / "job.json"
+    job_path.write_text(json.dumps(job))
+    logfile = run_dir / "backend.log"
+    outcome = run_with_timeout([*WORKER_ARGV, str(job_path)], logfile, timeout,
+                               env={"OMP_NUM_THREADS": "1"})
+    fed = _complete_lines(states, STATES_HEADER)
+    _complete_lines(trajectory)
+    finished = done.exists() and outcome.ok
+    result: dict[str, Any] = {
+        "ok": finished,
+        "reason": "finished" if finished else
+        f"{outcome.describe()} after {fed} of {len(source)} frames",
+        "wall_s": round(outcome.wall_s, 3), "render_s": round(render_s, 3),
+        "frames_total": len(source), "frames_fed": fed, "frames_ok": _count_ok(states),
+        "pace_ms": round(1000.0 * pace, 3), "fps_setting": fps,
+        "vocabulary": str(vocab), "per_frame_states": True,
+        "trajectory_poses": "per-frame camera-to-world pose returned by track_*() for "
+                            "frames with state OK (map of that moment, not re-optimised)",
+    }
+    if done.exists():
+        result["timing"] = json.loads(done.read_text())
+    if not finished:
+        result["log_tail"] = log_tail(logfile)
+    return result
+
+
+def _format_template(template: str, values: Mapping[str, str]) -> str:
+    try:
+        return template.format(**values)
+    except (KeyError, IndexError, ValueError) as exc:
+        raise ConfigError("slam.external", f"bad placeholder in '{template}' ({exc}); "
+                          f"known: {', '.join('{' + k + '}' for k in values)}") from exc
+
+
+def _run_external(source: FrameSource, run_dir: Path, work: Path, params: Mapping[str, Any],
+                  noise_seed: int | None, timeout: float, name: str) -> dict[str, Any]:
+    """An engine that reads an image folder + calibration YAML and writes a TUM file.
+
+    The image folder's name (``{name}``, which MASt3R-SLAM uses for ``logs/{name}.txt``) is
+    unique per run directory, so parallel runs in one engine checkout do not collide; the
+    engine's own trajectory file is moved into the run as ``backend_trajectory.txt``.
+    """
+    import cv2
+
+    ext = params["external"]
+    images = work / name
+    calib = work / "intrinsics.yaml"
+    values = {"images": str(images.resolve()), "calib": str(calib.resolve()),
+              "name": name, "out": str(work.resolve()), "work": str(work.resolve())}
+    argv = [_format_template(token, values) for token in shlex.split(ext["command"])]
+    cwd = Path(ext["cwd"]) if ext["cwd"] else work
+    if not cwd.is_dir():
+        raise ConfigError("slam.external.cwd", f"{cwd} is not a directory")
+    produced = Path(_format_template(ext["trajectory"], values))
+    if not produced.is_absolute():
+        produced = cwd / produced
+    if produced.exists():
+        produced.unlink()        # a stale file from an earlier run must not pass as this one's
+    images.mkdir()
+    began = time.perf_counter()
+    row = 0
+    for _, gray in source.iter_gray8(noise_seed=noise_seed):
+        for img in gray:
+            cv2.imwrite(str(images / f"{row:06d}.png"), img)
+            row += 1
+    render_s = time.perf_counter() - began
+    intr = source.intrinsics
+    calib.write_text(f"width: {source.width}\nheight: {source.height}\n"
+                     f"calibration: [{intr['fx']}, {intr['fy']}, {intr['cx']}, {intr['cy']}]\n")
+    logfile = run_dir / "backend.log"
+    try:
+        outcome = run_with_timeout(argv, logfile, timeout, cwd=cwd,
+                                   env={str(k): str(v) for k, v in ext["env"].items()})
+    except OSError as exc:
+        raise ConfigError("slam.external.command", f"cannot start {argv[0]} ({exc})") from exc
+    stamps_s = source.timestamps_ns.astype(np.float64) * 1e-9
+    poses_at: dict[int, np.ndarray] = {}
+    problem = None
+    if produced.exists():
+        kept = run_dir / "backend_trajectory.txt"
+        shutil.move(produced, kept)
+        try:
+            t, poses = read_tum(kept)
+            poses_at = _match_external_times(t, poses, stamps_s, ext)
+        except InputError as exc:
+            problem = f"unreadable trajectory ({exc.problem})"
+    else:
+        problem = f"wrote no trajectory at {produced}"
+    rows = [STATES_HEADER]
+    tum = []
+    for i, t in enumerate(stamps_s):
+        has = i in poses_at
+        rows.append(f"{int(source.frame_index[i])},{t:.9f},"
+                    f"{'EXTERNAL_POSE' if has else 'EXTERNAL_NO_POSE'},\n")
+        if has:
+            tum.append(f"{t:.9f} " + " ".join(f"{v:.9f}" for v in poses_at[i]) + "\n")
+    (run_dir / "states.csv").write_text("".join(rows))
+    (run_dir / "trajectory.tum").write_text("".join(tum))
+    ok = outcome.ok and problem is None
+    reason = "finished" if ok else (outcome.describe() if not outcome.ok else problem)
+    result: dict[str, Any] = {
+        "ok": ok, "reason": reason, "wall_s": round(outcome.wall_s, 3),
+        "render_s": round(render_s, 3), "frames_total": len(source),
+        "frames_fed": len(source), "frames_ok": len(poses_at), "command": argv,
+        "per_frame_states": False,
+        "trajectory_poses": "poses the external engine wrote (often keyframes only)",
+    }
+    if not ok:
+        result["log_tail"] = log_tail(logfile)
+    return result
+
+
+def _match_external_times(t: np.ndarray, poses: np.ndarray, stamps_s: np.ndarray,
+                          ext: Mapping[str, Any]) -> dict[int, np.ndarray]:
+    """Frame position of each pose the engine wrote (its clock may be index / fps)."""
+    if ext["timestamps"] == "index_fps":
+        position = np.rint(t * float(ext["fps"])).astype(np.int64)
+    else:
+        nearest = np.clip(np.searchsorted(stamps_s, t), 1, max(len(stamps_s) - 1, 1))
+        lower = np.clip(nearest - 1, 0, len(stamps_s) - 1)
+        nearest = np.clip(nearest, 0, len(stamps_s) - 1)
+        pick = np.where(np.abs(stamps_s[lower] - t) <= np.abs(stamps_s[nearest] - t),
+                        lower, nearest)
+        tolerance = 0.5 * float(np.median(np.diff(stamps_s))) if len(stamps_s) > 1 else 1e-3
+        position = np.where(np.abs(stamps_s[pick] - t) <= tolerance, pick, -1)
+    out: dict[int, np.ndarray] = {}
+    for p, pose in zip(position, poses, strict=True):
+        if 0 <= p < len(stamps_s):
+            out[int(p)] = pose
+    return out

@@ -1,0 +1,248 @@
+"""SLAM runs: child-process failures become failed runs; external adapter; ORB-SLAM3 smoke."""
+
+from __future__ import annotations
+
+import json
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from lightning_pipe.cli import main
+from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.evaluation.aggregate import eval_params, score_run
+from lightning_pipe.relight import decomposition_writer
+from lightning_pipe.schedules import constant_schedule, write_schedule
+from lightning_pipe.slam import runner
+from lightning_pipe.slam.process import run_with_timeout
+from lightning_pipe.slam.settings import slam_params
+from lightning_pipe.slam.sources import open_source
+from lightning_pipe.slam.synthetic import Corridor, pose_to_tum
+from lightning_pipe.trajectory import read_tum
+
+PY = sys.executable
+
+
+def write_condition(tmp_path, n, corridor, stereo=False):
+    """A decomposition table of the corridor, a constant schedule and ground truth."""
+    stamps = 1_000_000_000 + np.arange(n, dtype=np.int64) * 100_000_000
+    meta = {"intrinsics": corridor.intrinsics, "baseline_m": corridor.baseline_m,
+            "light_colour": [1.0, 1.0, 1.0]}
+    dec = tmp_path / "dec.parquet"
+    rights = corridor.frames(n, right=True) if stereo else None
+    with decomposition_writer(dec, corridor.height, corridor.width, meta, stereo=stereo) as w:
+        for i, (_, ambient, light) in enumerate(corridor.frames(n)):
+            extra = {}
+            if stereo:
+                _, ar, lr = next(rights)
+                extra = {"ambient_right": ar, "light_right": lr}
+            w.append(frame_index=i, timestamp_ns=stamps[i], ambient=ambient, light=light, **extra)
+    sched = write_schedule(tmp_path / "sched.parquet", constant_schedule(
+        0.5, np.round(np.arange(11) * 0.1, 1), np.arange(n), stamps))
+    gt = tmp_path / "gt.tum"
+    gt.write_text("".join(f"{t * 1e-9:.9f} " + " ".join(f"{v:.9f}" for v in pose_to_tum(p))
+                          + "\n" for t, p in zip(stamps, corridor.poses(n), strict=True)))
+    return dec, sched, gt
+
+
+TINY = Corridor(width=32, height=24, focal=24.0)
+
+
+# --- the child process ------------------------------------------------------------------
+
+def test_timeout_kills_the_whole_group(tmp_path):
+    marker = tmp_path / "grandchild.txt"
+    child = tmp_path / "child.py"
+    child.write_text(textwrap.dedent(f"""
+        import subprocess, sys, time
+        subprocess.Popen([sys.executable, "-c",
+                          "import time; time.sleep(1); open({str(marker)!r}, 'w').write('x')"])
+        time.sleep(60)
+    """))
+    began = time.perf_counter()
+    outcome = run_with_timeout([PY, str(child)], tmp_path / "log.txt", timeout_s=0.5)
+    assert outcome.timed_out and not outcome.ok and "timed out" in outcome.describe()
+    assert time.perf_counter() - began < 10
+    time.sleep(1.5)
+    assert not marker.exists()      # the grandchild went down with the group
+
+
+@pytest.mark.parametrize("code, reason", [
+    ("import os, signal; os.kill(os.getpid(), signal.SIGSEGV)", "crashed (SIGSEGV)"),
+    ("import os; os.abort()", "crashed (SIGABRT)"),
+    ("raise SystemExit(255)", "exited with status 255"),
+])
+def test_crashes_are_described(tmp_path, code, reason):
+    outcome = run_with_timeout([PY, "-c", code], tmp_path / "log.txt", timeout_s=20)
+    assert not outcome.ok and outcome.describe() == reason
+
+
+def test_worker_crash_is_a_failed_run_with_partial_results(tmp_path, monkeypatch):
+    """A worker that writes two frames, half a third, then segfaults."""
+    fake = tmp_path / "crash.py"
+    fake.write_text(textwrap.dedent("""
+        import json, os, signal, sys
+        job = json.load(open(sys.argv[1]))
+        with open(job["states"], "w") as f:
+            f.write("frame_index,timestamp_s,state,tracked_points\\n0,1.0,OK,50\\n"
+                    "1,1.1,OK,40\\n2,1.2,O")
+        with open(job["trajectory"], "w") as f:
+            f.write("1.0 0 0 0 0 0 0 1\\n1.1 0 0 0.1 0 0 0 1\\n1.2 0 0")
+        print("about to crash", flush=True)
+        os.kill(os.getpid(), signal.SIGSEGV)
+    """))
+    monkeypatch.setattr(runner, "WORKER_ARGV", (PY, str(fake)))
+    dec, sched, gt = write_condition(tmp_path, 4, TINY)
+    vocab = tmp_path / "voc.txt"
+    vocab.write_text("10 5 0 0\n0 1 " + "0 " * 32 + "0")
+    out = tmp_path / "run0"
+    status = runner.run_slam(open_source(decomposition=dec, schedule=sched), out,
+                             slam_params({}), repeat=2, vocab=vocab)
+    assert not status["ok"] and status["reason"].startswith("crashed (SIGSEGV) after 2 of 4")
+    assert status["repeat"] == 2 and status["seed"] == 2
+    assert json.loads((out / "status.json").read_text()) == status
+    assert (out / "states.csv").read_text().endswith("1,1.1,OK,40\n")
+    t, _ = read_tum(out / "trajectory.tum")
+    assert len(t) == 2
+    assert "about to crash" in status["log_tail"]
+    assert not (out / runner.WORK_DIR).exists()
+    assert sorted(p.name for p in out.iterdir()) == [
+        "backend.log", "orbslam3.yaml", "states.csv", "status.json", "trajectory.tum"]
+
+
+def test_bad_inputs_write_nothing(tmp_path):
+    dec, sched, _ = write_condition(tmp_path, 3, TINY)
+    source = open_source(decomposition=dec, schedule=sched)
+    out = tmp_path / "run0"
+    with pytest.raises(InputError, match="stereo"):
+        runner.run_slam(source, out, slam_params({"mode": "stereo"}), vocab=tmp_path / "v")
+    with pytest.raises(ConfigError, match="vocabulary"):
+        runner.run_slam(source, out, slam_params({}))
+    with pytest.raises(InputError, match="vocabulary file does not exist"):
+        runner.run_slam(source, out, slam_params({}), vocab=tmp_path / "missing.txt")
+    assert not out.exists()
+    assert main(["slam-run", "--decomposition", str(dec), "--out", str(out)]) == 2
+    assert main(["slam-run", "--decomposition", str(dec), "--schedule", str(sched),
+                 "--out", str(out), "--params", "[1]"]) == 2
+    assert not out.exists()
+
+
+# --- external engine adapter --------------------------------------------------------------
+
+FAKE_ENGINE = textwrap.dedent("""
+    # A stand-in for MASt3R-SLAM: read the folder, write logs/<name>.txt, keyframes only,
+    # timestamps = image position / 30 (what MASt3R-SLAM does for an image folder).
+    import pathlib, sys, time, yaml
+    folder, calib, mode = pathlib.Path(sys.argv[1]), sys.argv[2], sys.argv[3]
+    assert yaml.safe_load(open(calib))["calibration"][0] > 0
+    if mode == "hang":
+        time.sleep(60)
+    if mode == "nothing":
+        sys.exit(0)
+    images = sorted(folder.glob("*.png"))
+    out = pathlib.Path("logs") / f"{folder.name}.txt"
+    out.parent.mkdir(exist_ok=True)
+    with open(out, "w") as f:
+        for i in range(0, len(images), 2):
+            f.write(f"{i / 30.0} {0.1 * i} {0.02 * i * i} {0.01 * (i % 3)} 0 0 0 1\\n")
+""")
+
+
+@pytest.mark.parametrize("mode, ok, reason", [
+    ("fine", True, "finished"),
+    ("nothing", False, "wrote no trajectory"),
+    ("hang", False, "timed out"),
+])
+def test_external_adapter(tmp_path, mode, ok, reason):
+    engine_dir = tmp_path / "engine"
+    engine_dir.mkdir()
+    (engine_dir / "main.py").write_text(FAKE_ENGINE)
+    dec, sched, gt = write_condition(tmp_path, 6, TINY)
+    params = {"backend": "external", "timeout_s": 1.0 if mode == "hang" else 30.0, "external": {
+        "command": f"{PY} main.py {{images}} {{calib}} {mode}", "cwd": str(engine_dir),
+        "trajectory": "logs/{name}.txt", "timestamps": "index_fps", "fps": 30.0}}
+    out = tmp_path / "run0"
+    assert main(["slam-run", "--decomposition", str(dec), "--schedule", str(sched),
+                 "--out", str(out), "--params", json.dumps(params)]) == 0
+    status = json.loads((out / "status.json").read_text())
+    assert status["ok"] is ok and reason in status["reason"]
+    assert status["per_frame_states"] is False
+    assert not (out / runner.WORK_DIR).exists()
+    states = (out / "states.csv").read_text().splitlines()
+    assert len(states) == 7
+    t, poses = read_tum(out / "trajectory.tum")
+    if ok:
+        # Poses come back on the frames' own clock, for the frames the engine reported.
+        assert np.allclose(t, 1.0 + 0.1 * np.array([0, 2, 4]))
+        assert np.allclose(poses[:, 0], [0.0, 0.2, 0.4])
+        assert states[1].split(",")[2] == "EXTERNAL_POSE"
+        assert states[2].split(",")[2] == "EXTERNAL_NO_POSE"
+        assert (out / "backend_trajectory.txt").exists()
+        assert not list((engine_dir / "logs").glob("*.txt"))   # moved into the run
+        metrics = score_run(out, gt, eval_params({}))
+        assert metrics["usable"] and metrics["groups"] == 1
+    else:
+        assert len(t) == 0
+
+
+def test_external_bad_placeholder(tmp_path):
+    dec, sched, _ = write_condition(tmp_path, 3, TINY)
+    params = slam_params({"backend": "external", "external": {
+        "command": "engine {imgs}", "trajectory": "x.txt"}})
+    with pytest.raises(ConfigError, match="placeholder"):
+        runner.run_slam(open_source(decomposition=dec, schedule=sched), tmp_path / "r", params)
+    assert not (tmp_path / "r").exists()
+
+
+# --- the real engine --------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def corridor_condition(tmp_path_factory):
+    from lightning_pipe.imaging import linear_to_gray8
+    from lightning_pipe.slam.vocabulary import descriptors_of_frames, train_vocabulary
+
+    tmp = tmp_path_factory.mktemp("orbslam3")
+    corridor = Corridor()      # 320 x 240: ORB-SLAM3 needs >500 keypoints to start stereo
+    dec, sched, gt = write_condition(tmp, 50, corridor, stereo=True)
+    images = [linear_to_gray8(np.clip(a + 0.5 * lt, 0, 1))
+              for _, a, lt in corridor.frames(50)][::2]
+    # A real-sized tree (k=10, L=5, trained like slam-vocab with FAST threshold 8). With
+    # k=4, L=2 every word is in every frame, its IDF weight is 0 and DBoW2 drops zero-weight
+    # words, so bag-of-words matching finds nothing; k=8-10, L=3-4 lost track after ~20
+    # frames here.
+    vocab = train_vocabulary(descriptors_of_frames(images, fast_threshold=8), 10, 5, seed=0)
+    vocab.write(tmp / "voc.txt")
+    return tmp, dec, sched, gt, tmp / "voc.txt"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["mono", "stereo"])
+def test_orbslam3_tracks_the_corridor(corridor_condition, mode):
+    tmp, dec, sched, gt, vocab = corridor_condition
+    out = tmp / f"run_{mode}"
+    assert main(["slam-run", "--decomposition", str(dec), "--schedule", str(sched),
+                 "--vocab", str(vocab), "--out", str(out), "--repeat", "1",
+                 "--params", json.dumps({"mode": mode})]) == 0
+    status = json.loads((out / "status.json").read_text())
+    assert status["ok"], status.get("log_tail")
+    assert status["frames_fed"] == 50 and status["frames_ok"] >= 30
+    assert status["pace_ms"] == (30.0 if mode == "mono" else 0.0)
+    metrics = score_run(out, gt, eval_params({}))
+    assert metrics["usable"] and metrics["C"] > 0.6
+    if mode == "stereo":       # metric scale: SE(3) alignment, no scale freedom
+        assert metrics["ATE"] < 0.1 and metrics["scales"] == [1.0]
+
+
+@pytest.mark.slow
+def test_orbslam3_timeout_is_a_failed_run(corridor_condition):
+    tmp, dec, sched, _, vocab = corridor_condition
+    out = tmp / "run_timeout"
+    assert main(["slam-run", "--decomposition", str(dec), "--schedule", str(sched),
+                 "--vocab", str(vocab), "--out", str(out),
+                 "--params", json.dumps({"timeout_s": 0.5})]) == 0
+    status = json.loads((out / "status.json").read_text())
+    assert not status["ok"] and "timed out" in status["reason"]
+    assert status["frames_fed"] < 50
+    read_tum(out / "trajectory.tum")     # partial, but well formed
