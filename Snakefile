@@ -15,6 +15,13 @@ validate(config, "workflow/schemas/config.schema.yaml")
 include: "workflow/rules/common.smk"
 include: "workflow/rules/sim.smk"
 include: "workflow/rules/ingest.smk"
+include: "workflow/rules/clid.smk"
+include: "workflow/rules/scores.smk"
+include: "workflow/rules/oracle.smk"
+include: "workflow/rules/tuning.smk"
+include: "workflow/rules/slam.smk"
+include: "workflow/rules/policy.smk"
+include: "workflow/rules/report.smk"
 
 
 rule all:

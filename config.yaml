@@ -75,7 +75,6 @@ static:
   levels: [0.0, 0.25, 0.5, 0.75, 1.0]
   width: 160
   height: 120
-  heldout_fraction: 0.25
 mit:
   source: sim          # sim: generate the layout; or a path to the real dataset root
   scenes: 48
@@ -123,6 +122,21 @@ tuning:
   wrmse_cap: 5.0
   power_weight: 0.5
 
-# ILC policy.
+# CLID relighting network (U-Net; A and S_F heads, learnable light colour C_F).
+clid:
+  device: cpu
+  model: {depth: 3, base_channels: 16}
+  pretrain: {steps: 500, batch_size: 4}
+  finetune: {steps: 400, batch_size: 4, heldout_fraction: 0.25, split_seed: 0}
+
+# ILC policy (behaviour cloning of the oracle) and its online runs in the virtual robot.
 policy:
   enabled: true
+  strides: [8, 9, 10, 11, 12]
+  epochs: 60
+  online:
+    frame_rate_hz: 10
+    control_hz: 1
+    runs:                      # scenarios kept out of the offline sequences
+      kitchen_loop: {scenario: kitchen_loop, seed: 21}
+      dark_hall: {scenario: dark_hall, seed: 22}

@@ -16,12 +16,16 @@ SEQUENCES = list(config["sequences"])
 TRAIN_SEQUENCES = [s for s in SEQUENCES if config["sequences"][s]["role"] == "train"]
 EVAL_SEQUENCES = [s for s in SEQUENCES if config["sequences"][s]["role"] == "eval"]
 LEVELS = [float(k) for k in config["levels"]]
+ONLINE_RUNS = list(config["policy"]["online"]["runs"]) if config["policy"]["enabled"] else []
+ONLINE_CONDITIONS = ["fixed000", "ilc", "fixed100"]
 
 
 wildcard_constraints:
     seq="|".join(re.escape(s) for s in SEQUENCES) if SEQUENCES else "NONE",
     ref=r"ref\d{3}",
     rec=r"capture|ref\d{3}",
+    run="|".join(re.escape(r) for r in ONLINE_RUNS) if ONLINE_RUNS else "NONE",
+    cond=r"const\d{3}|feedback|oracle|ilc|real\d{3}|fixed\d{3}",
 
 
 def seq_settings(seq):
@@ -163,6 +167,60 @@ def tuning_sequence_args(wildcards):
     )
 
 
+def clid_params():
+    return {**config["clid"], "seed": config["seed"]}
+
+
+def sequences_with_references():
+    return [s for s in SEQUENCES if {0.0, 1.0} <= set(seq_settings(s)["references"])]
+
+
+def relight_eval_inputs(wildcards):
+    frames = []
+    for s in sequences_with_references():
+        frames += [f"results/frames/{s}/{r}.parquet" for r in ("capture", "ref000", "ref100")]
+    return {"model": "results/clid/model.pt", "static": "results/ingest/static.parquet",
+            "frames": frames}
+
+
+def relight_eval_sequence_args(wildcards):
+    names = sequences_with_references()
+    if not names:
+        return ""
+    return "--sequences " + " ".join(
+        f"{s}=results/frames/{s}/capture.parquet,results/frames/{s}/ref000.parquet,"
+        f"results/frames/{s}/ref100.parquet"
+        for s in names
+    )
+
+
+def policy_params():
+    block = {k: v for k, v in config["policy"].items() if k not in ("enabled", "online")}
+    interval = round(config["policy"]["online"]["frame_rate_hz"]
+                     / config["policy"]["online"]["control_hz"])
+    return {**block, "levels": LEVELS, "decision_interval": interval,
+            "seed": config["seed"]}
+
+
+def online_run_settings(run):
+    return config["policy"]["online"]["runs"][run]
+
+
+def online_sim_params(run):
+    s = online_run_settings(run)
+    params = {**config["sim"], "stereo": config["recording"]["stereo"],
+              "topics": config["recording"]["topics"]}
+    if s.get("frames"):
+        params["frames"] = s["frames"]
+    return params
+
+
+def online_ingest_params():
+    r = config["recording"]
+    return {"topics": r["topics"], "stereo": r["stereo"],
+            "association_tolerance_ms": r["association_tolerance_ms"]}
+
+
 def static_root():
     src = config["static"]["source"]
     return "data/static" if src == "sim" else src
@@ -173,8 +231,40 @@ def mit_root():
     return "data/mit" if src == "sim" else src
 
 
+def all_conditions():
+    """Every condition evaluated on the offline sequences (relit schedules, real refs)."""
+    names = relit_conditions(None)
+    refs = sorted({c for s in SEQUENCES for c in real_conditions(s)})
+    return names + refs
+
+
+def eval_files():
+    files = []
+    for s in SEQUENCES:
+        conds = relit_conditions(s) + real_conditions(s)
+        files += [f"results/eval/{s}/{c}.json" for c in conds]
+    files += [f"results/eval/online/{r}/{c}.json" for r in ONLINE_RUNS for c in ONLINE_CONDITIONS]
+    return files
+
+
+def table_inputs(wildcards):
+    copied = ["results/eval/relighting/relighting" + e for e in (".csv", ".md", ".tex")]
+    copied += ["results/eval/relighting/relighting_sequences" + e
+                for e in (".csv", ".md", ".tex")]
+    extra = []
+    if config["policy"]["enabled"]:
+        extra += [f"results/policy/eval/{s}.json" for s in SEQUENCES]
+        extra += ["results/policy/ilc.onnx", "results/policy/train_summary.json"]
+    return {"evals": eval_files(), "include": copied, "extra": extra,
+            "weights": oracle_weights_file()}
+
+
+def figure_inputs():
+    figures = ["results/figures/relighting.png"]
+    figures += [f"results/figures/oracle_{s}.png" for s in SEQUENCES]
+    figures += [f"results/figures/ilc_{r}.png" for r in ONLINE_RUNS]
+    return figures
+
+
 def all_targets():
-    targets = [f"results/frames/{s}/capture.parquet" for s in SEQUENCES]
-    targets += [f"results/frames/{s}/{r}.parquet" for s in SEQUENCES for r in reference_tags(s)]
-    targets += ["results/ingest/static.parquet", "results/ingest/mit.parquet"]
-    return targets
+    return ["results/tables", *figure_inputs()]

@@ -41,7 +41,7 @@ rule simulate_static:
     output:
         directory("data/static"),
     params:
-        count=config["static"]["scenes"],
+        scenes=config["static"]["scenes"],
         width=config["static"]["width"],
         height=config["static"]["height"],
         seed=config["seed"],
@@ -55,7 +55,7 @@ rule simulate_static:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe simulate-static --out {output} --count {params.count} "
+        "lightning-pipe simulate-static --out {output} --count {params.scenes} "
         "--width {params.width} --height {params.height} --seed {params.seed} "
         "--params {params.stage:q} > {log} 2>&1"
 
@@ -64,7 +64,7 @@ rule simulate_mit:
     output:
         directory("data/mit"),
     params:
-        count=config["mit"]["scenes"],
+        scenes=config["mit"]["scenes"],
         mip=config["mit"]["mip"],
         seed=config["seed"] + 1,
         code=code_version("sim", "formats"),
@@ -76,5 +76,5 @@ rule simulate_mit:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe simulate-mit --out {output} --count {params.count} --mip {params.mip} "
+        "lightning-pipe simulate-mit --out {output} --count {params.scenes} --mip {params.mip} "
         "--seed {params.seed} > {log} 2>&1"

@@ -81,7 +81,6 @@ properties:
         default: [0.0, 0.25, 0.5, 0.75, 1.0]
       width: {type: integer, minimum: 16, default: 160}
       height: {type: integer, minimum: 16, default: 120}
-      heldout_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.25}
   mit:
     type: object
     additionalProperties: false
@@ -141,6 +140,68 @@ properties:
         type: object
         default: {}
         properties: {insets: {type: integer, minimum: 0, maximum: 12}}
+  slam:
+    type: object
+    default: {}
+    required: [backend, mode, repeats]
+    properties:
+      backend: {enum: [orbslam3, external]}
+      mode: {enum: [mono, stereo]}
+      repeats: {type: integer, minimum: 1}
+      sweep_repeats: {type: integer, minimum: 1, default: 1}
+      seed: {type: integer, minimum: 0}
+      vocabulary: {type: object, default: {}}
+      vocabulary_path: {type: string, description: official ORBvoc.txt instead of training one}
+  evaluation:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      min_run: {type: integer, minimum: 1, default: 10}
+      max_time_diff_s: {type: number, exclusiveMinimum: 0, default: 0.01}
+  tuning:
+    type: object
+    default: {}
+    properties:
+      trials: {type: integer, minimum: 1, default: 12}
+      workers: {type: integer, minimum: 1, default: 2}
+      seed: {type: integer, minimum: 0, default: 0}
+      startup_trials: {type: integer, minimum: 0, default: 4}
+      wrmse_cap: {type: number, minimum: 0, default: 5.0}
+      power_weight: {type: number, minimum: 0, default: 0.5}
+      space: {type: object}
+  clid:
+    type: object
+    default: {}
+    properties:
+      device: {type: string, default: cpu}
+      model: {type: object, default: {}}
+      loss: {type: object}
+      pretrain: {type: object, default: {}}
+      finetune: {type: object, default: {}}
+  policy:
+    type: object
+    default: {}
+    required: [enabled]
+    properties:
+      enabled: {type: boolean, default: true}
+      online:
+        type: object
+        default: {}
+        properties:
+          frame_rate_hz: {type: number, exclusiveMinimum: 0, default: 10}
+          control_hz: {type: number, exclusiveMinimum: 0, default: 1}
+          runs:
+            type: object
+            default: {}
+            additionalProperties:
+              type: object
+              additionalProperties: false
+              required: [scenario]
+              properties:
+                scenario: {type: string}
+                seed: {type: integer, minimum: 0, default: 0}
+                frames: {type: integer, minimum: 2}
 $defs:
   topics:
     type: object
