@@ -1,7 +1,9 @@
 # Shared helpers of the workflow: config checks, sequence lists, input functions,
 # and the code version of each stage (so that a change of a stage's code reruns it).
 import json
+import os
 import re
+import sys
 
 from lightning_pipe.workflow_support import (
     check_config,
@@ -11,6 +13,10 @@ from lightning_pipe.workflow_support import (
 )
 
 check_config(config)
+
+# Rules call `lightning-pipe`; find the one installed beside this Snakemake even when the
+# virtualenv is not activated (a conda env of --sdm conda still comes first inside its jobs).
+os.environ["PATH"] = os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", "")
 
 SEQUENCES = list(config["sequences"])
 TRAIN_SEQUENCES = [s for s in SEQUENCES if config["sequences"][s]["role"] == "train"]

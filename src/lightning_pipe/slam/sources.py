@@ -185,7 +185,7 @@ def open_source(frames: str | Path | None = None, decomposition: str | Path | No
 
 def _baseline(path: Path, meta: dict[str, Any]) -> float | None:
     value = meta.get("baseline_m")
-    if value is None:
+    if value is None or value == 0:   # mono recordings carry no (or a zero) baseline
         return None
     if not isinstance(value, int | float) or not np.isfinite(value) or value <= 0:
         raise InputError(path, f"metadata baseline_m must be a positive number, got {value!r}")

@@ -1,0 +1,47 @@
+# Tiny configuration driving the whole DAG end to end in the tests (few frames, small images).
+seed: 0
+levels: [0.0, 0.5, 1.0]
+sequences:
+  tiny_train:
+    source: sim
+    scenario: darklab
+    role: train
+    frames: 24
+    seed: 1
+  tiny_eval:
+    source: sim
+    scenario: office_loop
+    role: eval
+    frames: 24
+    seed: 2
+sim: {width: 96, height: 72, focal_px: 72.0}
+static: {scenes: 6, width: 32, height: 24}
+mit: {scenes: 4, mip: 5}
+scores:
+  chunks: 2
+  matcher: {name: orb, nfeatures: 100, patch_size: 15}
+oracle:
+  weights: tuned
+slam:
+  backend: orbslam3
+  mode: mono
+  repeats: 1
+  sweep_repeats: 1
+  timeout_s: 60
+  vocabulary: {branching: 4, depth: 2, frame_stride: 4}
+tuning: {trials: 2, workers: 1, startup_trials: 2}
+clid:
+  model: {depth: 2, base_channels: 4}
+  pretrain: {steps: 3, batch_size: 2, crop: [24, 32]}
+  finetune: {steps: 3, batch_size: 2, crop: [24, 32], heldout_fraction: 0.34}
+policy:
+  enabled: true
+  strides: [2, 3]
+  epochs: 1
+  input_width: 32
+  input_height: 24
+  online:
+    frame_rate_hz: 10
+    control_hz: 5
+    runs:
+      tiny_online: {scenario: kitchen_loop, seed: 3, frames: 20}
