@@ -1,0 +1,62 @@
+"""The SLAM tables: medians with spreads, lost tracks shown as ∞, verdict columns."""
+
+import math
+
+import pandas as pd
+
+from lightning_pipe.evaluation.aggregate import spread, write_condition
+from lightning_pipe.report import slam_tables
+from lightning_pipe.report.tables import write_table
+
+
+def _cond(c_values, wrmse_values, light=0.5):
+    return {"summary": {"C": spread(c_values), "WRMSE": spread(wrmse_values),
+                        "ATE": spread([w * c * c for w, c in zip(wrmse_values, c_values, strict=True)]),
+                        "length_ratio": spread(c_values)},
+            "light_mean_percent": 100 * light, "power_w": 21.3636 * light + 9.5455,
+            "runs": [{}] * len(c_values), "runs_failed": 0}
+
+
+def test_cell_shows_median_and_spread_and_infinity():
+    assert slam_tables._cell(_cond([0.5, 0.7, 0.9], [1, 2, 3]), "C", 2) == "0.70 [0.50–0.90]"
+    assert slam_tables._cell(_cond([0.0], [math.inf]), "WRMSE", 3) == "∞"
+    assert slam_tables._cell(None, "C", 2) == "–"
+
+
+def test_oracle_table_verdict():
+    conds = {"s": {"const000": _cond([0.5], [2.0], 0.0), "const100": _cond([0.6], [1.0], 1.0),
+                   "oracle": _cond([0.9], [0.5], 0.4)},
+             "t": {"const000": _cond([0.5], [0.2], 0.0), "const100": _cond([0.6], [1.0], 1.0),
+                   "oracle": _cond([0.9], [0.5], 0.4)}}
+    df = slam_tables.oracle_table(conds, {"s": "train", "t": "eval"}, with_ilc=False)
+    assert list(df["OIS beats both"]) == ["yes", "no"]
+    assert df.loc[0, "OIS light μ (%)"] == "40"
+
+
+def test_best_fixed_level_ranks():
+    conds = {"a": {"const000": _cond([1], [3.0]), "const050": _cond([1], [1.0]),
+                   "const100": _cond([1], [2.0])},
+             "b": {"const000": _cond([1], [math.inf]), "const050": _cond([1], [1.0]),
+                   "const100": _cond([1], [0.5])}}
+    df = slam_tables.best_fixed_level(conds, ["const000", "const050", "const100"])
+    assert df.iloc[0]["Schedule"] == "const050" and df.iloc[0]["mean rank"] == 1.5
+    assert df.set_index("Schedule").loc["const000", "best on"] == 0
+
+
+def test_write_slam_tables_reads_condition_files(tmp_path):
+    for name, c in (("const000", _cond([0.2], [math.inf], 0.0)), ("oracle", _cond([0.8], [0.4])),
+                    ("const100", _cond([0.7], [0.9], 1.0))):
+        write_condition(tmp_path / "eval" / "seq" / f"{name}.json", c)
+    paths = slam_tables.write_slam_tables(tmp_path / "eval", tmp_path / "out", ["seq"],
+                                          {"seq": "eval"}, ["const000", "oracle", "const100"],
+                                          with_ilc=False)
+    assert all(p.is_file() for p in paths)
+    table = pd.read_csv(tmp_path / "out" / "oracle.csv")
+    assert table.loc[0, "0% WRMSE"] == "∞" and table.loc[0, "OIS beats both"] == "yes"
+
+
+def test_write_table_three_formats(tmp_path):
+    df = pd.DataFrame({"name": ["a_b"], "value": [1.23456]})
+    csv, md, tex = write_table(df, tmp_path / "t", caption="50% → done")
+    assert "1.235" in md.read_text() and r"a\_b" in tex.read_text()
+    assert r"$\rightarrow$" in tex.read_text() and pd.read_csv(csv).loc[0, "value"] == 1.23456
