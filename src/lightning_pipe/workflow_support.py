@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import os
+import sys
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -106,3 +108,11 @@ def sequences_with_role(config: Mapping[str, Any], role: str) -> list[str]:
 
 def flatten(items: Iterable[Iterable[str]]) -> list[str]:
     return [x for group in items for x in group]
+
+
+def use_interpreter_scripts() -> None:
+    """Put the running interpreter's script directory first on PATH (idempotent)."""
+    bindir = os.path.dirname(sys.executable)
+    path = os.environ.get("PATH", "")
+    if path.split(os.pathsep)[0] != bindir:
+        os.environ["PATH"] = bindir + os.pathsep + path

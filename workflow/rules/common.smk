@@ -1,22 +1,21 @@
 # Shared helpers of the workflow: config checks, sequence lists, input functions,
 # and the code version of each stage (so that a change of a stage's code reruns it).
 import json
-import os
 import re
-import sys
 
 from lightning_pipe.workflow_support import (
     check_config,
     code_version,
     level_tag,
     sequence_settings,
+    use_interpreter_scripts,
 )
 
 check_config(config)
 
 # Rules call `lightning-pipe`; find the one installed beside this Snakemake even when the
 # virtualenv is not activated (a conda env of --sdm conda still comes first inside its jobs).
-os.environ["PATH"] = os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", "")
+use_interpreter_scripts()
 
 SEQUENCES = list(config["sequences"])
 TRAIN_SEQUENCES = [s for s in SEQUENCES if config["sequences"][s]["role"] == "train"]
@@ -127,7 +126,7 @@ def vocabulary_frames():
 
 def relit_conditions(seq):
     """Schedules of a sequence that SLAM runs on (relit from the decomposition)."""
-    names = [level_tag("const", k) for k in LEVELS] + ["feedback", "oracle"]
+    names = [*(level_tag("const", k) for k in LEVELS), "feedback", "oracle"]
     if config["policy"]["enabled"]:
         names.append("ilc")
     return names
@@ -148,7 +147,7 @@ def condition_inputs(wildcards):
     seq, cond = wildcards.seq, wildcards.cond
     runs = [f"results/slam/{seq}/{cond}/run{r}" for r in range(condition_repeats(cond))]
     if cond.startswith("real"):
-        rec = "ref" + cond[4:]
+        rec = f"ref{cond[4:]}"
         return {"runs": runs, "gt": f"results/frames/{seq}/{rec}.tum",
                 "levels": f"results/frames/{seq}/{rec}.parquet"}
     return {"runs": runs, "gt": f"results/frames/{seq}/capture.tum",
@@ -193,11 +192,12 @@ def relight_eval_sequence_args(wildcards):
     names = sequences_with_references()
     if not names:
         return ""
-    return "--sequences " + " ".join(
+    specs = " ".join(
         f"{s}=results/frames/{s}/capture.parquet,results/frames/{s}/ref000.parquet,"
         f"results/frames/{s}/ref100.parquet"
         for s in names
     )
+    return f"--sequences {specs}"
 
 
 def policy_params():
@@ -254,9 +254,11 @@ def eval_files():
 
 
 def table_inputs(wildcards):
-    copied = ["results/eval/relighting/relighting" + e for e in (".csv", ".md", ".tex")]
-    copied += ["results/eval/relighting/relighting_sequences" + e
-                for e in (".csv", ".md", ".tex")]
+    copied = [
+        f"results/eval/relighting/{stem}{ext}"
+        for stem in ("relighting", "relighting_sequences")
+        for ext in (".csv", ".md", ".tex")
+    ]
     extra = []
     if config["policy"]["enabled"]:
         extra += [f"results/policy/eval/{s}.json" for s in SEQUENCES]
