@@ -1,0 +1,127 @@
+"""CLID checkpoints: weights + model config + light colour + format tag, safe to load.
+
+Checkpoints hold only tensors, numbers, strings, lists and dicts, so they load with
+``torch.load(..., weights_only=True)`` (no pickled code runs). Every way a checkpoint can
+be unusable — not a checkpoint, another format, another architecture or config, damaged
+weights — becomes an InputError naming the file and the mismatch.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from lightning_pipe.atomic import atomic_path
+from lightning_pipe.clid.config import ModelConfig
+from lightning_pipe.clid.model import CLIDEncoder, CLIDNet
+from lightning_pipe.errors import ConfigError, InputError
+
+FORMAT = "lightning_pipe.clid/1"
+
+
+def file_sha256(path: str | Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def save_checkpoint(path: str | Path, model: CLIDNet, extra: Mapping[str, Any]) -> None:
+    """Write atomically: ``state_dict``, ``config``, ``light_colour``, ``format`` + ``extra``."""
+    state = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
+    payload = {
+        **dict(extra),
+        "state_dict": state,
+        "config": model.config.to_json(),
+        "light_colour": [float(c) for c in model.light_colour.detach().cpu()],
+        "format": FORMAT,
+    }
+    with atomic_path(path) as tmp:
+        torch.save(payload, tmp)
+
+
+def read_checkpoint(path: str | Path) -> dict[str, Any]:
+    """The checkpoint's dictionary, checked for format and required fields."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "checkpoint does not exist")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for bad files (pickle, zip, EOF)
+        raise InputError(path, f"not a readable torch checkpoint ({type(exc).__name__}: {exc})") from exc
+    if not isinstance(payload, dict):
+        raise InputError(path, f"checkpoint holds a {type(payload).__name__}, expected a dict")
+    if payload.get("format") != FORMAT:
+        raise InputError(path, f"checkpoint format is {payload.get('format')!r}, expected {FORMAT!r}")
+    for field in ("state_dict", "config", "light_colour"):
+        if field not in payload:
+            raise InputError(path, f"checkpoint lacks '{field}'")
+    try:
+        payload["model_config"] = ModelConfig.from_json(payload["config"])
+    except (ConfigError, TypeError) as exc:
+        raise InputError(path, f"checkpoint holds an unusable model config ({exc})") from exc
+    return payload
+
+
+def _check_expected(path: Path, found: ModelConfig, expected: ModelConfig | None) -> None:
+    if expected is None or expected == found:
+        return
+    diffs = [f"{k}={v!r} (params ask for {expected.to_json()[k]!r})"
+             for k, v in found.to_json().items() if expected.to_json()[k] != v]
+    raise InputError(path, "checkpoint is of another architecture: " + ", ".join(diffs))
+
+
+def _load_state(path: Path, module: torch.nn.Module, state: Mapping[str, torch.Tensor]) -> None:
+    own = module.state_dict()
+    missing = sorted(set(own) - set(state))
+    unexpected = sorted(set(state) - set(own))
+    wrong = sorted(k for k in set(own) & set(state)
+                   if not isinstance(state[k], torch.Tensor) or state[k].shape != own[k].shape)
+    if missing or unexpected or wrong:
+        parts = []
+        if missing:
+            parts.append(f"missing {len(missing)} tensors (e.g. {missing[0]})")
+        if unexpected:
+            parts.append(f"{len(unexpected)} unexpected tensors (e.g. {unexpected[0]})")
+        if wrong:
+            parts.append(f"{len(wrong)} tensors of the wrong shape (e.g. {wrong[0]})")
+        raise InputError(path, "weights do not fit the model config: " + "; ".join(parts))
+    module.load_state_dict(state, strict=True)
+    for name, tensor in module.state_dict().items():
+        if tensor.is_floating_point() and not torch.isfinite(tensor).all():
+            raise InputError(path, f"weights hold NaN or infinity ({name})")
+
+
+def load_model(path: str | Path, expected: ModelConfig | None = None,
+               device: str | torch.device = "cpu") -> tuple[CLIDNet, dict[str, Any]]:
+    """A CLIDNet (eval mode) from a checkpoint, and the checkpoint's other fields.
+
+    ``expected``: refuse a checkpoint whose architecture differs (e.g. ``--init`` with params
+    for another model size).
+    """
+    path = Path(path)
+    payload = read_checkpoint(path)
+    config = payload["model_config"]
+    _check_expected(path, config, expected)
+    model = CLIDNet(config)
+    _load_state(path, model, payload["state_dict"])
+    model.eval()
+    meta = {k: v for k, v in payload.items() if k != "state_dict"}
+    return model.to(device), meta
+
+
+def load_encoder(path: str | Path, device: str | torch.device = "cpu") -> CLIDEncoder:
+    """The CLID encoder alone (eval mode), e.g. as the policy's pretrained visual encoder."""
+    path = Path(path)
+    payload = read_checkpoint(path)
+    encoder = CLIDEncoder(payload["model_config"])
+    prefix = "encoder."
+    state = {k[len(prefix):]: v for k, v in payload["state_dict"].items() if k.startswith(prefix)}
+    _load_state(path, encoder, state)
+    encoder.eval()
+    return encoder.to(device)

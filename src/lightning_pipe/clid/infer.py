@@ -1,0 +1,121 @@
+"""CLID inference: decompose frames into (A, S_F) and store them as a decomposition table.
+
+One decomposition per frame replaces K relit copies; every later stage relights through
+``lightning_pipe.relight``. Frames are streamed in batches, so memory is bounded by the
+batch size whatever the sequence length.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from lightning_pipe.clid.checkpoint import file_sha256, load_model
+from lightning_pipe.clid.model import CLIDNet
+from lightning_pipe.clid.train import resolve_device
+from lightning_pipe.errors import InputError
+from lightning_pipe.frames import FrameTable
+from lightning_pipe.relight import decomposition_writer
+
+log = logging.getLogger(__name__)
+
+FLOAT16_MAX = 65000.0
+# Keys the table writers set themselves; copying them from the frame table would corrupt the output.
+_RESERVED_METADATA = {"schema_version", "kind", "package_version", "arrays", "height", "width",
+                      "stereo"}
+
+
+@torch.inference_mode()
+def decompose(model: CLIDNet, images: np.ndarray, levels: np.ndarray,
+              device: torch.device | str = "cpu") -> tuple[np.ndarray, np.ndarray]:
+    """Linear images (B, H, W, 3) captured at ``levels`` (B,) -> A (B, H, W, 3), S_F (B, H, W, 1)."""
+    images = np.asarray(images, dtype=np.float32)
+    if images.ndim != 4 or images.shape[-1] != 3:
+        raise ValueError(f"images must be (B, H, W, 3), got {images.shape}")
+    x = torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))).to(device)
+    k = torch.from_numpy(np.array(levels, dtype=np.float32).reshape(-1)).to(device)
+    ambient, light = model(x, k)
+    return (ambient.permute(0, 2, 3, 1).cpu().numpy(), light.permute(0, 2, 3, 1).cpu().numpy())
+
+
+def check_frames(frames: FrameTable, right: bool) -> None:
+    """Refuse a frame table whose images are not (height, width, 3) as its metadata says."""
+    names = ["image", "image_right"] if right else ["image"]
+    for name in names:
+        spec = frames.table.arrays.get(name)
+        if spec is None:
+            raise InputError(frames.path, f"has no array column '{name}'")
+        if len(spec.shape) != 3 or spec.shape[2] != 3:
+            raise InputError(frames.path, f"{name} has shape {spec.shape}; CLID needs linear "
+                                          "RGB (H, W, 3)")
+        if tuple(spec.shape[:2]) != (frames.height, frames.width):
+            raise InputError(frames.path, f"{name} is {spec.shape[:2]} but the metadata says "
+                                          f"{frames.height}x{frames.width}")
+    levels = frames.levels
+    if not np.all(np.isfinite(levels)) or levels.min(initial=0) < 0 or levels.max(initial=0) > 1:
+        raise InputError(frames.path, "column 'level' must hold light levels in [0, 1]")
+    if len(levels) and levels.min() < 0.05:
+        log.warning("%s: frames captured at level %.2f; CLID cannot separate the onboard "
+                    "light from ambient at (near) zero light", frames.path, levels.min())
+
+
+def iter_decomposed(model: CLIDNet, frames: FrameTable, batch_size: int, device: torch.device,
+                    right: bool = False, keep_images: bool = False
+                    ) -> Iterator[dict[str, np.ndarray]]:
+    """Stream {frame_index, timestamp_ns, level, ambient, light[, *_right][, image]} per batch."""
+    names = ["frame_index", "timestamp_ns", "level", "image"] + (["image_right"] if right else [])
+    for batch in frames.table.iter_batches(names, batch_size):
+        for name in names[3:]:
+            bad = ~np.isfinite(batch[name].reshape(len(batch[name]), -1)).all(axis=1)
+            if bad.any():
+                raise InputError(frames.path, f"frame {int(batch['frame_index'][bad][0])}: "
+                                              f"{name} holds NaN or infinity")
+        out = {k: batch[k] for k in names[:3]}
+        if keep_images:
+            out["image"] = batch["image"].astype(np.float32)
+        out["ambient"], out["light"] = decompose(model, batch["image"], batch["level"], device)
+        if right:
+            out["ambient_right"], out["light_right"] = decompose(
+                model, batch["image_right"], batch["level"], device)
+        yield out
+
+
+def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: str | Path,
+                     cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """Decompose every frame of a frame table into a decomposition table at ``out_path``."""
+    device = resolve_device(cfg["device"])
+    model, _ = load_model(model_path, device=device)
+    frames = FrameTable(frames_path)
+    right = bool(cfg["relight"]["right"]) and frames.stereo
+    check_frames(frames, right)
+    colour = [float(c) for c in model.light_colour.detach().cpu()]
+    metadata = {k: v for k, v in frames.metadata.items() if k not in _RESERVED_METADATA}
+    capture_level = frames.metadata.get("capture_level")
+    if capture_level is None and len(frames):
+        capture_level = float(np.median(frames.levels))
+    metadata.update({
+        "light_colour": colour,
+        "model_sha256": file_sha256(model_path),
+        "capture_level": capture_level,
+        "frames_source": {"path": str(frames_path), "sha256": file_sha256(frames_path)},
+    })
+    batch_size = int(cfg["relight"]["batch_size"])
+    with decomposition_writer(out_path, frames.height, frames.width, metadata,
+                              stereo=right) as writer, \
+            tqdm(total=len(frames), desc="clid relight", unit="frame", leave=False) as bar:
+        for out in iter_decomposed(model, frames, batch_size, device, right):
+            for name in ("ambient", "light", "ambient_right", "light_right"):
+                if name in out:
+                    out[name] = np.clip(out[name], 0.0, FLOAT16_MAX)
+            for i in range(len(out["frame_index"])):
+                writer.append(**{k: v[i] for k, v in out.items() if k != "level"})
+            bar.update(len(out["frame_index"]))
+    log.info("%s: %d frames decomposed%s -> %s", frames_path, len(frames),
+             " (stereo)" if right else "", out_path)
+    return {"frames": len(frames), "stereo": right, "light_colour": colour}

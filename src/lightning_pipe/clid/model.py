@@ -1,0 +1,187 @@
+"""The CLID network: a U-Net that splits a linear image into ambient A and light map S_F.
+
+Input: linear RGB (B, 3, H, W) in the linear unit (1.0 = clipping) and the capture level k
+(B,). The network sees the image gamma-encoded (so dark and bright regions get comparable
+numeric range) plus k as a constant 4th plane. A final 1x1 conv gives 4 channels: 3 for A,
+1 for S_F. Both are made non-negative by the head:
+
+- ``direct``: A = softplus(y_A), S_F = softplus(y_S) — the paper's literal form;
+- ``ratio`` (default): A = I · sigmoid(y_A) and S_F = softplus(y_S) · lum(I) / k. The
+  network predicts *shares* of the observed light instead of images, so texture passes
+  through at full resolution and a small CPU model need not re-synthesise it; A ≤ I holds
+  by construction (the onboard light only adds light), and saturated pixels can still get
+  any S_F.
+
+C_F is one learnable colour with positive entries and mean 1 (S_F carries the intensity).
+The U-Net may run at a reduced resolution (``scale`` 2 or 4): the ratio head's share maps
+are smooth (the light falls off with distance, ambient shading varies slowly), so they are
+predicted small and upsampled, and multiplied with the full-resolution capture — texture
+is kept exactly at a quarter of the compute. ``global_context`` fuses the image-wide mean
+of the bottleneck features back in (how bright is the ambient light overall).
+Input sizes need not be multiples of scale·2**depth: the input is padded (replicate) and
+the outputs cropped back.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from lightning_pipe.clid.config import ModelConfig
+from lightning_pipe.imaging import GAMMA, LUMA
+
+MIN_LEVEL = 0.05  # the ratio head divides by k; below this the light share is unobservable
+_GAMMA_EPS = 1e-3
+
+
+def gamma_encode(x: torch.Tensor) -> torch.Tensor:
+    """Gamma 2.2 with a small offset so the gradient at 0 stays finite (loss space, inputs)."""
+    x = x.clamp(0.0, 1.0)
+    return (x + _GAMMA_EPS) ** GAMMA - _GAMMA_EPS**GAMMA
+
+
+def luminance(x: torch.Tensor) -> torch.Tensor:
+    """(B, 3, H, W) -> (B, 1, H, W) with the project's luminance weights."""
+    weights = torch.as_tensor(LUMA, dtype=x.dtype, device=x.device).view(1, 3, 1, 1)
+    return (x * weights).sum(dim=1, keepdim=True)
+
+
+def network_input(image: torch.Tensor, level: torch.Tensor) -> torch.Tensor:
+    """The 4-channel network input: gamma-encoded RGB and k as a constant plane."""
+    b, _, h, w = image.shape
+    k = level.to(image.dtype).view(b, 1, 1, 1).expand(b, 1, h, w)
+    return torch.cat([gamma_encode(image), k], dim=1)
+
+
+def relight_torch(ambient: torch.Tensor, light: torch.Tensor, colour: torch.Tensor,
+                  level: torch.Tensor) -> torch.Tensor:
+    """I^k = A + k·S_F·C_F for (B, 3, H, W), (B, 1, H, W), (3,), (B,) or (B, T) levels.
+
+    Unclipped: the losses treat the sensor's saturation themselves (see losses.py); the
+    numpy twin is ``lightning_pipe.relight.relight``.
+    """
+    flash = light * colour.view(1, 3, 1, 1)
+    if level.ndim == 1:
+        return ambient + level.view(-1, 1, 1, 1) * flash
+    return ambient[:, None] + level[:, :, None, None, None] * flash[:, None]
+
+
+class _Block(nn.Sequential):
+    """Two 3x3 convolutions with SiLU: the unit of every U-Net level."""
+
+    def __init__(self, c_in: int, c_out: int):
+        super().__init__(nn.Conv2d(c_in, c_out, 3, padding=1), nn.SiLU(inplace=True),
+                         nn.Conv2d(c_out, c_out, 3, padding=1), nn.SiLU(inplace=True))
+
+
+class CLIDEncoder(nn.Module):
+    """The contracting half of the U-Net; the policy reuses it as a visual encoder.
+
+    ``forward(x4)`` takes the 4-channel input (see :func:`network_input`) already padded to a
+    multiple of ``downsample_factor`` and returns the features of every level, finest first;
+    the last one is the bottleneck with ``out_channels`` channels.
+    """
+
+    def __init__(self, config: ModelConfig):
+        super().__init__()
+        self.config = config
+        self.stem = _Block(4, config.channels(0))
+        self.down = nn.ModuleList(
+            _Block(config.channels(i - 1), config.channels(i)) for i in range(1, config.depth + 1)
+        )
+
+    @property
+    def out_channels(self) -> int:
+        return self.config.channels(self.config.depth)
+
+    @property
+    def downsample_factor(self) -> int:
+        """Bottleneck pixels per input pixel along each axis (input scale x 2**depth)."""
+        return self.config.scale * 2**self.config.depth
+
+    def prepare(self, image: torch.Tensor, level: torch.Tensor) -> torch.Tensor:
+        """Linear images (B, 3, H, W) -> padded, downscaled 4-channel network input."""
+        padded, _ = pad_to_multiple(image, self.downsample_factor)
+        if self.config.scale > 1:  # average in linear space: what a smaller sensor would see
+            padded = F.avg_pool2d(padded, self.config.scale)
+        return network_input(padded, level)
+
+    def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
+        features = [self.stem(x)]
+        for block in self.down:
+            features.append(block(F.max_pool2d(features[-1], 2)))
+        return features
+
+    def encode(self, image: torch.Tensor, level: torch.Tensor) -> torch.Tensor:
+        """Bottleneck features (B, out_channels, ceil(H/f), ceil(W/f)) of linear images."""
+        return self.forward(self.prepare(image, level))[-1]
+
+
+def pad_to_multiple(x: torch.Tensor, multiple: int) -> tuple[torch.Tensor, tuple[int, int]]:
+    """Replicate-pad H and W up to a multiple; returns the padded tensor and the original size."""
+    h, w = x.shape[-2:]
+    ph, pw = (-h) % multiple, (-w) % multiple
+    if ph or pw:
+        x = F.pad(x, (0, pw, 0, ph), mode="replicate")
+    return x, (h, w)
+
+
+class CLIDNet(nn.Module):
+    """U-Net with skip connections -> (A, S_F), plus the learnable light colour C_F."""
+
+    def __init__(self, config: ModelConfig):
+        super().__init__()
+        self.config = config
+        self.encoder = CLIDEncoder(config)
+        self.up = nn.ModuleList(
+            _Block(config.channels(i) + config.channels(i - 1), config.channels(i - 1))
+            for i in range(config.depth, 0, -1)
+        )
+        deepest = config.channels(config.depth)
+        self.context = nn.Conv2d(2 * deepest, deepest, 1) if config.global_context else None
+        self.head = nn.Conv2d(config.channels(0), 4, 1)
+        self.colour_raw = nn.Parameter(torch.zeros(3))
+        with torch.no_grad():
+            # Start where A + k·S_F·C_F reproduces the input: half ambient, half light
+            # (ratio head), or small dark maps (direct head).
+            self.head.weight.mul_(0.1)
+            half = math.log(math.expm1(0.5))  # softplus(half) = 0.5
+            self.head.bias.copy_(torch.tensor([0.0, 0.0, 0.0, half]) if config.head == "ratio"
+                                 else torch.full((4,), -3.0))
+
+    @property
+    def light_colour(self) -> torch.Tensor:
+        """C_F: positive, mean 1."""
+        c = F.softplus(self.colour_raw)
+        return 3.0 * c / c.sum()
+
+    def encode(self, image: torch.Tensor, level: torch.Tensor) -> torch.Tensor:
+        """Bottleneck features of linear images at capture level ``level`` (B,)."""
+        return self.encoder.encode(image, level)
+
+    def forward(self, image: torch.Tensor, level: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Linear (B, 3, H, W) at levels (B,) -> A (B, 3, H, W), S_F (B, 1, H, W)."""
+        h, w = image.shape[-2:]
+        features = self.encoder(self.encoder.prepare(image, level))
+        y = features[-1]
+        if self.context is not None:  # image-wide context: how much ambient light is there?
+            pooled = y.mean(dim=(2, 3), keepdim=True).expand_as(y)
+            y = F.silu(self.context(torch.cat([y, pooled], dim=1)))
+        for block, skip in zip(self.up, reversed(features[:-1]), strict=True):
+            y = F.interpolate(y, size=skip.shape[-2:], mode="bilinear", align_corners=False)
+            y = block(torch.cat([y, skip], dim=1))
+        y = self.head(y)
+        if self.config.scale > 1:  # share maps are smooth: upsample them, not the image
+            y = F.interpolate(y, scale_factor=self.config.scale, mode="bilinear",
+                              align_corners=False)
+        y = y[..., :h, :w]
+        if self.config.head == "direct":
+            return F.softplus(y[:, :3]), F.softplus(y[:, 3:])
+        observed = image.clamp(min=0.0)
+        ambient = observed * torch.sigmoid(y[:, :3])
+        k = level.to(image.dtype).clamp(min=MIN_LEVEL).view(-1, 1, 1, 1)
+        light = F.softplus(y[:, 3:]) * luminance(observed) / k
+        return ambient, light

@@ -1,0 +1,129 @@
+"""Relighting fidelity metrics, Table I, the sequence check and the figure; the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from lightning_pipe.cli import main
+from lightning_pipe.clid import evaluate as ev
+from lightning_pipe.clid.checkpoint import save_checkpoint
+from lightning_pipe.clid.cli import parse_sequence
+from lightning_pipe.clid.config import ModelConfig
+from lightning_pipe.clid.model import CLIDNet
+from lightning_pipe.clid.synthetic import write_mit_table, write_sequence_tables, write_static_table
+from lightning_pipe.errors import ConfigError
+
+H, W = 24, 32
+TINY = {"model": {"depth": 2, "base_channels": 4},
+        "pretrain": {"steps": 6, "batch_size": 2, "crop": [16, 16]},
+        "finetune": {"steps": 6, "batch_size": 2, "crop": [16, 16], "heldout_fraction": 0.5},
+        "eval": {"orb_features": 50, "figure_steps": 3}}
+
+
+def test_pair_metrics_rank_predictions_sensibly():
+    rng = np.random.default_rng(0)
+    target = rng.uniform(0.05, 0.6, (24, 32, 3)).astype(np.float32)
+    close = target + rng.normal(0, 0.005, target.shape).astype(np.float32)
+    far = target + rng.normal(0, 0.05, target.shape).astype(np.float32)
+    good, bad = ev.pair_metrics(close, target), ev.pair_metrics(far, target)
+    assert good["psnr"] > bad["psnr"] + 10 and good["ssim"] > bad["ssim"]
+    assert ev.pair_metrics(target * 1.1, target)["dlum"] == pytest.approx(10.0, rel=1e-4)
+    assert ev.pair_metrics(np.ones_like(target) * 2, np.ones_like(target))["psnr"] == np.inf
+
+
+def test_naive_baseline_scales_by_level_ratio():
+    img = np.full((2, 2, 3), 0.4, np.float32)
+    np.testing.assert_allclose(ev.naive_relight(img, 0.5, 1.0), 0.8)
+    np.testing.assert_allclose(ev.naive_relight(img, 0.25, 1.0), 1.0)  # clipped like the sensor
+    np.testing.assert_array_equal(ev.naive_relight(img, 0.5, 0.0), 0.0)
+
+
+def test_summary_has_all_then_each_transition():
+    pairs = pd.DataFrame([
+        {"method": "CLID", "scene": s, "transition": t, "psnr": p, "ssim": 0.9, "dlum": 5.0}
+        for s, t, p in [("a", "50→100", 30.0), ("b", "50→100", 20.0), ("a", "50→0", 25.0)]])
+    table = ev.summarise_fidelity(pairs, [(0.5, 1.0), (0.5, 0.0)])
+    assert list(table["transition"]) == ["All", "50→100", "50→0"]
+    assert table.iloc[0]["pairs"] == 3 and table.iloc[0]["psnr_db"] == pytest.approx(25.0)
+    assert table.iloc[1]["psnr_db_std"] == pytest.approx(5.0)
+
+
+def test_sequence_rows_give_percentage_change():
+    relit = {"CLID": {0.0: {"keypoints": 90.0, "intensity": 0.11}}}
+    refs = {0.0: {"keypoints": 100.0, "intensity": 0.10}}
+    row = ev.sequence_rows("s", relit, refs)[0]
+    assert row["keypoints_change_pct"] == pytest.approx(-10.0)
+    assert row["intensity_change_pct"] == pytest.approx(10.0)
+    df = ev.with_means(ev.sequence_rows("s", relit, refs) + ev.sequence_rows("t", relit, refs))
+    assert list(df["sequence"]) == ["s", "t", "mean"]
+
+
+def test_parse_sequence_spec():
+    assert parse_sequence("lab=a.parquet,b.parquet,c.parquet")[0] == "lab"
+    for bad in ("lab", "lab=a,b", "=a,b,c", "lab=a,,c"):
+        with pytest.raises(ConfigError, match="--sequences"):
+            parse_sequence(bad)
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    d = tmp_path_factory.mktemp("clid_eval")
+    write_mit_table(d / "mit.parquet", 2, H, W, seed=1)
+    write_static_table(d / "static.parquet", 4, H, W, seed=2)
+    seq = write_sequence_tables(d / "seq", 4, H, W, seed=3)
+    return d, seq
+
+
+def test_command_line_end_to_end(data, tmp_path):
+    d, seq = data
+    params = json.dumps(TINY)
+    assert main(["clid-train", "--mit", str(d / "mit.parquet"), "--out", str(tmp_path / "pre.pt"),
+                 "--log-csv", str(tmp_path / "pre.csv"), "--params", params]) == 0
+    assert main(["clid-train", "--static", str(d / "static.parquet"), "--init",
+                 str(tmp_path / "pre.pt"), "--out", str(tmp_path / "model.pt"),
+                 "--log-csv", str(tmp_path / "ft.csv"), "--params", params]) == 0
+    assert main(["relight", "--model", str(tmp_path / "model.pt"), "--frames",
+                 str(seq["capture"]), "--out", str(tmp_path / "relit" / "s.parquet"),
+                 "--params", params]) == 0
+    spec = f"s={seq['capture']},{seq['ref000']},{seq['ref100']}"
+    out = tmp_path / "tables"
+    assert main(["relight-eval", "--model", str(tmp_path / "model.pt"), "--static",
+                 str(d / "static.parquet"), "--sequences", spec, "--out-dir", str(out),
+                 "--figure", str(tmp_path / "fig" / "relighting.png"), "--params", params]) == 0
+    for name in ("relighting", "relighting_sequences"):
+        for ext in ("csv", "md", "tex"):
+            assert (out / f"{name}.{ext}").stat().st_size > 0
+    table = pd.read_csv(out / "relighting.csv")
+    methods = list(dict.fromkeys(table["method"]))
+    assert methods == ["CLID", "naive (level ratio)", "ground truth A + k·S",
+                       "ground truth, one-channel S_F (format ceiling)"]
+    assert set(table["transition"]) == {"All", "25→50", "50→100", "100→50", "75→25", "50→0", "100→0"}
+    heldout = table[(table["method"] == "CLID") & (table["transition"] == "All")]["pairs"].item()
+    assert heldout == 2 * 6  # two held-out scenes, six transitions
+    gt = table[table["method"] == "ground truth A + k·S"].set_index("transition")
+    naive = table[table["method"] == "naive (level ratio)"].set_index("transition")
+    assert (gt["psnr_db"] > naive["psnr_db"]).all()  # the exact decomposition is the ceiling
+    assert naive.loc["50→0", "dlum_pct"] == pytest.approx(100.0)
+    seq_table = pd.read_csv(out / "relighting_sequences.csv")
+    assert set(seq_table["sequence"]) == {"s", "mean"} and set(seq_table["method"]) == {"CLID", "naive"}
+    assert (tmp_path / "fig" / "relighting.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_eval_refuses_bad_inputs_before_writing(data, tmp_path):
+    d, seq = data
+    torch.manual_seed(0)
+    save_checkpoint(tmp_path / "m.pt", CLIDNet(ModelConfig(depth=1, base_channels=2)), {})
+    out = tmp_path / "tables"
+    spec = f"s={seq['capture']},{d / 'static.parquet'},{seq['ref100']}"  # a static table as ref
+    code = main(["relight-eval", "--model", str(tmp_path / "m.pt"), "--static",
+                 str(d / "static.parquet"), "--sequences", spec, "--out-dir", str(out)])
+    assert code == 2 and not out.exists()
+    code = main(["relight-eval", "--model", str(tmp_path / "m.pt"), "--static",
+                 str(d / "static.parquet"), "--out-dir", str(out), "--params",
+                 '{"eval": {"bogus": 1}}'])
+    assert code == 2 and not out.exists()

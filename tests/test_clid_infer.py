@@ -1,0 +1,114 @@
+"""Decomposing frame tables into decomposition tables (streamed, checked, atomic)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from lightning_pipe.clid.checkpoint import save_checkpoint
+from lightning_pipe.clid.config import ModelConfig, parse_params
+from lightning_pipe.clid.infer import decompose, relight_sequence
+from lightning_pipe.clid.model import CLIDNet
+from lightning_pipe.clid.synthetic import write_sequence_tables
+from lightning_pipe.errors import InputError
+from lightning_pipe.frames import FRAMES_KIND, SCALARS, FrameTable, frame_writer
+from lightning_pipe.relight import DecompositionTable, relight
+from lightning_pipe.store import ArraySpec, TensorTableWriter
+
+H, W = 24, 32
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    d = tmp_path_factory.mktemp("clid_infer")
+    torch.manual_seed(0)
+    model = CLIDNet(ModelConfig(depth=2, base_channels=4)).eval()
+    with torch.no_grad():
+        model.colour_raw.copy_(torch.tensor([0.3, 0.0, -0.2]))
+    save_checkpoint(d / "model.pt", model, {})
+    paths = write_sequence_tables(d / "seq", 7, H, W, seed=4, stereo=True)
+    return d, model, paths
+
+
+def test_every_frame_decomposed_with_metadata(setup, tmp_path):
+    d, model, paths = setup
+    cfg = parse_params({"relight": {"batch_size": 3}})
+    relight_sequence(d / "model.pt", paths["capture"], tmp_path / "relit.parquet", cfg)
+    table = DecompositionTable(tmp_path / "relit.parquet")
+    frames = FrameTable(paths["capture"])
+    assert len(table) == 7 and table.stereo
+    np.testing.assert_array_equal(table.timestamps_ns, frames.timestamps_ns)
+    np.testing.assert_allclose(table.light_colour, model.light_colour.detach().numpy(), rtol=1e-6)
+    meta = table.metadata
+    assert meta["capture_level"] == 0.5 and len(meta["model_sha256"]) == 64
+    assert meta["intrinsics"] == frames.intrinsics  # the frame table's metadata travels along
+    # Stored components are what the model gives for each frame, whatever the batching.
+    images = frames.images(list(range(7)))
+    ambient, light = decompose(model, images, np.full(7, 0.5))
+    got = [(a, s) for _, a, s in table.iter_components(batch_size=4)]
+    stored_a = np.concatenate([g[0] for g in got])
+    stored_s = np.concatenate([g[1] for g in got])
+    np.testing.assert_allclose(stored_a, ambient, atol=2e-3, rtol=2e-3)  # float16 storage
+    np.testing.assert_allclose(stored_s, light, atol=2e-3, rtol=2e-3)
+    right = next(table.iter_components(batch_size=2, right=True))
+    assert right[1].shape == (2, H, W, 3) and right[2].shape == (2, H, W, 1)
+    relit = next(table.iter_relit([0.0, 1.0], batch_size=2))[1]
+    np.testing.assert_allclose(relit[:, 0], np.clip(stored_a[:2], 0, 1), atol=1e-6)
+    np.testing.assert_allclose(
+        relit[:, 1], relight(stored_a[:2], stored_s[:2], table.light_colour, 1.0), atol=1e-6)
+
+
+def test_right_camera_only_when_asked(setup, tmp_path):
+    d, _, paths = setup
+    relight_sequence(d / "model.pt", paths["capture"], tmp_path / "mono.parquet",
+                     parse_params({"relight": {"right": False}}))
+    assert not DecompositionTable(tmp_path / "mono.parquet").stereo
+
+
+def _frames(path, images):
+    h, w = images[0].shape[:2]
+    with frame_writer(path, h, w, {"capture_level": 0.5}) as writer:
+        for i, img in enumerate(images):
+            writer.append(frame_index=i, timestamp_ns=i, level=0.5, tx=0.0, ty=0.0, tz=0.0,
+                          qx=0.0, qy=0.0, qz=0.0, qw=1.0, image=img)
+
+
+def test_nan_frame_is_an_error_and_leaves_nothing(setup, tmp_path):
+    d, _, _ = setup
+    images = [np.full((H, W, 3), 0.3, np.float32) for _ in range(20)]
+    images[17][5, 5, 0] = np.nan  # late in the sequence: after earlier batches were written
+    _frames(tmp_path / "nan.parquet", images)
+    out = tmp_path / "relit.parquet"
+    with pytest.raises(InputError, match="frame 17: image holds NaN"):
+        relight_sequence(d / "model.pt", tmp_path / "nan.parquet", out,
+                         parse_params({"relight": {"batch_size": 4}}))
+    assert not out.exists() and list(tmp_path.glob("*relit*")) == []
+
+
+def test_wrong_channel_count_or_size_is_refused_before_writing(setup, tmp_path):
+    d, _, _ = setup
+    out = tmp_path / "relit.parquet"
+    # A single-channel "image" column (e.g. an undemosaiced or grey recording).
+    with TensorTableWriter(tmp_path / "gray.parquet", FRAMES_KIND, [ArraySpec("image", (H, W, 1))],
+                           SCALARS, {"height": H, "width": W}) as w:
+        w.append(frame_index=0, timestamp_ns=0, level=0.5, tx=0.0, ty=0.0, tz=0.0, qx=0.0,
+                 qy=0.0, qz=0.0, qw=1.0, image=np.zeros((H, W, 1)))
+    with pytest.raises(InputError, match=r"CLID needs linear RGB \(H, W, 3\)"):
+        relight_sequence(d / "model.pt", tmp_path / "gray.parquet", out, parse_params({}))
+    # Images whose size disagrees with the table's metadata.
+    with TensorTableWriter(tmp_path / "size.parquet", FRAMES_KIND, [ArraySpec("image", (H, W, 3))],
+                           SCALARS, {"height": H + 2, "width": W}) as w:
+        w.append(frame_index=0, timestamp_ns=0, level=0.5, tx=0.0, ty=0.0, tz=0.0, qx=0.0,
+                 qy=0.0, qz=0.0, qw=1.0, image=np.zeros((H, W, 3)))
+    with pytest.raises(InputError, match="metadata says 26x32"):
+        relight_sequence(d / "model.pt", tmp_path / "size.parquet", out, parse_params({}))
+    assert not out.exists()
+
+
+def test_bad_model_file_is_refused(setup, tmp_path):
+    _, _, paths = setup
+    (tmp_path / "m.pt").write_text("garbage")
+    with pytest.raises(InputError, match="not a readable torch checkpoint"):
+        relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "o.parquet", parse_params({}))
+    assert not (tmp_path / "o.parquet").exists()
