@@ -19,7 +19,7 @@ from lightning_pipe.errors import ConfigError
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 # Modules every stage depends on: a change here reruns everything.
-SHARED_MODULES = ("store.py", "frames.py", "relight.py", "sensor.py", "imaging.py",
+SHARED_MODULES = ("store.py", "params.py", "frames.py", "relight.py", "sensor.py", "imaging.py",
                   "atomic.py", "errors.py", "trajectory.py")
 
 

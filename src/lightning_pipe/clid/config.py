@@ -8,12 +8,12 @@ naming the key (``clid.finetune.weights.zero``), so a typo never silently does n
 from __future__ import annotations
 
 import copy
-import json
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.params import parse_json_object
 
 PREFIX = "clid"
 
@@ -156,15 +156,7 @@ class ModelConfig:
 
 def parse_params(params: str | Mapping[str, Any] | None) -> dict[str, Any]:
     """The full, checked parameter block (defaults filled in) from JSON text or a mapping."""
-    if params is None:
-        raw: Any = {}
-    elif isinstance(params, str):
-        try:
-            raw = json.loads(params) if params.strip() else {}
-        except json.JSONDecodeError as exc:
-            raise ConfigError(PREFIX, f"--params is not valid JSON ({exc})") from exc
-    else:
-        raw = params
+    raw = params if isinstance(params, Mapping) else parse_json_object(params, f"{PREFIX}.params")
     cfg = _check(raw, DEFAULTS, PREFIX)
     if cfg["device"] not in ("cpu", "cuda") and not cfg["device"].startswith("cuda:"):
         raise ConfigError(f"{PREFIX}.device", f"must be 'cpu' or 'cuda[:N]', got {cfg['device']!r}")

@@ -6,13 +6,13 @@ import argparse
 import json
 from pathlib import Path
 
-from lightning_pipe.slam.cli import parse_params
+from lightning_pipe.params import parse_json_object
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from lightning_pipe.evaluation.aggregate import eval_params, score_files
 
-    params = eval_params(parse_params(args.params, "evaluation"))
+    params = eval_params(parse_json_object(args.params, "evaluation"))
     if args.min_run is not None:
         params = eval_params({**params, "min_run": args.min_run})
     result = score_files(args.gt, args.est, args.mode, args.states, params)
@@ -23,7 +23,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def cmd_condition(args: argparse.Namespace) -> int:
     from lightning_pipe.evaluation.aggregate import eval_params, evaluate_condition, write_condition
 
-    params = eval_params(parse_params(args.params, "evaluation"))
+    params = eval_params(parse_json_object(args.params, "evaluation"))
     result = evaluate_condition(args.gt, args.runs, args.schedule, params)
     write_condition(args.out, result)
     return 0

@@ -3,28 +3,19 @@
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.params import parse_json_object
 from lightning_pipe.sensor import SensorModel
 
 
 def parse_params(text: str | None, allowed: set[str]) -> dict[str, Any]:
     """Parse ``--params``; refuse non-objects and unknown keys (typos must not pass silently)."""
-    if text is None or text.strip() == "":
-        return {}
-    try:
-        params = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError("params", f"not valid JSON ({exc})") from exc
-    if params is None:
-        return {}
-    if not isinstance(params, dict):
-        raise ConfigError("params", f"must be a JSON object, got {type(params).__name__}")
+    params = parse_json_object(text)
     unknown = sorted(set(params) - allowed)
     if unknown:
         raise ConfigError(unknown[0], f"unknown parameter; known: {sorted(allowed)}")

@@ -59,9 +59,10 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 
 
 def _params(text: str):
-    from lightning_pipe.scores.params import Params, parse_params_json
+    from lightning_pipe.params import parse_json_object
+    from lightning_pipe.scores.params import Params
 
-    params = Params(parse_params_json(text), "oracle")
+    params = Params(parse_json_object(text), "oracle")
     params.check_known(ORACLE_KEYS)
     return params
 

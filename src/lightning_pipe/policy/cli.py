@@ -14,21 +14,13 @@ from pathlib import Path
 from typing import Any
 
 from lightning_pipe.errors import ConfigError
-
-
-def _json_arg(text: str | None, key: str) -> Any:
-    if text is None or not text.strip():
-        return {}
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(key, f"is not valid JSON ({exc})") from exc
+from lightning_pipe.params import parse_json_object
 
 
 def _params(args: argparse.Namespace):
     from lightning_pipe.policy.params import PolicyParams
 
-    return PolicyParams.from_json(_json_arg(args.params, "policy"))
+    return PolicyParams.from_json(parse_json_object(args.params, "policy"))
 
 
 def _torch_threads(args: argparse.Namespace) -> None:
@@ -91,8 +83,8 @@ def cmd_online(args: argparse.Namespace) -> int:
     from lightning_pipe.policy.online import OnlineRun, run_online
 
     params = _params(args)
-    run = OnlineRun.from_args(args.scenario, args.seed, _json_arg(args.sim_params, "--sim-params"))
-    power = PowerModel.from_mapping(_json_arg(args.power, "power")).to_json()
+    run = OnlineRun.from_args(args.scenario, args.seed, parse_json_object(args.sim_params, "--sim-params"))
+    power = PowerModel.from_mapping(parse_json_object(args.power, "power")).to_json()
     controller = _controller(args, params) if args.model is not None else None
     summary = run_online(run, params, controller, args.fixed_level, args.output, args.trace,
                          args.insets, power=power)
@@ -107,9 +99,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     params = _params(args)
     weights = (read_weights_file(args.weights) if args.weights is not None
-               else Weights.from_mapping(_json_arg(args.weights_json, "--weights-json"),
+               else Weights.from_mapping(parse_json_object(args.weights_json, "--weights-json"),
                                          key="--weights-json"))
-    power = PowerModel.from_mapping(_json_arg(args.power, "power"))
+    power = PowerModel.from_mapping(parse_json_object(args.power, "power"))
     _torch_threads(args)
     report = evaluate_policy(params, args.policy_schedule, args.oracle_schedule, args.scores,
                              weights, power, args.tuples, args.model)

@@ -37,6 +37,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 
 
 def run_scores(args: argparse.Namespace) -> int:
+    from lightning_pipe.params import parse_json_object
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.scores.cache import (
         chunk_bounds,
@@ -47,10 +48,10 @@ def run_scores(args: argparse.Namespace) -> int:
     )
     from lightning_pipe.scores.capture import sensor_from_metadata
     from lightning_pipe.scores.matching import build_matcher
-    from lightning_pipe.scores.params import Params, parse_params_json
+    from lightning_pipe.scores.params import Params
     from lightning_pipe.scores.utility import build_scorer
 
-    params = Params(parse_params_json(args.params), "scores")
+    params = Params(parse_json_object(args.params), "scores")
     params.check_known(SCORES_KEYS)
     levels = params.levels()
     seed = params.integer("seed", 0, minimum=0)

@@ -3,7 +3,6 @@ full key (``scores.matcher.nfeatures``), unknown keys are refused so typos canno
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
@@ -13,21 +12,6 @@ import numpy as np
 from lightning_pipe.errors import ConfigError
 
 DEFAULT_LEVELS = tuple(round(0.1 * i, 1) for i in range(11))
-
-
-def parse_params_json(text: str | None, key: str = "params") -> dict[str, Any]:
-    """The ``--params`` argument as a dict (empty when absent)."""
-    if text is None or not text.strip():
-        return {}
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(key, f"not valid JSON ({exc})") from exc
-    if value is None:
-        return {}
-    if not isinstance(value, dict):
-        raise ConfigError(key, f"must be a JSON object, got {type(value).__name__}")
-    return value
 
 
 class Params:

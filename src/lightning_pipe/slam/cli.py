@@ -7,24 +7,14 @@ import json
 import logging
 import time
 from pathlib import Path
-from typing import Any
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.params import parse_json_object
 
 log = logging.getLogger(__name__)
 
 
-def parse_params(text: str | None, key: str) -> dict[str, Any]:
-    """``--params`` JSON object (the stage's config block); ConfigError when it is not."""
-    if not text:
-        return {}
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(key, f"--params is not valid JSON ({exc})") from exc
-    if not isinstance(value, dict):
-        raise ConfigError(key, "--params must be a JSON object")
-    return value
+
 
 
 def cmd_vocab(args: argparse.Namespace) -> int:
@@ -37,7 +27,7 @@ def cmd_vocab(args: argparse.Namespace) -> int:
     from lightning_pipe.slam.settings import DEFAULTS
     from lightning_pipe.slam.vocabulary import orb_descriptors, train_vocabulary, vocab_params
 
-    params = vocab_params(parse_params(args.params, "slam.vocabulary"))
+    params = vocab_params(parse_json_object(args.params, "slam.vocabulary"))
     tables = [FrameTable(p) for p in args.frames]     # opening checks every input first
     orb = DEFAULTS["orb"]
     documents = []
@@ -84,7 +74,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from lightning_pipe.slam.settings import slam_params
     from lightning_pipe.slam.sources import open_source
 
-    params = slam_params(parse_params(args.params, "slam"))
+    params = slam_params(parse_json_object(args.params, "slam"))
     if (args.frames is None) == (args.decomposition is None):
         raise ConfigError("slam", "give --frames, or --decomposition with --schedule")
     if args.decomposition is not None and args.schedule is None:

@@ -6,19 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from lightning_pipe.errors import ConfigError
-
-
-def _json(text: str | None, key: str) -> dict:
-    if not text:
-        return {}
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(key, f"not valid JSON ({exc})") from exc
-    if not isinstance(value, dict):
-        raise ConfigError(key, "must be a JSON object")
-    return value
+from lightning_pipe.params import parse_json_object
 
 
 def _study_of(args: argparse.Namespace) -> tuple[str, str]:
@@ -42,7 +30,7 @@ def cmd_init(args: argparse.Namespace) -> int:
     from lightning_pipe.atomic import write_text_atomic
     from lightning_pipe.tuning.study import create_study, tuning_params
 
-    params = tuning_params(_json(args.params, "tuning"))
+    params = tuning_params(parse_json_object(args.params, "tuning"))
     digest = hashlib.sha256((json.dumps(params, sort_keys=True) + str(time.time_ns())).encode())
     name = f"oracle-weights-{time.strftime('%Y%m%dT%H%M%S')}-{digest.hexdigest()[:8]}"
     create_study(args.storage, name)
@@ -58,7 +46,7 @@ def cmd_weights_file(args: argparse.Namespace) -> int:
     from lightning_pipe.atomic import write_text_atomic
     from lightning_pipe.oracle.energy import Weights
 
-    weights = Weights.from_mapping(_json(args.weights, "oracle.weights"), key="oracle.weights")
+    weights = Weights.from_mapping(parse_json_object(args.weights, "oracle.weights"), key="oracle.weights")
     write_text_atomic(args.out, yaml.safe_dump({"weights": weights.to_json(),
                                                 "source": "config oracle.weights"}))
     return 0
@@ -78,12 +66,12 @@ def cmd_worker(args: argparse.Namespace) -> int:
         worker_share,
     )
 
-    params = tuning_params(_json(args.params, "tuning"))
+    params = tuning_params(parse_json_object(args.params, "tuning"))
     levels = np.asarray(json.loads(args.levels), np.float64)
     sequences = [parse_sequence_arg(s) for s in args.sequence]
-    ctx = TrialContext(sequences, levels, _json(args.power, "power"),
-                       slam_params(_json(args.slam_params, "slam")),
-                       eval_params(_json(args.eval_params, "evaluation")),
+    ctx = TrialContext(sequences, levels, parse_json_object(args.power, "power"),
+                       slam_params(parse_json_object(args.slam_params, "slam")),
+                       eval_params(parse_json_object(args.eval_params, "evaluation")),
                        Path(args.vocab) if args.vocab else None,
                        Path(args.work_dir), params)
     n = worker_share(params["trials"], params["workers"], args.worker)
