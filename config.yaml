@@ -126,8 +126,8 @@ tuning:
 clid:
   device: cpu
   model: {depth: 3, base_channels: 16}
-  pretrain: {steps: 500, batch_size: 4}
-  finetune: {steps: 400, batch_size: 4, heldout_fraction: 0.25, split_seed: 0}
+  pretrain: {steps: 300, batch_size: 4}
+  finetune: {steps: 300, batch_size: 4, heldout_fraction: 0.25, split_seed: 0}
 
 # ILC policy (behaviour cloning of the oracle) and its online runs in the virtual robot.
 policy:

@@ -60,7 +60,7 @@ def test_split_is_a_deterministic_partition(n, fraction, seed):
     assert (train, held) == split_scenes(names, fraction, seed)  # order of input irrelevant
     assert set(train) | set(held) == set(names) and not set(train) & set(held)
     assert 1 <= len(held) <= n - 1
-    assert len(held) == min(max(1, int(np.ceil(fraction * n))), n - 1)
+    assert len(held) == min(max(1, int(np.floor(fraction * n + 0.5))), n - 1)
 
 
 def test_split_depends_on_seed():

@@ -29,7 +29,7 @@ def test_clip_aware_distance():
     pred = torch.tensor([1.0, 1.3], requires_grad=True)
     loss = image_distance(pred, target, 1.0, 0.0)
     loss.backward()
-    assert float(loss) > 0 and pred.grad[1] > 0 and pred.grad[0] == 0
+    assert float(loss.detach()) > 0 and pred.grad[1] > 0 and pred.grad[0] == 0
 
 
 class _Oracle(torch.nn.Module):

@@ -43,6 +43,8 @@ DEFAULTS: dict[str, Any] = {
         "crop": [120, 160],    # training crop height, width
         "targets": 4,          # target levels per sample (0 and 1 always, the rest uniform)
         "sensor_noise": True,  # pass synthesised inputs through the sensor's noise model
+        "ambient_gain": [0.25, 2.0],  # log-uniform random gain of the ambient part
+        "light_gain": [0.5, 2.0],     # log-uniform random gain of the light's part
         "weights": _PRETRAIN_WEIGHTS,
     },
     "finetune": {
@@ -52,6 +54,8 @@ DEFAULTS: dict[str, Any] = {
         "crop": [120, 160],
         "heldout_fraction": 0.2,
         "split_seed": 0,
+        "ambient_gain": [0.5, 2.0],
+        "light_gain": [0.7, 1.4],
         "weights": _FINETUNE_WEIGHTS,
     },
     "relight": {
@@ -178,6 +182,11 @@ def parse_params(params: str | Mapping[str, Any] | None) -> dict[str, Any]:
         if (len(crop) != 2 or not all(isinstance(c, int) and not isinstance(c, bool) for c in crop)
                 or min(crop) < 8):
             raise ConfigError(f"{key}.crop", f"must be [height, width], integers >= 8, got {crop!r}")
+        for name in ("ambient_gain", "light_gain"):
+            gain = st[name]
+            if (len(gain) != 2 or not all(isinstance(g, int | float) and not isinstance(g, bool)
+                                          for g in gain) or not 0 < gain[0] <= gain[1]):
+                raise ConfigError(f"{key}.{name}", f"must be [low, high] with 0 < low <= high, got {gain!r}")
         for name, value in st["weights"].items():
             if value < 0:
                 raise ConfigError(f"{key}.weights.{name}", f"must be >= 0, got {value}")

@@ -148,7 +148,7 @@ def load_static(path: str | Path) -> SceneSet:
 
 
 def split_scenes(names: Sequence[str], fraction: float, seed: int) -> tuple[list[str], list[str]]:
-    """(train, held-out) scene names: a seeded permutation of the sorted names.
+    """(train, held-out) scene names: a seeded permutation of the sorted names, round(f·n) held out.
 
     Depends only on the set of names, the fraction and the seed, so training and evaluation
     (and a later rerun) agree without sharing state. At least one scene lands on each side.
@@ -156,7 +156,7 @@ def split_scenes(names: Sequence[str], fraction: float, seed: int) -> tuple[list
     ordered = sorted(set(names))
     if len(ordered) < 2:
         raise ValueError("need at least two scenes to hold some out")
-    n_held = min(max(1, math.ceil(fraction * len(ordered))), len(ordered) - 1)
+    n_held = min(max(1, math.floor(fraction * len(ordered) + 0.5)), len(ordered) - 1)
     perm = np.random.default_rng(seed).permutation(len(ordered))
     held = sorted(ordered[i] for i in perm[:n_held])
     train = [n for n in ordered if n not in set(held)]
@@ -175,16 +175,28 @@ class Batch:
 
 
 class BatchSampler:
-    """Seeded random crops, flips and level choices from a SceneSet."""
+    """Seeded random crops, flips, level choices and ambient/light gains from a SceneSet.
+
+    The gains (log-uniform in ``ambient_gain`` and ``light_gain``) rescale the ambient part
+    and the onboard light's part of a scene independently — the image model is linear, so
+    this makes new, physically valid scenes with other ambient-to-light ratios. That ratio
+    is exactly what CLID must infer, and with few scenes the network would otherwise learn
+    each scene's ratio by heart. For static captures the light part is ``I_k − I_0``;
+    pixels the sensor saturated stay saturated.
+    """
 
     def __init__(self, scenes: SceneSet, crop: Sequence[int], batch_size: int, seed: int,
-                 targets: int = 4, sensor_noise: bool = False):
+                 targets: int = 4, sensor_noise: bool = False,
+                 ambient_gain: Sequence[float] = (1.0, 1.0),
+                 light_gain: Sequence[float] = (1.0, 1.0)):
         self.scenes = scenes
         self.crop = (int(crop[0]), int(crop[1]))
         self.batch_size = batch_size
         self.rng = np.random.default_rng(seed)
         self.targets = targets
         self.sensor_noise = sensor_noise
+        self.ambient_gain = (float(ambient_gain[0]), float(ambient_gain[1]))
+        self.light_gain = (float(light_gain[0]), float(light_gain[1]))
         if not scenes.names:
             raise ValueError("no training scenes")
         h, w = scenes.images[0].shape[1:3]
@@ -199,6 +211,10 @@ class BatchSampler:
             if len(counts) != 1:
                 raise ValueError("static scenes must all be captured at the same number of levels")
 
+    def _gain(self, bounds: tuple[float, float]) -> float:
+        lo, hi = bounds
+        return float(np.exp(self.rng.uniform(np.log(lo), np.log(hi)))) if hi > lo else lo
+
     def _crop_flip(self, stack: np.ndarray) -> np.ndarray:
         h, w = stack.shape[1:3]
         ch, cw = self.crop
@@ -211,27 +227,40 @@ class BatchSampler:
             out = out[:, ::-1]
         return out
 
-    def _mixed(self, pair: np.ndarray, levels: np.ndarray) -> np.ndarray:
-        ambient, flash = pair[0], pair[1]
+    @staticmethod
+    def _mixed(ambient: np.ndarray, light: np.ndarray, levels: np.ndarray) -> np.ndarray:
         k = levels.reshape(-1, 1, 1, 1)
-        return np.clip(ambient[None] + k * (flash - ambient)[None], 0.0, 1.0)
+        return np.clip(ambient[None] + k * light[None], 0.0, 1.0)
+
+    def _regained(self, stack: np.ndarray, levels: np.ndarray, g_amb: float, g_light: float
+                  ) -> np.ndarray:
+        """Static captures with their ambient and light parts rescaled (see class doc)."""
+        if g_amb == 1.0 and g_light == 1.0:
+            return stack
+        zero = stack[int(np.flatnonzero(levels == 0)[0])]
+        out = np.clip(g_amb * zero[None] + g_light * (stack - zero[None]), 0.0, 1.0)
+        return np.where(stack >= 0.999, 1.0, out)
 
     def sample(self) -> Batch:
         inputs, in_levels, targets, t_levels, ambients = [], [], [], [], []
         for _ in range(self.batch_size):
             i = int(self.rng.integers(len(self.scenes.names)))
             stack = self._crop_flip(self.scenes.images[i])
+            g_amb, g_light = self._gain(self.ambient_gain), self._gain(self.light_gain)
             if self.scenes.mixing:
+                ambient = g_amb * stack[0]
+                light = g_light * (stack[1] - stack[0])
                 k_in = self.rng.uniform(0.1, 1.0, size=2).astype(np.float32)
                 k_t = np.concatenate([[0.0, 1.0], self.rng.uniform(0.0, 1.0, self.targets - 2)])
                 k_t = k_t.astype(np.float32)
-                x = self._mixed(stack, k_in)
+                x = self._mixed(ambient, light, k_in)
                 if self.sensor_noise:
                     x = self.scenes.sensor.record(x, self.rng)
-                y = self._mixed(stack, k_t)
-                amb = np.clip(stack[0], 0.0, 1.0)
+                y = self._mixed(ambient, light, k_t)
+                amb = np.clip(ambient, 0.0, 1.0)
             else:
                 levels = self.scenes.levels[i]
+                stack = self._regained(stack, levels, g_amb, g_light)
                 nonzero = np.flatnonzero(levels > 0)
                 pick = self.rng.choice(nonzero, size=2, replace=len(nonzero) < 2)
                 k_in, x = levels[pick], stack[pick]

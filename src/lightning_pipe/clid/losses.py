@@ -64,9 +64,11 @@ def clid_losses(model: CLIDNet, inputs: torch.Tensor, input_levels: torch.Tensor
     terms["cons"] = (image_distance(a2[:, 0], a2[:, 1], lin, gam, clip_aware=False)
                      + image_distance(flash[:, 0], flash[:, 1], lin, gam, clip_aware=False))
     if weights["zero"] > 0 and weights["aux"] > 0:
-        # Flash off: fed the k=0 image at k=0, the model must return it as A and no light.
-        a0, s0 = model(ambient, torch.zeros(b, dtype=ambient.dtype, device=ambient.device))
-        terms["zero"] = image_distance(a0, ambient, lin, gam) + lin * s0.abs().mean()
+        # Flash off: fed the k=0 image at k=0, the model must return it as A (the image
+        # reduces to A). S_F is left free there: it has no effect on any image at k=0, and
+        # penalising it would only push gradients through the ratio head's 1/k.
+        a0, _ = model(ambient, torch.zeros(b, dtype=ambient.dtype, device=ambient.device))
+        terms["zero"] = image_distance(a0, ambient, lin, gam)
     else:
         terms["zero"] = a.new_zeros(())
     terms["total"] = (weights["rec"] * terms["rec"] + weights["amb"] * terms["amb"]

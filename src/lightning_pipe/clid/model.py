@@ -70,11 +70,20 @@ def relight_torch(ambient: torch.Tensor, light: torch.Tensor, colour: torch.Tens
 
 
 class _Block(nn.Sequential):
-    """Two 3x3 convolutions with SiLU: the unit of every U-Net level."""
+    """Two 3x3 convolutions with SiLU: the unit of every U-Net level.
+
+    He-initialised: PyTorch's default conv init shrinks activations layer by layer, and
+    through a dozen layers without normalisation the output barely depends on the input,
+    so the net would start (and long stay) predicting one share for every image.
+    """
 
     def __init__(self, c_in: int, c_out: int):
         super().__init__(nn.Conv2d(c_in, c_out, 3, padding=1), nn.SiLU(inplace=True),
                          nn.Conv2d(c_out, c_out, 3, padding=1), nn.SiLU(inplace=True))
+        for layer in self:
+            if isinstance(layer, nn.Conv2d):
+                nn.init.kaiming_normal_(layer.weight, nonlinearity="relu")
+                nn.init.zeros_(layer.bias)
 
 
 class CLIDEncoder(nn.Module):
@@ -142,12 +151,14 @@ class CLIDNet(nn.Module):
         )
         deepest = config.channels(config.depth)
         self.context = nn.Conv2d(2 * deepest, deepest, 1) if config.global_context else None
+        if self.context is not None:
+            nn.init.kaiming_normal_(self.context.weight, nonlinearity="relu")
+            nn.init.zeros_(self.context.bias)
         self.head = nn.Conv2d(config.channels(0), 4, 1)
         self.colour_raw = nn.Parameter(torch.zeros(3))
         with torch.no_grad():
             # Start where A + k·S_F·C_F reproduces the input: half ambient, half light
             # (ratio head), or small dark maps (direct head).
-            self.head.weight.mul_(0.1)
             half = math.log(math.expm1(0.5))  # softplus(half) = 0.5
             self.head.bias.copy_(torch.tensor([0.0, 0.0, 0.0, half]) if config.head == "ratio"
                                  else torch.full((4,), -3.0))

@@ -136,7 +136,8 @@ def train_stage(stage: str, data_path: str | Path, out_path: str | Path, log_csv
     try:
         sampler = BatchSampler(scenes, st["crop"], st["batch_size"], seed=seed + 1,
                                targets=st.get("targets", 4),
-                               sensor_noise=bool(st.get("sensor_noise", False)))
+                               sensor_noise=bool(st.get("sensor_noise", False)),
+                               ambient_gain=st["ambient_gain"], light_gain=st["light_gain"])
     except ValueError as exc:
         raise InputError(data_path, str(exc)) from exc
     if stage == "pretrain" and st["weights"]["zero"] > 0:
