@@ -17,7 +17,7 @@ import torch
 
 from lightning_pipe.clid.checkpoint import load_model
 from lightning_pipe.clid.config import model_config, parse_params
-from lightning_pipe.clid.infer import decompose
+from lightning_pipe.clid.infer import decompose, match_training_resolution
 from lightning_pipe.clid.model import CLIDNet
 
 
@@ -33,7 +33,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     if args.model:
-        model, _ = load_model(args.model)
+        model, meta = load_model(args.model)
+        match_training_resolution(model, meta, args.height)  # as `relight` does
     else:
         torch.manual_seed(0)
         model = CLIDNet(model_config(parse_params(args.params))).eval()
@@ -48,7 +49,8 @@ def main() -> None:
     elapsed = time.perf_counter() - started
     n = batches * args.batch
     params = sum(p.numel() for p in model.parameters())
-    print(f"CLID {model.config.to_json()} ({params / 1e3:.0f} k parameters), "
+    print(f"CLID {model.config.to_json()} ({params / 1e3:.0f} k parameters, U-Net input pooled "
+          f"{model.encoder.input_scale}x), "
           f"{args.width}x{args.height}, batch {args.batch}, {args.threads} threads: "
           f"{n / elapsed:.1f} frames/s ({1e3 * elapsed / n:.1f} ms/frame)")
 

@@ -33,8 +33,8 @@ def test_pair_metrics_rank_predictions_sensibly():
     good, bad = ev.pair_metrics(close, target), ev.pair_metrics(far, target)
     assert good["psnr"] > bad["psnr"] + 10 and good["ssim"] > bad["ssim"]
     assert ev.pair_metrics(target * 1.1, target)["dlum"] == pytest.approx(10.0, rel=1e-4)
-    with np.errstate(divide="ignore"):  # identical images: PSNR is infinite
-        assert ev.pair_metrics(np.ones_like(target) * 2, np.ones_like(target))["psnr"] == np.inf
+    # Identical (here: both saturated) images: PSNR capped instead of infinite.
+    assert ev.pair_metrics(np.ones_like(target) * 2, np.ones_like(target))["psnr"] == ev.PSNR_CAP_DB
 
 
 def test_naive_baseline_scales_by_level_ratio():

@@ -23,7 +23,7 @@ H, W = 24, 32
 def setup(tmp_path_factory):
     d = tmp_path_factory.mktemp("clid_infer")
     torch.manual_seed(0)
-    model = CLIDNet(ModelConfig(depth=2, base_channels=4)).eval()
+    model = CLIDNet(ModelConfig(depth=2, base_channels=4, light_channels=1)).eval()
     with torch.no_grad():
         model.colour_raw.copy_(torch.tensor([0.3, 0.0, -0.2]))
     save_checkpoint(d / "model.pt", model, {})
@@ -52,7 +52,7 @@ def test_every_frame_decomposed_with_metadata(setup, tmp_path):
     np.testing.assert_allclose(stored_a, ambient, atol=2e-3, rtol=2e-3)  # float16 storage
     np.testing.assert_allclose(stored_s, light, atol=2e-3, rtol=2e-3)
     right = next(table.iter_components(batch_size=2, right=True))
-    assert right[1].shape == (2, H, W, 3) and right[2].shape == (2, H, W, 1)
+    assert right[1].shape == (2, H, W, 3) and right[2].shape == (2, H, W, model.config.light_channels)
     relit = next(table.iter_relit([0.0, 1.0], batch_size=2))[1]
     np.testing.assert_allclose(relit[:, 0], np.clip(stored_a[:2], 0, 1), atol=1e-6)
     np.testing.assert_allclose(
@@ -112,3 +112,29 @@ def test_bad_model_file_is_refused(setup, tmp_path):
     with pytest.raises(InputError, match="not a readable torch checkpoint"):
         relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "o.parquet", parse_params({}))
     assert not (tmp_path / "o.parquet").exists()
+
+
+def test_larger_frames_run_at_the_training_pixel_density(setup, tmp_path):
+    d, model, _ = setup
+    save_checkpoint(tmp_path / "m.pt", model, {"image_size": [H, W]})
+    paths = write_sequence_tables(tmp_path / "big", 3, 2 * H, 2 * W, seed=5, references=())
+    relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "relit.parquet", parse_params({}))
+    table = DecompositionTable(tmp_path / "relit.parquet")
+    assert table.metadata["clid_input_scale"] == 2 * model.config.scale
+    assert next(table.iter_components())[1].shape == (3, 2 * H, 2 * W, 3)
+
+
+def test_rgb_light_variant_writes_three_channel_light(tmp_path):
+    torch.manual_seed(0)
+    model = CLIDNet(ModelConfig(depth=1, base_channels=3, light_channels=3)).eval()
+    save_checkpoint(tmp_path / "m.pt", model, {})
+    paths = write_sequence_tables(tmp_path / "seq", 2, H, W, seed=6, references=())
+    relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "relit.parquet", parse_params({}))
+    table = DecompositionTable(tmp_path / "relit.parquet")
+    _, ambient, light = next(table.iter_components())
+    assert light.shape == (2, H, W, 3)
+    # Relit to the capture level, the RGB variant gives back the (unsaturated) capture.
+    frames = FrameTable(paths["capture"]).images([0, 1])
+    relit = relight(ambient, light, table.light_colour, 0.5)
+    unsaturated = frames < 0.99
+    np.testing.assert_allclose(relit[unsaturated], frames[unsaturated], atol=3e-3)

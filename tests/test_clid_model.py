@@ -31,29 +31,45 @@ def _net(config: ModelConfig = TINY, seed: int = 0) -> CLIDNet:
 @settings(max_examples=12, deadline=None)
 @given(h=st.integers(5, 37), w=st.integers(5, 37), depth=st.integers(1, 3),
        head=st.sampled_from(["ratio", "direct"]), scale=st.sampled_from([1, 2, 4]),
-       context=st.booleans())
-def test_any_size_gives_nonnegative_maps_of_input_size(h, w, depth, head, scale, context):
+       context=st.booleans(), channels=st.sampled_from([1, 3]))
+def test_any_size_gives_nonnegative_maps_of_input_size(h, w, depth, head, scale, context,
+                                                       channels):
     net = _net(ModelConfig(depth=depth, base_channels=3, head=head, scale=scale,
-                           global_context=context))
+                           global_context=context, light_channels=channels))
     x = torch.rand(2, 3, h, w)
     with torch.no_grad():
         a, s = net(x, torch.tensor([0.5, 1.0]))
-    assert a.shape == (2, 3, h, w) and s.shape == (2, 1, h, w)
+    assert a.shape == (2, 3, h, w) and s.shape == (2, channels, h, w)
     assert (a >= 0).all() and (s >= 0).all()
     if head == "ratio":  # the onboard light only adds light: A never exceeds the capture
         assert (a <= x + 1e-6).all()
 
 
-def test_initial_ratio_model_reproduces_its_input():
-    """The ratio head starts at A + k·S_F·C_F = I, so training starts from a sane point."""
-    net = _net()
-    x = torch.rand(1, 3, 16, 16) * 0.8
+@pytest.mark.parametrize("channels", [1, 3])
+def test_ratio_head_reproduces_the_capture_at_its_own_level(channels):
+    """Whatever the weights: relit to the input level, an unsaturated capture comes back
+    (exactly with an RGB light map, in luminance with the paper's one-channel S_F)."""
+    net = _net(ModelConfig(depth=2, base_channels=4, light_channels=channels), seed=1)
+    x = torch.rand(2, 3, 16, 16) * 0.9
+    k = torch.tensor([0.5, 0.75])
     with torch.no_grad():
-        net.head.weight.zero_()
-        a, s = net(x, torch.tensor([0.5]))
-        again = relight_torch(a, s, net.light_colour, torch.tensor([0.5]))
+        a, s = net(x, k)
+        again = relight_torch(a, s, net.light_colour, k)
+    assert s.shape[1] == channels
     lum = torch.tensor([0.2126, 0.7152, 0.0722]).view(1, 3, 1, 1)
     assert torch.allclose((again * lum).sum(1), (x * lum).sum(1), atol=1e-5)
+    if channels == 3:
+        assert torch.allclose(again, x, atol=1e-5)
+
+
+def test_ratio_head_lets_saturated_pixels_be_brighter():
+    net = _net()
+    x = torch.full((1, 3, 8, 8), 0.3)
+    x[..., 2:4, 2:4] = 1.0
+    with torch.no_grad():
+        a, s = net(x, torch.tensor([0.5]))
+        relit = relight_torch(a, s, net.light_colour, torch.tensor([0.5]))
+    assert (relit[..., 2:4, 2:4] > 1.0).all() and torch.allclose(relit[..., 5:, 5:].sum(1), x[..., 5:, 5:].sum(1), atol=0.05)
 
 
 def test_light_colour_positive_with_mean_one():
@@ -108,6 +124,11 @@ def test_checkpoint_of_other_architecture_is_a_clear_error(tmp_path):
     torch.save(raw, tmp_path / "mixed.pt")
     with pytest.raises(InputError, match="weights do not fit the model config"):
         load_model(tmp_path / "mixed.pt")
+    del raw["config"]["light_channels"]
+    torch.save(raw, tmp_path / "old.pt")
+    with pytest.raises(InputError, match="older CLID version"):
+        load_model(tmp_path / "old.pt")
+    raw["config"]["light_channels"] = 1
     raw["config"]["depth"] = 99
     torch.save(raw, tmp_path / "bad_config.pt")
     with pytest.raises(InputError, match="unusable model config"):

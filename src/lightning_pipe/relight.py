@@ -41,17 +41,21 @@ def relight(ambient: np.ndarray, light: np.ndarray, colour: np.ndarray,
 
 def decomposition_writer(path: str | Path, height: int, width: int,
                          metadata: Mapping[str, Any], stereo: bool = False,
-                         rows_per_group: int = 16) -> TensorTableWriter:
+                         rows_per_group: int = 16, light_channels: int = 1) -> TensorTableWriter:
     """Writer for a decomposition table (metadata must hold ``light_colour``).
 
-    A stereo table also holds ``ambient_right`` and ``light_right``.
+    A stereo table also holds ``ambient_right`` and ``light_right``. ``light_channels`` = 3
+    stores an RGB light map (CLID's optional variant; ``relight`` broadcasts either shape).
     """
     if len(metadata.get("light_colour", ())) != 3:
         raise ValueError("decomposition metadata needs light_colour (3 floats)")
-    arrays = [ArraySpec("ambient", (height, width, 3)), ArraySpec("light", (height, width, 1))]
+    if light_channels not in (1, 3):
+        raise ValueError("light_channels must be 1 or 3")
+    light_shape = (height, width, light_channels)
+    arrays = [ArraySpec("ambient", (height, width, 3)), ArraySpec("light", light_shape)]
     if stereo:
         arrays += [ArraySpec("ambient_right", (height, width, 3)),
-                   ArraySpec("light_right", (height, width, 1))]
+                   ArraySpec("light_right", light_shape)]
     scalars = {"frame_index": "int32", "timestamp_ns": "int64"}
     meta = {"height": height, "width": width, "stereo": stereo, **metadata}
     return TensorTableWriter(path, DECOMPOSITION_KIND, arrays, scalars, meta, rows_per_group)

@@ -61,8 +61,14 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
     for field in ("state_dict", "config", "light_colour"):
         if field not in payload:
             raise InputError(path, f"checkpoint lacks '{field}'")
+    config = payload["config"]
+    missing = sorted(set(ModelConfig.__dataclass_fields__) - set(config)) \
+        if isinstance(config, dict) else []
+    if missing:  # written by an older CLID whose defaults may have meant something else
+        raise InputError(path, f"checkpoint config lacks {', '.join(missing)} (written by an "
+                               "older CLID version): retrain it")
     try:
-        payload["model_config"] = ModelConfig.from_json(payload["config"])
+        payload["model_config"] = ModelConfig.from_json(config)
     except (ConfigError, TypeError) as exc:
         raise InputError(path, f"checkpoint holds an unusable model config ({exc})") from exc
     return payload

@@ -25,21 +25,23 @@ DEFAULTS: dict[str, Any] = {
     "seed": 0,
     "device": "cpu",
     "model": {
-        "depth": 3,            # number of 2x downsamplings (input padded to a multiple of 2**depth)
+        "depth": 3,            # number of 2x downsamplings (input padded to scale·2**depth)
         "base_channels": 16,   # width of the first level; doubles per level
         "max_channels": 256,
-        "head": "ratio",       # "ratio": A, S_F as non-negative shares of the input; "direct": softplus maps
+        "head": "ratio",       # "ratio": ambient share of the capture; "direct": softplus maps
         "scale": 2,            # the U-Net runs at 1/scale resolution; its share maps are upsampled
         "global_context": True,  # fuse the image-wide mean of the bottleneck into the decoder
+        "light_channels": 3,   # S_F channels: 3 = RGB light map (default), 1 = the paper's S_F
+        "norm": "none",        # "batch": BatchNorm after every conv
     },
     "loss": {
         "linear": 1.0,         # L1 weight on linear values
         "gamma": 1.0,          # L1 weight on gamma-encoded values (what 8-bit consumers see)
     },
     "pretrain": {
-        "steps": 500,
+        "steps": 250,
         "batch_size": 4,
-        "lr": 2.0e-3,
+        "lr": 1.0e-3,          # 2e-3 and more drove the ambient share to 0 for good (measured)
         "crop": [120, 160],    # training crop height, width
         "targets": 4,          # target levels per sample (0 and 1 always, the rest uniform)
         "sensor_noise": True,  # pass synthesised inputs through the sensor's noise model
@@ -48,7 +50,7 @@ DEFAULTS: dict[str, Any] = {
         "weights": _PRETRAIN_WEIGHTS,
     },
     "finetune": {
-        "steps": 400,
+        "steps": 300,
         "batch_size": 4,
         "lr": 1.0e-3,
         "crop": [120, 160],
@@ -135,6 +137,8 @@ class ModelConfig:
     head: str = "ratio"
     scale: int = 2
     global_context: bool = True
+    light_channels: int = 3
+    norm: str = "none"
 
     def __post_init__(self) -> None:
         if not 1 <= self.depth <= 6:
@@ -142,6 +146,11 @@ class ModelConfig:
         if self.base_channels < 1 or self.max_channels < self.base_channels:
             raise ConfigError(f"{PREFIX}.model.base_channels",
                               "need 1 <= base_channels <= max_channels")
+        if self.light_channels not in (1, 3):
+            raise ConfigError(f"{PREFIX}.model.light_channels",
+                              f"must be 1 or 3, got {self.light_channels}")
+        if self.norm not in ("none", "batch"):
+            raise ConfigError(f"{PREFIX}.model.norm", f"must be 'none' or 'batch', got {self.norm!r}")
         if self.scale not in (1, 2, 4):
             raise ConfigError(f"{PREFIX}.model.scale", f"must be 1, 2 or 4, got {self.scale}")
         if self.head not in ("ratio", "direct"):

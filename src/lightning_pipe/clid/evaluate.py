@@ -27,7 +27,7 @@ from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 from tqdm import tqdm
 
 from lightning_pipe.clid.data import SceneSet
-from lightning_pipe.imaging import GAMMA, linear_to_gray8, linear_to_rgb8, mean_intensity
+from lightning_pipe.imaging import GAMMA, LUMA, linear_to_gray8, linear_to_rgb8, mean_intensity
 from lightning_pipe.relight import relight
 
 log = logging.getLogger(__name__)
@@ -41,10 +41,15 @@ def display(linear: np.ndarray) -> np.ndarray:
     return np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0) ** GAMMA
 
 
+PSNR_CAP_DB = 60.0  # identical images (e.g. both fully saturated) would give infinity
+
+
 def pair_metrics(pred: np.ndarray, target: np.ndarray) -> dict[str, float]:
-    """PSNR (dB), SSIM and ΔLum (%) of one predicted linear image against its target."""
+    """PSNR (dB, capped at 60), SSIM and ΔLum (%) of one predicted linear image vs. its target."""
     p, t = display(pred), display(target)
-    psnr = float(peak_signal_noise_ratio(t, p, data_range=1.0))
+    mse = float(np.mean((p - t) ** 2))
+    psnr = PSNR_CAP_DB if mse <= 10 ** (-PSNR_CAP_DB / 10) else float(
+        peak_signal_noise_ratio(t, p, data_range=1.0))
     win = min(7, *(s if s % 2 else s - 1 for s in t.shape[:2]))
     ssim = float(structural_similarity(t, p, data_range=1.0, channel_axis=-1, win_size=win))
     lum_t, lum_p = mean_intensity(target), mean_intensity(pred)
@@ -260,13 +265,14 @@ def relighting_figure(path: str | Path, image: np.ndarray, level: float, ambient
     relit = relight(ambient, light, colour, levels)
     panels = [(f"input ({round(level * 100)} %)", linear_to_rgb8(image), None),
               ("ambient A", linear_to_rgb8(ambient), None),
-              ("light map S_F", light[..., 0], "inferno")]
+              ("light map S_F", light @ LUMA if light.shape[-1] == 3 else light[..., 0],
+               "inferno")]
     panels += [(f"{round(k * 100)} %", linear_to_rgb8(img), None)
                for k, img in zip(levels, relit, strict=True)]
     cols = 7
     rows = -(-len(panels) // cols)
     h, w = image.shape[:2]
-    fig, axes = plt.subplots(rows, cols, figsize=(cols * 2.2, rows * 2.2 * h / w + 0.6),
+    fig, axes = plt.subplots(rows, cols, figsize=(cols * 2.2, rows * (2.2 * h / w + 0.35) + 0.4),
                              squeeze=False)
     for ax in axes.flat:
         ax.axis("off")

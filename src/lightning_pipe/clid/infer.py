@@ -65,6 +65,16 @@ def check_frames(frames: FrameTable, right: bool) -> None:
                     "light from ambient at (near) zero light", frames.path, levels.min())
 
 
+def match_training_resolution(model: CLIDNet, meta: Mapping[str, Any], height: int) -> int:
+    """Set the model's input pooling for frames of ``height`` (see CLIDNet.match_resolution)."""
+    size = meta.get("image_size")
+    scale = model.match_resolution(height, int(size[0]) if size else None)
+    if scale != model.config.scale:
+        log.info("frames are %d px high, training images %s: U-Net input pooled %dx",
+                 height, size[0] if size else "?", scale)
+    return scale
+
+
 def iter_decomposed(model: CLIDNet, frames: FrameTable, batch_size: int, device: torch.device,
                     right: bool = False, keep_images: bool = False
                     ) -> Iterator[dict[str, np.ndarray]]:
@@ -90,10 +100,11 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
                      cfg: Mapping[str, Any]) -> dict[str, Any]:
     """Decompose every frame of a frame table into a decomposition table at ``out_path``."""
     device = resolve_device(cfg["device"])
-    model, _ = load_model(model_path, device=device)
+    model, meta = load_model(model_path, device=device)
     frames = FrameTable(frames_path)
     right = bool(cfg["relight"]["right"]) and frames.stereo
     check_frames(frames, right)
+    scale = match_training_resolution(model, meta, frames.height)
     colour = [float(c) for c in model.light_colour.detach().cpu()]
     metadata = {k: v for k, v in frames.metadata.items() if k not in _RESERVED_METADATA}
     capture_level = frames.metadata.get("capture_level")
@@ -103,11 +114,12 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
         "light_colour": colour,
         "model_sha256": file_sha256(model_path),
         "capture_level": capture_level,
+        "clid_input_scale": scale,
         "frames_source": {"path": str(frames_path), "sha256": file_sha256(frames_path)},
     })
     batch_size = int(cfg["relight"]["batch_size"])
-    with decomposition_writer(out_path, frames.height, frames.width, metadata,
-                              stereo=right) as writer, \
+    with decomposition_writer(out_path, frames.height, frames.width, metadata, stereo=right,
+                              light_channels=model.config.light_channels) as writer, \
             tqdm(total=len(frames), desc="clid relight", unit="frame", leave=False) as bar:
         for out in iter_decomposed(model, frames, batch_size, device, right):
             for name in ("ambient", "light", "ambient_right", "light_right"):

@@ -2,15 +2,21 @@
 
 Input: linear RGB (B, 3, H, W) in the linear unit (1.0 = clipping) and the capture level k
 (B,). The network sees the image gamma-encoded (so dark and bright regions get comparable
-numeric range) plus k as a constant 4th plane. A final 1x1 conv gives 4 channels: 3 for A,
-1 for S_F. Both are made non-negative by the head:
+numeric range) plus k as a constant 4th plane. A final 1x1 conv gives 4 channels (3 for A,
+1 for the light) that the head turns into non-negative A and S_F:
 
 - ``direct``: A = softplus(y_A), S_F = softplus(y_S) — the paper's literal form;
-- ``ratio`` (default): A = I · sigmoid(y_A) and S_F = softplus(y_S) · lum(I) / k. The
-  network predicts *shares* of the observed light instead of images, so texture passes
-  through at full resolution and a small CPU model need not re-synthesise it; A ≤ I holds
-  by construction (the onboard light only adds light), and saturated pixels can still get
-  any S_F.
+- ``ratio`` (default): the network predicts the *ambient share* of the observed light,
+  A = I · sigmoid(y_A); the rest is the onboard light's, k·S_F·C_F = (I − A) · g, with
+  g = 1 except at saturated pixels, where the capture hides how much light there was and
+  g = 1 + softplus(y_S) ≥ 1 lets the light be brighter than what was recorded. So texture
+  passes through at full resolution (a small CPU model need not re-synthesise it), A ≤ I
+  (the light only adds light), and relighting to the input's own level reproduces the
+  capture. A share of 0 is the naive baseline (scale the capture by the level ratio).
+  With a one-channel S_F the light's part keeps the luminance of I − A and takes the
+  colour C_F (the paper's model: the albedo colour of the light's contribution is not
+  representable); ``light_channels: 3`` keeps its colour (an RGB light map; C_F is then
+  unused and stays 1).
 
 C_F is one learnable colour with positive entries and mean 1 (S_F carries the intensity).
 The U-Net may run at a reduced resolution (``scale`` 2 or 4): the ratio head's share maps
@@ -24,8 +30,6 @@ the outputs cropped back.
 
 from __future__ import annotations
 
-import math
-
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -34,6 +38,7 @@ from lightning_pipe.clid.config import ModelConfig
 from lightning_pipe.imaging import GAMMA, LUMA
 
 MIN_LEVEL = 0.05  # the ratio head divides by k; below this the light share is unobservable
+SATURATED = 0.999  # a linear value at or above this was clipped by the sensor
 _GAMMA_EPS = 1e-3
 
 
@@ -77,9 +82,14 @@ class _Block(nn.Sequential):
     so the net would start (and long stay) predicting one share for every image.
     """
 
-    def __init__(self, c_in: int, c_out: int):
-        super().__init__(nn.Conv2d(c_in, c_out, 3, padding=1), nn.SiLU(inplace=True),
-                         nn.Conv2d(c_out, c_out, 3, padding=1), nn.SiLU(inplace=True))
+    def __init__(self, c_in: int, c_out: int, norm: str = "none"):
+        layers: list[nn.Module] = []
+        for a, b in ((c_in, c_out), (c_out, c_out)):
+            layers.append(nn.Conv2d(a, b, 3, padding=1))
+            if norm == "batch":
+                layers.append(nn.BatchNorm2d(b))
+            layers.append(nn.SiLU(inplace=True))
+        super().__init__(*layers)
         for layer in self:
             if isinstance(layer, nn.Conv2d):
                 nn.init.kaiming_normal_(layer.weight, nonlinearity="relu")
@@ -97,9 +107,13 @@ class CLIDEncoder(nn.Module):
     def __init__(self, config: ModelConfig):
         super().__init__()
         self.config = config
-        self.stem = _Block(4, config.channels(0))
+        # Input pixels per network pixel: config.scale, times the ratio of the frame size to
+        # the training size when frames are larger (see match_resolution).
+        self.input_scale = config.scale
+        self.stem = _Block(4, config.channels(0), config.norm)
         self.down = nn.ModuleList(
-            _Block(config.channels(i - 1), config.channels(i)) for i in range(1, config.depth + 1)
+            _Block(config.channels(i - 1), config.channels(i), config.norm)
+            for i in range(1, config.depth + 1)
         )
 
     @property
@@ -109,13 +123,13 @@ class CLIDEncoder(nn.Module):
     @property
     def downsample_factor(self) -> int:
         """Bottleneck pixels per input pixel along each axis (input scale x 2**depth)."""
-        return self.config.scale * 2**self.config.depth
+        return self.input_scale * 2**self.config.depth
 
     def prepare(self, image: torch.Tensor, level: torch.Tensor) -> torch.Tensor:
         """Linear images (B, 3, H, W) -> padded, downscaled 4-channel network input."""
         padded, _ = pad_to_multiple(image, self.downsample_factor)
-        if self.config.scale > 1:  # average in linear space: what a smaller sensor would see
-            padded = F.avg_pool2d(padded, self.config.scale)
+        if self.input_scale > 1:  # average in linear space: what a smaller sensor would see
+            padded = F.avg_pool2d(padded, self.input_scale)
         return network_input(padded, level)
 
     def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
@@ -146,7 +160,7 @@ class CLIDNet(nn.Module):
         self.config = config
         self.encoder = CLIDEncoder(config)
         self.up = nn.ModuleList(
-            _Block(config.channels(i) + config.channels(i - 1), config.channels(i - 1))
+            _Block(config.channels(i) + config.channels(i - 1), config.channels(i - 1), config.norm)
             for i in range(config.depth, 0, -1)
         )
         deepest = config.channels(config.depth)
@@ -154,14 +168,14 @@ class CLIDNet(nn.Module):
         if self.context is not None:
             nn.init.kaiming_normal_(self.context.weight, nonlinearity="relu")
             nn.init.zeros_(self.context.bias)
-        self.head = nn.Conv2d(config.channels(0), 4, 1)
+        light_outputs = config.light_channels if config.head == "direct" else 1
+        self.head = nn.Conv2d(config.channels(0), 3 + light_outputs, 1)
         self.colour_raw = nn.Parameter(torch.zeros(3))
         with torch.no_grad():
-            # Start where A + k·S_F·C_F reproduces the input: half ambient, half light
-            # (ratio head), or small dark maps (direct head).
-            half = math.log(math.expm1(0.5))  # softplus(half) = 0.5
-            self.head.bias.copy_(torch.tensor([0.0, 0.0, 0.0, half]) if config.head == "ratio"
-                                 else torch.full((4,), -3.0))
+            # Ratio head: start near the naive baseline (ambient share sigmoid(-2) = 0.12,
+            # saturated pixels 1.7x brighter than recorded); direct head: small dark maps.
+            self.head.bias.copy_(torch.tensor([-2.0, -2.0, -2.0, 0.0]) if config.head == "ratio"
+                                 else torch.full((3 + light_outputs,), -3.0))
 
     @property
     def light_colour(self) -> torch.Tensor:
@@ -172,6 +186,17 @@ class CLIDNet(nn.Module):
     def encode(self, image: torch.Tensor, level: torch.Tensor) -> torch.Tensor:
         """Bottleneck features of linear images at capture level ``level`` (B,)."""
         return self.encoder.encode(image, level)
+
+    def match_resolution(self, height: int, train_height: int | None) -> int:
+        """Run the U-Net at the pixel density it was trained at; returns the input scale.
+
+        A frame twice the training size (same field of view) is pooled twice as much, so
+        the network sees objects at the size it learned them (convolutions do not care
+        about the image size, only about what a pixel covers).
+        """
+        factor = max(1, round(height / train_height)) if train_height else 1
+        self.encoder.input_scale = self.config.scale * factor
+        return self.encoder.input_scale
 
     def forward(self, image: torch.Tensor, level: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Linear (B, 3, H, W) at levels (B,) -> A (B, 3, H, W), S_F (B, 1, H, W)."""
@@ -185,14 +210,20 @@ class CLIDNet(nn.Module):
             y = F.interpolate(y, size=skip.shape[-2:], mode="bilinear", align_corners=False)
             y = block(torch.cat([y, skip], dim=1))
         y = self.head(y)
-        if self.config.scale > 1:  # share maps are smooth: upsample them, not the image
-            y = F.interpolate(y, scale_factor=self.config.scale, mode="bilinear",
+        scale = self.encoder.input_scale
+        if scale > 1:  # share maps are smooth: upsample them, not the image
+            y = F.interpolate(y, scale_factor=scale, mode="bilinear",
                               align_corners=False)
         y = y[..., :h, :w]
         if self.config.head == "direct":
             return F.softplus(y[:, :3]), F.softplus(y[:, 3:])
         observed = image.clamp(min=0.0)
         ambient = observed * torch.sigmoid(y[:, :3])
+        saturated = (observed.amax(dim=1, keepdim=True) >= SATURATED).to(image.dtype)
+        gain = 1.0 + saturated * F.softplus(y[:, 3:])
         k = level.to(image.dtype).clamp(min=MIN_LEVEL).view(-1, 1, 1, 1)
-        light = F.softplus(y[:, 3:]) * luminance(observed) / k
-        return ambient, light
+        flash = (observed - ambient) * gain / k  # S_F·C_F: the light's part at unit level
+        colour = self.light_colour.view(1, 3, 1, 1)
+        if self.config.light_channels == 3:
+            return ambient, flash / colour
+        return ambient, luminance(flash) / luminance(colour)

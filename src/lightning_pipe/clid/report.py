@@ -14,7 +14,12 @@ from lightning_pipe.atomic import write_text_atomic
 from lightning_pipe.clid import evaluate as ev
 from lightning_pipe.clid.checkpoint import load_model
 from lightning_pipe.clid.data import load_static
-from lightning_pipe.clid.infer import check_frames, decompose, iter_decomposed
+from lightning_pipe.clid.infer import (
+    check_frames,
+    decompose,
+    iter_decomposed,
+    match_training_resolution,
+)
 from lightning_pipe.clid.train import resolve_device
 from lightning_pipe.errors import InputError
 from lightning_pipe.frames import FrameTable
@@ -72,6 +77,7 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     def decompose_fn(images: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return decompose(model, images, levels, device)
 
+    match_training_resolution(model, meta, scenes.images[0].shape[1])
     methods = ev.static_predictors(scenes, decompose_fn, colour, sorted(captured))
     pairs = ev.fidelity_pairs(scenes, usable, methods)
     table = ev.summarise_fidelity(pairs, usable)
@@ -81,6 +87,7 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     for name, capture, ref0, ref100 in seq_tables:
         refs = {0.0: ev.reference_stats(ref0.path, features, batch),
                 1.0: ev.reference_stats(ref100.path, features, batch)}
+        match_training_resolution(model, meta, capture.height)
         components = ((b["image"], b["level"], b["ambient"], b["light"])
                       for b in iter_decomposed(model, capture, batch, device, keep_images=True))
         relit = ev.relit_stats(components, colour, [0.0, 1.0], features)
@@ -109,12 +116,13 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     for path in write_table(seq_df, out_dir / SEQUENCE_STEM, caption=seq_caption):
         written[path.name] = path
     if figure_path is not None:
-        _figure(figure_path, model, device, colour, scenes, seq_tables, int(ecfg["figure_steps"]))
+        _figure(figure_path, model, meta, device, colour, scenes, seq_tables,
+                int(ecfg["figure_steps"]))
         written["figure"] = Path(figure_path)
     return written
 
 
-def _figure(path: str | Path, model, device, colour: np.ndarray, scenes, seq_tables,
+def _figure(path: str | Path, model, meta, device, colour: np.ndarray, scenes, seq_tables,
             steps: int) -> None:
     """The middle frame of the first sequence, else the first held-out scene near 50 %."""
     if seq_tables:
@@ -129,5 +137,6 @@ def _figure(path: str | Path, model, device, colour: np.ndarray, scenes, seq_tab
         level = float(levels[np.argmin(np.abs(levels - 0.5) + (levels == 0))])
         image = scenes.capture(scene, level)
         title = f"CLID relighting: static scene {scene}"
+    match_training_resolution(model, meta, image.shape[0])
     ambient, light = decompose(model, image[None], np.array([level]), device)
     ev.relighting_figure(path, image, level, ambient[0], light[0], colour, steps, title)

@@ -153,7 +153,8 @@ def train_stage(stage: str, data_path: str | Path, out_path: str | Path, log_csv
             "init": init_info, "seed": seed, "params": dict(st),
             "final_loss": rows[-1]["total"] if rows else None}
     extra: dict[str, Any] = {"stage": stage, "lineage": [*lineage, info],
-                             "loss": dict(cfg["loss"])}
+                             "loss": dict(cfg["loss"]),
+                             "image_size": [int(v) for v in scenes.images[0].shape[1:3]]}
     if split is not None:
         extra["split"] = split
     elif init is not None and "split" in init_meta:
