@@ -71,13 +71,13 @@ sim:
 # Static scenes (CLID fine-tuning and the fidelity table) and MIT-layout pre-training pairs.
 static:
   source: sim
-  scenes: 48
+  scenes: 200
   levels: [0.0, 0.25, 0.5, 0.75, 1.0]
   width: 160
   height: 120
 mit:
   source: sim          # sim: generate the layout; or a path to the real dataset root
-  scenes: 48
+  scenes: 400
   mip: 5
   width: 160
   height: 120
@@ -125,9 +125,9 @@ tuning:
 # CLID relighting network (U-Net; A and S_F heads, learnable light colour C_F).
 clid:
   device: cpu
-  model: {depth: 3, base_channels: 16}
-  pretrain: {steps: 300, batch_size: 4}
-  finetune: {steps: 300, batch_size: 4, heldout_fraction: 0.25, split_seed: 0}
+  model: {depth: 3, base_channels: 16, head: ambient_ratio, norm: batch}
+  pretrain: {steps: 800, batch_size: 8, lr: 2.0e-3}
+  finetune: {steps: 1200, batch_size: 8, lr: 2.0e-3, heldout_fraction: 0.25, split_seed: 0}
 
 # ILC policy (behaviour cloning of the oracle) and its online runs in the virtual robot.
 policy:

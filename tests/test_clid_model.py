@@ -30,7 +30,7 @@ def _net(config: ModelConfig = TINY, seed: int = 0) -> CLIDNet:
 
 @settings(max_examples=12, deadline=None)
 @given(h=st.integers(5, 37), w=st.integers(5, 37), depth=st.integers(1, 3),
-       head=st.sampled_from(["ratio", "direct"]), scale=st.sampled_from([1, 2, 4]),
+       head=st.sampled_from(["ambient_ratio", "ratio", "direct"]), scale=st.sampled_from([1, 2, 4]),
        context=st.booleans(), channels=st.sampled_from([1, 3]))
 def test_any_size_gives_nonnegative_maps_of_input_size(h, w, depth, head, scale, context,
                                                        channels):
@@ -41,15 +41,16 @@ def test_any_size_gives_nonnegative_maps_of_input_size(h, w, depth, head, scale,
         a, s = net(x, torch.tensor([0.5, 1.0]))
     assert a.shape == (2, 3, h, w) and s.shape == (2, channels, h, w)
     assert (a >= 0).all() and (s >= 0).all()
-    if head == "ratio":  # the onboard light only adds light: A never exceeds the capture
+    if head != "direct":  # the onboard light only adds light: A never exceeds the capture
         assert (a <= x + 1e-6).all()
 
 
+@pytest.mark.parametrize("head", ["ambient_ratio", "ratio"])
 @pytest.mark.parametrize("channels", [1, 3])
-def test_ratio_head_reproduces_the_capture_at_its_own_level(channels):
+def test_ratio_head_reproduces_the_capture_at_its_own_level(channels, head):
     """Whatever the weights: relit to the input level, an unsaturated capture comes back
     (exactly with an RGB light map, in luminance with the paper's one-channel S_F)."""
-    net = _net(ModelConfig(depth=2, base_channels=4, light_channels=channels), seed=1)
+    net = _net(ModelConfig(depth=2, base_channels=4, light_channels=channels, head=head), seed=1)
     x = torch.rand(2, 3, 16, 16) * 0.9
     k = torch.tensor([0.5, 0.75])
     with torch.no_grad():
@@ -62,8 +63,24 @@ def test_ratio_head_reproduces_the_capture_at_its_own_level(channels):
         assert torch.allclose(again, x, atol=1e-5)
 
 
-def test_ratio_head_lets_saturated_pixels_be_brighter():
-    net = _net()
+def test_ambient_ratio_head_share_follows_the_level():
+    """Same image content, any weights: at k = 0 the capture is all ambient; the
+    ambient share rho / (rho + k) falls as the level rises."""
+    net = _net(ModelConfig(depth=2, base_channels=4, head="ambient_ratio"), seed=2)
+    x = torch.rand(1, 3, 16, 16) * 0.8
+    with torch.no_grad():
+        a0, _ = net(x, torch.tensor([0.0]))
+    assert torch.allclose(a0, x)
+    # rho does not depend on k when the k plane is ignored: zero its input weights.
+    with torch.no_grad():
+        net.encoder.stem[0].weight[:, 3] = 0.0
+        shares = [float((net(x, torch.tensor([k]))[0] / x).mean()) for k in (0.25, 0.5, 1.0)]
+    assert shares[0] > shares[1] > shares[2] > 0.0
+
+
+@pytest.mark.parametrize("head", ["ambient_ratio", "ratio"])
+def test_ratio_head_lets_saturated_pixels_be_brighter(head):
+    net = _net(ModelConfig(depth=2, base_channels=4, head=head))
     x = torch.full((1, 3, 8, 8), 0.3)
     x[..., 2:4, 2:4] = 1.0
     with torch.no_grad():

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import csv
 
-import numpy as np
 import pytest
 import torch
 
 from lightning_pipe.clid.checkpoint import load_model
-from lightning_pipe.clid.config import parse_params
-from lightning_pipe.clid.losses import clid_losses, image_distance
+from lightning_pipe.clid.config import model_config, parse_params
+from lightning_pipe.clid.data import BatchSampler, load_mit_pairs
+from lightning_pipe.clid.losses import clid_losses, image_distance, log_distance
+from lightning_pipe.clid.model import CLIDNet
 from lightning_pipe.clid.synthetic import write_mit_table, write_static_table
 from lightning_pipe.clid.train import LOG_COLUMNS, train_stage
 from lightning_pipe.errors import InputError
@@ -52,7 +53,7 @@ def test_losses_vanish_for_the_true_decomposition_and_not_otherwise():
     c = torch.tensor([1.1, 1.0, 0.9])
     levels = torch.tensor([0.0, 0.25, 0.5, 1.0]).repeat(2, 1)
     images = (a[:, None] + levels[:, :, None, None, None] * (s * c.view(1, 3, 1, 1))[:, None]).clamp(0, 1)
-    weights = {"rec": 1.0, "amb": 1.0, "aux": 1.0, "zero": 0.0, "cons": 1.0}
+    weights = {"rec": 1.0, "amb": 1.0, "amb_log": 1.0, "aux": 1.0, "zero": 0.0, "cons": 1.0}
     loss_cfg = {"linear": 1.0, "gamma": 1.0}
     terms = clid_losses(_Oracle(a, s, c), images[:, 2:], levels[:, 2:], images, levels,
                         images[:, 0], weights, loss_cfg)
@@ -60,6 +61,22 @@ def test_losses_vanish_for_the_true_decomposition_and_not_otherwise():
     wrong = clid_losses(_Oracle(a * 1.5, s, c), images[:, 2:], levels[:, 2:], images, levels,
                         images[:, 0], weights, loss_cfg)
     assert float(wrong["amb"]) > 0.01 and float(wrong["rec"]) > 0.01
+    assert float(wrong["amb_log"]) > 0.1
+
+
+def test_log_distance_weighs_a_factor_the_same_in_dark_and_bright_scenes():
+    """Halving the ambient costs the same in a dim and a bright scene (L1 would not), and
+    saturated targets carry no information about how bright the ambient really was."""
+    dim, bright = torch.full((1, 3, 8, 8), 0.05), torch.full((1, 3, 8, 8), 0.5)
+    cost_dim, cost_bright = log_distance(dim / 2, dim), log_distance(bright / 2, bright)
+    assert float(log_distance(dim, dim)) == 0.0
+    assert abs(float(cost_dim) - float(cost_bright)) < 0.05 * float(cost_bright)
+    assert float(image_distance(dim / 2, dim, 1.0, 0.0)) < 0.2 * float(image_distance(bright / 2, bright, 1.0, 0.0))
+    target = bright.clone()
+    target[..., :4] = 1.0
+    pred = bright.clone()
+    pred[..., :4] = 0.1
+    assert float(log_distance(pred, target)) == 0.0
 
 
 @pytest.fixture(scope="module")
@@ -87,13 +104,16 @@ def test_pretrain_then_finetune_writes_checkpoints_logs_and_split(tables, tmp_pa
     with open(tmp_path / "ft.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 12 and tuple(rows[0]) == LOG_COLUMNS
-    assert float(rows[0]["zero"]) > 0  # λ_zero > 0 in fine-tuning evaluates L_zero
+    # λ_zero > 0 in fine-tuning; the default head returns the k = 0 capture as A by
+    # construction, so L_zero is exactly 0 there (test_ratio_head_* cover the others).
+    assert float(rows[0]["zero"]) == 0 and float(rows[0]["amb_log"]) > 0
     with open(tmp_path / "pre.csv") as f:
         assert all(float(r["zero"]) == 0 for r in csv.DictReader(f))
 
 
 def test_training_is_deterministic_and_learns(tables, tmp_path):
-    cfg = parse_params({**TINY, "pretrain": {**TINY["pretrain"], "steps": 40, "lr": 3e-3}})
+    cfg = parse_params({**TINY, "pretrain": {**TINY["pretrain"], "steps": 100, "batch_size": 4,
+                                             "lr": 3e-3}})
     for name in ("a", "b"):
         train_stage("pretrain", tables / "mit.parquet", tmp_path / f"{name}.pt",
                     tmp_path / f"{name}.csv", cfg)
@@ -101,9 +121,21 @@ def test_training_is_deterministic_and_learns(tables, tmp_path):
     mb, _ = load_model(tmp_path / "b.pt")
     for (ka, va), (_, vb) in zip(ma.state_dict().items(), mb.state_dict().items(), strict=True):
         assert torch.equal(va, vb), ka
-    with open(tmp_path / "a.csv") as f:
-        losses = np.array([float(r["total"]) for r in csv.DictReader(f)])
-    assert losses[-10:].mean() < 0.8 * losses[:5].mean()
+    # Learns: on fixed batches it never trained on, the trained model beats its own init.
+    torch.manual_seed(cfg["seed"])
+    init = CLIDNet(model_config(cfg)).eval()
+    st_cfg = cfg["pretrain"]
+    sampler = BatchSampler(load_mit_pairs(tables / "mit.parquet"), st_cfg["crop"], 8, seed=99,
+                           sensor_noise=True)
+    totals = {"init": 0.0, "trained": 0.0}
+    with torch.no_grad():
+        for _ in range(4):
+            b = sampler.sample()
+            t = [torch.from_numpy(getattr(b, n)) for n in
+                 ("inputs", "input_levels", "targets", "target_levels", "ambient")]
+            for name, model in (("init", init), ("trained", ma.eval())):
+                totals[name] += float(clid_losses(model, *t, st_cfg["weights"], cfg["loss"])["total"])
+    assert totals["trained"] < 0.8 * totals["init"]
 
 
 def test_init_from_another_architecture_fails_before_training(tables, tmp_path):

@@ -16,10 +16,12 @@ from lightning_pipe.errors import ConfigError
 from lightning_pipe.params import parse_json_object
 
 PREFIX = "clid"
+HEADS = ("ambient_ratio", "ratio", "direct")
 
-# Loss weights: total = rec·L_rec + amb·L_amb + aux·(zero·L_zero + cons·L_cons).
-_PRETRAIN_WEIGHTS = {"rec": 1.0, "amb": 1.0, "aux": 1.0, "zero": 0.0, "cons": 0.1}
-_FINETUNE_WEIGHTS = {"rec": 1.0, "amb": 1.0, "aux": 1.0, "zero": 0.5, "cons": 0.1}
+# Loss weights: total = rec·L_rec + amb·L_amb + amb_log·L_amb_log
+#               + aux·(zero·L_zero + cons·L_cons).
+_PRETRAIN_WEIGHTS = {"rec": 1.0, "amb": 1.0, "amb_log": 1.0, "aux": 1.0, "zero": 0.0, "cons": 0.1}
+_FINETUNE_WEIGHTS = {"rec": 1.0, "amb": 1.0, "amb_log": 1.0, "aux": 1.0, "zero": 0.5, "cons": 0.1}
 
 DEFAULTS: dict[str, Any] = {
     "seed": 0,
@@ -28,11 +30,12 @@ DEFAULTS: dict[str, Any] = {
         "depth": 3,            # number of 2x downsamplings (input padded to scale·2**depth)
         "base_channels": 16,   # width of the first level; doubles per level
         "max_channels": 256,
-        "head": "ratio",       # "ratio": ambient share of the capture; "direct": softplus maps
+        "head": "ambient_ratio",  # A/(S_F·C_F) per pixel (see model.py); "ratio": ambient
+                                  # share of the capture; "direct": softplus maps
         "scale": 2,            # the U-Net runs at 1/scale resolution; its share maps are upsampled
         "global_context": True,  # fuse the image-wide mean of the bottleneck into the decoder
         "light_channels": 3,   # S_F channels: 3 = RGB light map (default), 1 = the paper's S_F
-        "norm": "none",        # "batch": BatchNorm after every conv
+        "norm": "batch",       # BatchNorm after every conv ("none": plain convs)
     },
     "loss": {
         "linear": 1.0,         # L1 weight on linear values
@@ -134,11 +137,11 @@ class ModelConfig:
     depth: int = 3
     base_channels: int = 16
     max_channels: int = 256
-    head: str = "ratio"
+    head: str = "ambient_ratio"
     scale: int = 2
     global_context: bool = True
     light_channels: int = 3
-    norm: str = "none"
+    norm: str = "batch"
 
     def __post_init__(self) -> None:
         if not 1 <= self.depth <= 6:
@@ -153,8 +156,9 @@ class ModelConfig:
             raise ConfigError(f"{PREFIX}.model.norm", f"must be 'none' or 'batch', got {self.norm!r}")
         if self.scale not in (1, 2, 4):
             raise ConfigError(f"{PREFIX}.model.scale", f"must be 1, 2 or 4, got {self.scale}")
-        if self.head not in ("ratio", "direct"):
-            raise ConfigError(f"{PREFIX}.model.head", f"must be 'ratio' or 'direct', got {self.head!r}")
+        if self.head not in HEADS:
+            raise ConfigError(f"{PREFIX}.model.head",
+                              f"must be one of {', '.join(HEADS)}, got {self.head!r}")
 
     def channels(self, level: int) -> int:
         return min(self.base_channels * 2**level, self.max_channels)

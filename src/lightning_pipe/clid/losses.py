@@ -1,4 +1,5 @@
-"""CLID losses: L_total = λ_rec L_rec + λ_amb L_amb + λ_aux (λ_zero L_zero + λ_cons L_cons).
+"""CLID losses: L_total = λ_rec L_rec + λ_amb L_amb + λ_amb_log L_amb_log
++ λ_aux (λ_zero L_zero + λ_cons L_cons).
 
 Distances are L1 on linear values plus L1 on gamma-encoded values. Linear L1 alone is
 dominated by the brightly lit foreground and ignores shadows; every consumer of relit
@@ -17,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import torch
+import torch.nn.functional as F
 
 from lightning_pipe.clid.model import CLIDNet, gamma_encode, relight_torch
 
@@ -34,6 +36,26 @@ def image_distance(pred: torch.Tensor, target: torch.Tensor, linear_weight: floa
     if gamma_weight:
         loss = loss + gamma_weight * (gamma_encode(pred) - gamma_encode(target)).abs().mean()
     return loss
+
+
+LOG_EPS = 2e-3   # linear floor of the log-ambient term (about the sensor's noise in the dark)
+LOG_POOL = 4     # the log-ambient term compares 4x4 means: the k = 0 capture is noisy
+
+
+def log_distance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Mean |log(pred + eps) − log(target + eps)| of pooled images (scale-invariant).
+
+    The ratio heads predict A as a share of the capture; under L1 (linear or gamma) the
+    gradient of an under-estimated share shrinks with the predicted A itself, so a model
+    that predicts too little ambient in bright-ambient scenes is hardly pulled back, and
+    dark scenes drive every scene's share down (measured: a constant ~3 % share for all
+    scenes). In log space a factor of two costs the same whether A is bright or dark.
+    """
+    pool = LOG_POOL if min(pred.shape[-2:]) >= LOG_POOL else 1
+    valid = (F.max_pool2d(target, pool) < SATURATED).to(pred.dtype)  # no clipped pixel inside
+    pred, target = F.avg_pool2d(pred, pool), F.avg_pool2d(target, pool)
+    diff = (torch.log(pred.clamp(min=0.0) + LOG_EPS) - torch.log(target.clamp(min=0.0) + LOG_EPS)).abs()
+    return (diff * valid).sum() / valid.sum().clamp(min=1.0)
 
 
 def clid_losses(model: CLIDNet, inputs: torch.Tensor, input_levels: torch.Tensor,
@@ -58,20 +80,22 @@ def clid_losses(model: CLIDNet, inputs: torch.Tensor, input_levels: torch.Tensor
     terms = {
         "rec": image_distance(relit, y, lin, gam),
         "amb": image_distance(a, amb, lin, gam),
+        "amb_log": log_distance(a, amb) if weights.get("amb_log", 0.0) > 0 else a.new_zeros(()),
     }
     a2, s2 = a.view(b, n_views, *a.shape[1:]), s.view(b, n_views, *s.shape[1:])
     flash = s2 * colour.view(1, 1, 3, 1, 1)
     terms["cons"] = (image_distance(a2[:, 0], a2[:, 1], lin, gam, clip_aware=False)
                      + image_distance(flash[:, 0], flash[:, 1], lin, gam, clip_aware=False))
-    if weights["zero"] > 0 and weights["aux"] > 0:
+    if weights["zero"] > 0 and weights["aux"] > 0 and model.config.head != "ambient_ratio":
         # Flash off: fed the k=0 image at k=0, the model must return it as A (the image
         # reduces to A). S_F is left free there: it has no effect on any image at k=0, and
         # penalising it would only push gradients through the ratio head's 1/k.
         a0, _ = model(ambient, torch.zeros(b, dtype=ambient.dtype, device=ambient.device))
         terms["zero"] = image_distance(a0, ambient, lin, gam)
-    else:
+    else:  # (the ambient_ratio head returns the k = 0 capture as A by construction)
         terms["zero"] = a.new_zeros(())
     terms["total"] = (weights["rec"] * terms["rec"] + weights["amb"] * terms["amb"]
+                      + weights.get("amb_log", 0.0) * terms["amb_log"]
                       + weights["aux"] * (weights["zero"] * terms["zero"]
                                           + weights["cons"] * terms["cons"]))
     return terms

@@ -172,10 +172,11 @@ class CLIDNet(nn.Module):
         self.head = nn.Conv2d(config.channels(0), 3 + light_outputs, 1)
         self.colour_raw = nn.Parameter(torch.zeros(3))
         with torch.no_grad():
-            # Ratio head: start near the naive baseline (ambient share sigmoid(-2) = 0.12,
-            # saturated pixels 1.7x brighter than recorded); direct head: small dark maps.
-            self.head.bias.copy_(torch.tensor([-2.0, -2.0, -2.0, 0.0]) if config.head == "ratio"
-                                 else torch.full((3 + light_outputs,), -3.0))
+            # Ratio heads: start near the naive baseline (ambient share sigmoid(-2) = 0.12;
+            # ambient_ratio: rho = e^-2, share 0.21 at k = 0.5; saturated pixels 1.7x
+            # brighter than recorded); direct head: small dark maps.
+            bias = [-3.0] * (3 + light_outputs) if config.head == "direct" else [-2.0, -2.0, -2.0, 0.0]
+            self.head.bias.copy_(torch.tensor(bias))
 
     @property
     def light_colour(self) -> torch.Tensor:
@@ -218,11 +219,23 @@ class CLIDNet(nn.Module):
         if self.config.head == "direct":
             return F.softplus(y[:, :3]), F.softplus(y[:, 3:])
         observed = image.clamp(min=0.0)
-        ambient = observed * torch.sigmoid(y[:, :3])
+        k = level.to(image.dtype).view(-1, 1, 1, 1)
+        if self.config.head == "ambient_ratio":
+            # rho = A / (S_F·C_F): ambient relative to the light at full power, a property
+            # of the scene point (distance, ambient irradiance), not of the capture level.
+            # The share of the capture that is ambient follows as rho / (rho + k): exactly
+            # 1 at k = 0, falling with k as physics says, for any rho the net predicts.
+            rho = torch.exp(y[:, :3].clamp(-12.0, 8.0))
+            share = rho / (rho + k)
+        else:
+            share = torch.sigmoid(y[:, :3])
+        ambient = observed * share
         saturated = (observed.amax(dim=1, keepdim=True) >= SATURATED).to(image.dtype)
         gain = 1.0 + saturated * F.softplus(y[:, 3:])
-        k = level.to(image.dtype).clamp(min=MIN_LEVEL).view(-1, 1, 1, 1)
-        flash = (observed - ambient) * gain / k  # S_F·C_F: the light's part at unit level
+        if self.config.head == "ambient_ratio":
+            flash = observed * gain / (rho + k)  # S_F·C_F = (I − A)/k, finite at k = 0
+        else:
+            flash = (observed - ambient) * gain / k.clamp(min=MIN_LEVEL)
         colour = self.light_colour.view(1, 3, 1, 1)
         if self.config.light_channels == 3:
             return ambient, flash / colour

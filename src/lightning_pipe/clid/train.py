@@ -30,7 +30,7 @@ from lightning_pipe.errors import ConfigError, InputError
 
 log = logging.getLogger(__name__)
 
-LOG_COLUMNS = ("stage", "step", "lr", "total", "rec", "amb", "zero", "cons", "elapsed_s")
+LOG_COLUMNS = ("stage", "step", "lr", "total", "rec", "amb", "amb_log", "zero", "cons", "elapsed_s")
 
 
 def resolve_device(name: str) -> torch.device:
