@@ -6,7 +6,15 @@ numeric range) plus k as a constant 4th plane. A final 1x1 conv gives 4 channels
 1 for the light) that the head turns into non-negative A and S_F:
 
 - ``direct``: A = softplus(y_A), S_F = softplus(y_S) — the paper's literal form;
-- ``ratio`` (default): the network predicts the *ambient share* of the observed light,
+- ``ambient_ratio`` (default): the network predicts rho = A / (S_F·C_F) per pixel and
+  channel, the ambient light relative to the onboard light at full power — a property of
+  the scene point (its distance, the ambient irradiance there), not of the capture level.
+  The capture splits as A = I·rho/(rho + k) and k·S_F·C_F = I·k/(rho + k)·g (g as below):
+  all ambient at k = 0 by construction, the ambient share falling with k as physics says.
+  Trained with the ``ratio`` head, the net learned k → share (share 1 at k = 0) and one
+  small share for every image at k > 0 (measured: 3 % for scenes whose true share ranged
+  0.4–72 %); here k cannot explain the share away;
+- ``ratio``: the network predicts the *ambient share* of the observed light,
   A = I · sigmoid(y_A); the rest is the onboard light's, k·S_F·C_F = (I − A) · g, with
   g = 1 except at saturated pixels, where the capture hides how much light there was and
   g = 1 + softplus(y_S) ≥ 1 lets the light be brighter than what was recorded. So texture
