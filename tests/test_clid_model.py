@@ -178,3 +178,20 @@ def test_model_config_is_checked():
         ModelConfig(head="rgb")
     with pytest.raises(ConfigError, match="clid.model.depth"):
         ModelConfig(depth=0)
+
+
+def test_saturation_weight_ramps_in_from_the_clipped_border():
+    from lightning_pipe.clid.model import saturation_weight
+
+    x = torch.full((1, 3, 20, 20), 0.4)
+    x[..., 4:16, 4:16] = 1.0
+    hard, ramped = saturation_weight(x, 0), saturation_weight(x, 2)
+    assert torch.equal(hard, (x.amax(1, keepdim=True) >= 0.999).to(x.dtype))
+    assert float(ramped[..., 10, 10]) == 1.0                  # deep inside: all the extra light
+    assert 0.0 < float(ramped[..., 4, 10]) < float(ramped[..., 6, 10]) <= 1.0  # rises inward
+    assert float(ramped[..., 2, 10]) == 0.0 and (ramped <= hard).all()  # only clipped pixels
+
+
+def test_saturation_ramp_is_checked():
+    with pytest.raises(ConfigError, match="clid.model.saturation_ramp"):
+        ModelConfig(saturation_ramp=-1)

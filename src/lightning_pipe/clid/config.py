@@ -36,6 +36,7 @@ DEFAULTS: dict[str, Any] = {
         "global_context": True,  # fuse the image-wide mean of the bottleneck into the decoder
         "light_channels": 3,   # S_F channels: 3 = RGB light map (default), 1 = the paper's S_F
         "norm": "batch",       # BatchNorm after every conv ("none": plain convs)
+        "saturation_ramp": 4,  # px: the extra light of clipped pixels ramps in from the border
     },
     "loss": {
         "linear": 1.0,         # L1 weight on linear values
@@ -142,6 +143,7 @@ class ModelConfig:
     global_context: bool = True
     light_channels: int = 3
     norm: str = "batch"
+    saturation_ramp: int = 4
 
     def __post_init__(self) -> None:
         if not 1 <= self.depth <= 6:
@@ -152,6 +154,9 @@ class ModelConfig:
         if self.light_channels not in (1, 3):
             raise ConfigError(f"{PREFIX}.model.light_channels",
                               f"must be 1 or 3, got {self.light_channels}")
+        if not 0 <= self.saturation_ramp <= 16:
+            raise ConfigError(f"{PREFIX}.model.saturation_ramp",
+                              f"must be in 0..16 pixels, got {self.saturation_ramp}")
         if self.norm not in ("none", "batch"):
             raise ConfigError(f"{PREFIX}.model.norm", f"must be 'none' or 'batch', got {self.norm!r}")
         if self.scale not in (1, 2, 4):

@@ -69,6 +69,21 @@ def network_input(image: torch.Tensor, level: torch.Tensor) -> torch.Tensor:
     return torch.cat([gamma_encode(image), k], dim=1)
 
 
+def saturation_weight(image: torch.Tensor, ramp: int) -> torch.Tensor:
+    """(B, 1, H, W) in [0, 1]: where the capture was clipped, rising from its border inward.
+
+    A clipped region hides how much light there was, but at its border the light was just
+    at the clipping level, and it grows inward. A weight of 1 everywhere inside would put a
+    step at every border once relit darker (a seam SSIM punishes, measured on 100→50);
+    the fraction of clipped pixels in a (2·ramp+1)² window ramps it instead (0: no ramp).
+    """
+    clipped = (image.amax(dim=1, keepdim=True) >= SATURATED).to(image.dtype)
+    if ramp <= 0:
+        return clipped
+    size = 2 * ramp + 1
+    return clipped * F.avg_pool2d(clipped, size, stride=1, padding=ramp, count_include_pad=False)
+
+
 def relight_torch(ambient: torch.Tensor, light: torch.Tensor, colour: torch.Tensor,
                   level: torch.Tensor) -> torch.Tensor:
     """I^k = A + k·S_F·C_F for (B, 3, H, W), (B, 1, H, W), (3,), (B,) or (B, T) levels.
@@ -238,8 +253,10 @@ class CLIDNet(nn.Module):
         else:
             share = torch.sigmoid(y[:, :3])
         ambient = observed * share
-        saturated = (observed.amax(dim=1, keepdim=True) >= SATURATED).to(image.dtype)
-        gain = 1.0 + saturated * F.softplus(y[:, 3:])
+        # The ramp is in training pixels: frames pooled more to match the training density
+        # (match_resolution) get a proportionally wider one.
+        ramp = self.config.saturation_ramp * (self.encoder.input_scale // self.config.scale)
+        gain = 1.0 + saturation_weight(observed, ramp) * F.softplus(y[:, 3:])
         if self.config.head == "ambient_ratio":
             flash = observed * gain / (rho + k)  # S_F·C_F = (I − A)/k, finite at k = 0
         else:
