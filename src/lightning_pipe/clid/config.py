@@ -45,7 +45,7 @@ DEFAULTS: dict[str, Any] = {
     "pretrain": {
         "steps": 250,
         "batch_size": 4,
-        "lr": 1.0e-3,          # 2e-3 and more drove the ambient share to 0 for good (measured)
+        "lr": 1.0e-3,          # (config.yaml trains the default model with 2e-3, batch 8)
         "crop": [120, 160],    # training crop height, width
         "targets": 4,          # target levels per sample (0 and 1 always, the rest uniform)
         "sensor_noise": True,  # pass synthesised inputs through the sensor's noise model
