@@ -6,11 +6,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_policy_common import LEVELS, tiny_params, write_sequence
 
+from lightning_pipe.capture import capture_linear
 from lightning_pipe.errors import InputError
 from lightning_pipe.policy.data import (
     SequenceSource,
     TupleTable,
-    as_captured,
     observation_plan,
     parse_strides,
     tuple_plan,
@@ -62,7 +62,7 @@ def test_tuples_are_the_relit_frame_at_the_previous_oracle_level(tmp_path):
     for row in (0, 5, len(table) - 1):
         t, prev = int(sc["frame_index"][row]), int(sc["previous_index"][row])
         relit = decomposition.relit_at([t], [LEVELS[prev]])[0]
-        expected = policy_input(as_captured(relit, SensorModel(), None), 16, 12)
+        expected = policy_input(capture_linear(relit, SensorModel(), None), 16, 12)
         got = table.rows([row])["image"][0]
         np.testing.assert_allclose(got, expected, atol=2e-3)  # float16 storage
 

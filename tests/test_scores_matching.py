@@ -65,7 +65,8 @@ def wall(tmp_path_factory):
                                          shift=3)
     _, images = next(DecompositionTable(path).iter_relit(LEVELS, 2))
     sensor = SensorModel()
-    return frame_captures(images[0], sensor, 0, 0), frame_captures(images[1], sensor, 0, 1)
+    return (frame_captures(images[0], sensor, 0, 0, LEVELS),
+            frame_captures(images[1], sensor, 0, 1, LEVELS))
 
 
 def test_orb_scores_shape_range_and_structure(wall):
@@ -76,7 +77,7 @@ def test_orb_scores_shape_range_and_structure(wall):
     assert np.all((scores >= 0) & (scores <= 1))
     assert scores[0].max() < 0.02 and scores[:, 0].max() < 0.02  # light off: nothing to match
     assert scores[2, 2] > 0.15  # same moderate level, small pan: many verified matches
-    assert scores[2, 2] > 2 * scores[3, 3]  # full light over-exposes this wall
+    assert scores[2, 2] > 1.5 * scores[3, 3]  # full light over-exposes this wall
     assert scores[2, 2] > 2 * scores[2, 3]  # and a brightness jump hurts matching
     assert matcher.extractions == 8
 

@@ -10,9 +10,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from lightning_pipe.capture import capture_gray8 as record_gray8
+from lightning_pipe.capture import capture_linear as record_linear
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.relight import DecompositionTable
-from lightning_pipe.scores.capture import Capture, frame_captures, record_gray8, record_linear
+from lightning_pipe.scores.capture import Capture, frame_captures
 from lightning_pipe.scores.synthetic import write_synthetic_decomposition
 from lightning_pipe.scores.utility import FeatureStabilityScorer, build_scorer, m_feat
 from lightning_pipe.sensor import SensorModel
@@ -30,7 +32,7 @@ def _relit(tmp_path, name, **kwargs) -> np.ndarray:
 
 
 def _utilities(images: np.ndarray, seed: int = 0) -> np.ndarray:
-    return build_scorer(None).utility(frame_captures(images, SensorModel(), seed, 0))
+    return build_scorer(None).utility(frame_captures(images, SensorModel(), seed, 0, np.linspace(0, 1, len(images))))
 
 
 def test_recording_is_seeded_noisy_and_clipped():
@@ -56,10 +58,10 @@ def test_recording_keeps_colour_through_the_cfa():
 
 def test_capture_draws_are_independent_and_cached():
     img = np.full((16, 16, 3), 0.05, np.float32)
-    cap = Capture(img, SensorModel(), seed=3, frame_index=7, level_index=2)
+    cap = Capture(img, SensorModel(), seed=3, frame_index=7, level=0.2)
     assert cap.gray8(0) is cap.gray8(0)
     assert not np.array_equal(cap.gray8(0), cap.gray8(1))
-    again = Capture(img, SensorModel(), seed=3, frame_index=7, level_index=2)
+    again = Capture(img, SensorModel(), seed=3, frame_index=7, level=0.2)
     assert np.array_equal(cap.gray8(1), again.gray8(1))
 
 

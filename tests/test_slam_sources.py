@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lightning_pipe.capture import capture_gray8
 from lightning_pipe.errors import InputError
 from lightning_pipe.frames import frame_writer
-from lightning_pipe.imaging import linear_to_gray8
-from lightning_pipe.relight import DecompositionTable, decomposition_writer
+from lightning_pipe.relight import DecompositionTable, decomposition_writer, relight
 from lightning_pipe.schedules import SCHEDULE_KIND
+from lightning_pipe.sensor import SensorModel
 from lightning_pipe.slam.sources import open_source
 from lightning_pipe.store import TensorTableWriter
 
@@ -31,6 +32,11 @@ def make_decomposition(path, stereo=False, meta_extra=None):
             w.append(frame_index=i, timestamp_ns=STAMPS[i], ambient=rng.random((H, W, 3)) * 0.3,
                      light=rng.random((H, W, 1)), **extra)
     return path
+
+
+def _components(table):
+    _, ambient, light = next(table.iter_components(batch_size=T))
+    return ambient, light
 
 
 def make_schedule(path, levels, frame_index=None, stamps=None, candidates=None):
@@ -57,7 +63,11 @@ def test_relit_frames_follow_the_schedule(tmp_path):
     src = open_source(decomposition=dec, schedule=make_schedule(tmp_path / "s.parquet", levels))
     assert len(src) == T and src.fps() == 10 and src.intrinsics == INTR
     got = np.concatenate([g for _, g in src.iter_gray8(batch_size=2)])
-    expected = linear_to_gray8(DecompositionTable(dec).relit_at(range(T), levels))
+    table = DecompositionTable(dec)
+    sensor = SensorModel(black_level=64, white_level=4095)
+    expected = np.stack([capture_gray8(relight(a, s, table.light_colour, levels[i], clip=False),
+                                       sensor, None)
+                         for i, (a, s) in enumerate(zip(*_components(table), strict=True))])
     assert np.array_equal(got, expected)
     assert np.allclose(src.levels, levels)
     npy = src.render_gray8(tmp_path / "left.npy")

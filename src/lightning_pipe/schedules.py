@@ -229,9 +229,15 @@ def feedback_schedule(table: DecompositionTable, levels: np.ndarray, params: Fee
                       seed: int, batch_frames: int = 8) -> Schedule:
     """Run the controller on a decomposition table, streaming frames in order; the camera
     sees each frame relit at the level in force and recorded like the scores' captures."""
-    from lightning_pipe.scores.capture import Capture, sensor_from_metadata
+    from lightning_pipe.capture import (
+        capture_gray8,
+        capture_rng,
+        decomposition_capture_level,
+        sensor_from_metadata,
+    )
 
     sensor = sensor_from_metadata(table.metadata, str(table.path))
+    capture_level = decomposition_capture_level(table.metadata)
     levels = np.asarray(levels, np.float32)
     frames = table.table.column("frame_index")
     batches = table.iter_components(batch_frames)
@@ -245,11 +251,14 @@ def feedback_schedule(table: DecompositionTable, levels: np.ndarray, params: Fee
             cache["batch"] = next(batches)
         _, ambient, light = cache["batch"]
         j = row - cache["base"]
-        image = relight(ambient[j], light[j], table.light_colour, float(levels[level_index]))
+        level = float(levels[level_index])
+        image = relight(ambient[j], light[j], table.light_colour, level, clip=False)
         if not np.all(np.isfinite(image)):
             raise InputError(table.path, f"frame {frames[row]}: non-finite values")
-        capture = Capture(image, sensor, seed, int(frames[row]), level_index)
-        return float(capture.gray8(0).mean()) / 255.0
+        source = None if capture_level is None else relight(
+            ambient[j], light[j], table.light_colour, capture_level, clip=False)
+        gray = capture_gray8(image, sensor, capture_rng(seed, int(frames[row]), level), source)
+        return float(gray.mean()) / 255.0
 
     indices = run_feedback(measure, len(table), levels, params)
     return Schedule("feedback", frames, table.timestamps_ns, indices, levels,

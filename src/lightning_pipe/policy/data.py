@@ -18,7 +18,6 @@ frame by frame, so memory stays at one batch of full-size frames whatever the le
 from __future__ import annotations
 
 import logging
-import zlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,12 +25,17 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from lightning_pipe.capture import (
+    capture_rng,
+    decomposition_capture_level,
+    relit_capture,
+    sensor_from_metadata,
+)
 from lightning_pipe.errors import InputError
 from lightning_pipe.policy.params import PolicyParams
 from lightning_pipe.policy.preprocess import policy_input
-from lightning_pipe.relight import DecompositionTable, relight
+from lightning_pipe.relight import DecompositionTable
 from lightning_pipe.schedules import Schedule, read_schedule
-from lightning_pipe.scores.capture import record_linear, sensor_from_metadata
 from lightning_pipe.sensor import SensorModel
 from lightning_pipe.store import ArraySpec, TensorTableReader, TensorTableWriter
 
@@ -113,17 +117,14 @@ def check_finite(path: Path, frame_rows: np.ndarray, *arrays: np.ndarray) -> Non
                                    f"holds NaN or infinite values")
 
 
-def frame_rng(seed: int, sequence: str, frame: int, level_index: int) -> np.random.Generator:
-    """Noise of one capture (frame t under level k): a pure function of where it sits, so it
-    does not depend on batching, on stride, or on the order sequences are listed in."""
-    return np.random.default_rng([seed, zlib.crc32(sequence.encode()), frame, level_index])
-
-
-def as_captured(linear: np.ndarray, sensor: SensorModel, rng: np.random.Generator | None
-                ) -> np.ndarray:
-    """A relit image as the camera would record it: the scorers' capture path (CFA, noise
-    when ``rng``, ADC clipping, demosaic), so policy, oracle scores and SLAM see alike."""
-    return record_linear(linear, sensor, rng)
+def as_captured(ambient: np.ndarray, light: np.ndarray, colour: np.ndarray, level: float,
+                capture_level: float | None, sensor: SensorModel, seed: int, frame_index: int,
+                noise: bool) -> np.ndarray:
+    """Frame t relit to ``level`` and recorded by the one capture model
+    (:mod:`lightning_pipe.capture`): the very image the score caches and SLAM see for the
+    same (seed, frame, level)."""
+    rng = capture_rng(seed, frame_index, level) if noise else None
+    return relit_capture(ambient, light, colour, level, capture_level, sensor, rng)
 
 
 def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: PolicyParams,
@@ -163,16 +164,17 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
             for item in obs:
                 by_frame.setdefault(item[0], []).append(item)
             stamps = o.schedule.timestamp_ns
+            capture_level = decomposition_capture_level(o.table.metadata)
             t = 0  # row number; open_sequence checked that schedule rows are the same frames
             for frame_rows, ambient, light in o.table.iter_components(batch_size):
                 check_finite(o.table.path, frame_rows, ambient, light)
                 for j in range(len(frame_rows)):
                     for _, prev, target, strides in by_frame.get(t, []):
-                        image = relight(ambient[j], light[j], o.table.light_colour,
-                                        float(levels[prev]), clip=False)
-                        rng = (frame_rng(params.seed, o.source.name, t, prev)
-                               if params.sensor_noise else None)
-                        small = policy_input(as_captured(image, o.sensor, rng), w, h)
+                        image = as_captured(ambient[j], light[j], o.table.light_colour,
+                                            float(levels[prev]), capture_level, o.sensor,
+                                            params.seed, int(frame_rows[j]),
+                                            params.sensor_noise)
+                        small = policy_input(image, w, h)
                         writer.append(sequence=o.source.name, frame_index=int(frame_rows[j]),
                                       timestamp_ns=int(stamps[t]),
                                       previous_level=float(levels[prev]), previous_index=prev,

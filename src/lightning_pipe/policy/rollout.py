@@ -18,13 +18,13 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from lightning_pipe.capture import decomposition_capture_level, sensor_from_metadata
 from lightning_pipe.errors import InputError
-from lightning_pipe.policy.data import as_captured, check_finite, frame_rng
+from lightning_pipe.policy.data import as_captured, check_finite
 from lightning_pipe.policy.params import PolicyParams
 from lightning_pipe.policy.preprocess import ImageProblem
-from lightning_pipe.relight import DecompositionTable, relight
+from lightning_pipe.relight import DecompositionTable
 from lightning_pipe.schedules import Schedule, write_schedule
-from lightning_pipe.scores.capture import sensor_from_metadata
 
 log = logging.getLogger(__name__)
 
@@ -83,6 +83,7 @@ def replay_offline(decomposition: str | Path, decide_image: Callable[[np.ndarray
     """
     table = DecompositionTable(decomposition)
     sensor = sensor_from_metadata(table.metadata, str(table.path))
+    capture_level = decomposition_capture_level(table.metadata)
     levels = np.asarray(params.levels, dtype=np.float32)
     frames = table.table.column("frame_index").astype(np.int64)
     stamps = table.timestamps_ns.astype(np.int64)
@@ -104,10 +105,11 @@ def replay_offline(decomposition: str | Path, decide_image: Callable[[np.ndarray
 
     def decide(t: int, in_force: int) -> int:
         ambient, light = frame_components(t)
-        image = relight(ambient, light, table.light_colour, float(levels[in_force]), clip=False)
-        rng = frame_rng(params.seed, table.path.stem, t, in_force) if params.sensor_noise else None
+        image = as_captured(ambient, light, table.light_colour, float(levels[in_force]),
+                            capture_level, sensor, params.seed, int(frames[t]),
+                            params.sensor_noise)
         try:
-            choice = decide_image(as_captured(image, sensor, rng), float(levels[in_force]))
+            choice = decide_image(image, float(levels[in_force]))
         except ImageProblem as exc:
             raise InputError(table.path, f"frame {frames[t]}: {exc}") from exc
         bar.update(params.decision_interval)

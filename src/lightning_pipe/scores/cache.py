@@ -26,8 +26,9 @@ import numpy as np
 
 from lightning_pipe import __version__
 from lightning_pipe.atomic import atomic_path
+from lightning_pipe.capture import decomposition_capture_level
 from lightning_pipe.errors import ConfigError, InputError
-from lightning_pipe.relight import DecompositionTable
+from lightning_pipe.relight import DecompositionTable, relight
 from lightning_pipe.scores.capture import frame_captures
 from lightning_pipe.scores.matching import Matcher
 from lightning_pipe.scores.utility import UtilityScorer
@@ -36,8 +37,11 @@ from lightning_pipe.sensor import SensorModel
 log = logging.getLogger(__name__)
 
 SCORES_FORMAT = "lightning_pipe.scores/1"
+# The capture model the candidates were recorded with (lightning_pipe.capture).
+CAPTURE_MODEL = "carried-noise/1"
 # Meta keys that describe *what* was computed; chunks of one cache must agree on them.
-IDENTITY_KEYS = ("format", "scorer", "matcher", "seed", "sensor", "levels", "input")
+IDENTITY_KEYS = ("format", "scorer", "matcher", "seed", "sensor", "levels", "input",
+                 "capture")
 
 
 @dataclass
@@ -100,11 +104,16 @@ def compute_chunk(table: DecompositionTable, levels: np.ndarray, scorer: Utility
     row = 0
     with tqdm(total=n, desc=f"scores {table.path.stem} [{start},{stop})", unit="frame",
               file=sys.stderr, disable=not progress) as bar:
-        for frame_index, images in table.iter_relit(levels, batch_frames, start, stop):
-            if not np.all(np.isfinite(images)):
+        capture_level = decomposition_capture_level(table.metadata)
+        for frame_index, ambient, light in table.iter_components(batch_frames, start, stop):
+            if not (np.all(np.isfinite(ambient)) and np.all(np.isfinite(light))):
                 raise InputError(table.path, f"non-finite values in frames {frame_index.tolist()}")
+            images = relight(ambient, light, table.light_colour, levels, clip=False)
             for b in range(len(frame_index)):
-                captures = frame_captures(images[b], sensor, seed, int(frame_index[b]))
+                source = None if capture_level is None else relight(
+                    ambient[b], light[b], table.light_colour, capture_level, clip=False)
+                captures = frame_captures(images[b], sensor, seed, int(frame_index[b]), levels,
+                                          source)
                 utility = np.asarray(scorer.utility(captures), np.float64)
                 _check_scores(utility, (k,), f"scorer {scorer.name}", int(frame_index[b]))
                 utility_penalty[row] = 1.0 - utility
@@ -145,6 +154,8 @@ def chunk_metadata(table: DecompositionTable, levels: np.ndarray, scorer: Utilit
         "matcher": matcher.params(),
         "seed": int(seed),
         "sensor": sensor.to_json(),
+        "capture": {"model": CAPTURE_MODEL,
+                    "capture_level": decomposition_capture_level(table.metadata)},
         "levels": [float(v) for v in levels],
         "input": {"path": str(table.path), "sha256": input_sha256, "frames": len(table),
                   "height": table.height, "width": table.width},

@@ -37,6 +37,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 
 
 def run_scores(args: argparse.Namespace) -> int:
+    from lightning_pipe.capture import sensor_from_metadata
     from lightning_pipe.params import parse_json_object
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.scores.cache import (
@@ -46,7 +47,6 @@ def run_scores(args: argparse.Namespace) -> int:
         file_sha256,
         write_scores,
     )
-    from lightning_pipe.scores.capture import sensor_from_metadata
     from lightning_pipe.scores.matching import build_matcher
     from lightning_pipe.scores.params import Params
     from lightning_pipe.scores.utility import build_scorer

@@ -16,10 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lightning_pipe import capture
 from lightning_pipe.formats.encodings import bayer_encoding, lookup
 from lightning_pipe.formats.rosbag import PinholeCalibration
 from lightning_pipe.ingest.demosaic import decode_linear
-from lightning_pipe.sensor import SensorModel, mosaic
+from lightning_pipe.sensor import SensorModel
 from lightning_pipe.sim.raycast import PinholeCamera
 from lightning_pipe.sim.render import (
     EXPOSURE_PER_NIT,
@@ -37,12 +38,12 @@ def capture_dn(ambient: np.ndarray, light: np.ndarray, level: float, sensor: Sen
                rng: np.random.Generator | None) -> np.ndarray:
     """The (H, W) uint16 Bayer mosaic the sensor records of A + level * S.
 
-    ``rng=None`` gives the noise-free expectation (still quantised and clipped).
+    ``rng=None`` gives the noise-free expectation (still quantised and clipped). This is
+    the one capture model (:mod:`lightning_pipe.capture`) for a noise-free radiance.
     """
     if not 0.0 <= level <= 1.0:
         raise ValueError(f"light level {level} outside [0, 1]")
-    radiance = ambient + np.float32(level) * light
-    return sensor.to_dn(mosaic(radiance, sensor.cfa), rng)
+    return capture.capture_dn(ambient + np.float32(level) * light, sensor, rng)
 
 
 def decode(dn: np.ndarray, sensor: SensorModel) -> np.ndarray:

@@ -106,7 +106,10 @@ def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
         tmp.mkdir(parents=True)
         work = tmp / WORK_DIR
         work.mkdir()
-        noise_seed = seed if params["sensor_noise"] and source.kind == "decomposition" else None
+        # The capture noise is the one capture model's (seed, frame, level) draw, the same for
+        # every repeat and for the score caches: repeats differ only by the engine's threads.
+        noise_seed = (int(params["seed"]) if params["sensor_noise"]
+                      and source.kind == "decomposition" else None)
         if params["backend"] == "orbslam3":
             status.update(_run_orbslam3(source, tmp, work, Path(vocab), params, baseline,
                                         noise_seed, timeout))

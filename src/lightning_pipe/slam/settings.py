@@ -31,7 +31,7 @@ DEFAULTS: dict[str, Any] = {
     # goes) stereo. Unpaced monocular tracking outruns the mapping thread.
     "pace_ms": None,
     "timeout_s": None,         # null: 60 s + 0.5 s per frame (catches hangs, not slow runs)
-    "sensor_noise": False,     # record relit frames through the sensor model (seeded)
+    "sensor_noise": True,      # relit frames through the one capture model (false: ablation)
     # FAST thresholds below ORB-SLAM3's usual 20/7: on the simulator's 320x240 low-texture
     # rooms 20/7 never initialised monocular tracking (office_loop, 50 % light), 8/4 did.
     "orb": {"n_features": 1000, "scale_factor": 1.2, "n_levels": 8,

@@ -1,7 +1,8 @@
 """What a SLAM run sees: 8-bit frames, their timestamps and the camera calibration.
 
 Frames come from (a) a decomposition table plus a schedule — frame t relit at the
-schedule's level k_t, clipped like the sensor — or (b) a frame table as recorded (reference
+schedule's level k_t and recorded through the one capture model
+(:mod:`lightning_pipe.capture`: the same image the score caches judged) — or (b) a frame table as recorded (reference
 recordings, online runs). Either way they reach 8 bits through the one fixed camera response
 (``lightning_pipe.imaging.linear_to_gray8``); there is no auto-gain anywhere.
 """
@@ -17,14 +18,24 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from lightning_pipe.capture import (
+    capture_rng,
+    decomposition_capture_level,
+    relit_capture,
+    sensor_from_metadata,
+)
 from lightning_pipe.errors import InputError
 from lightning_pipe.frames import FrameTable
 from lightning_pipe.imaging import linear_to_gray8
-from lightning_pipe.relight import DecompositionTable, relight
+from lightning_pipe.relight import DecompositionTable
 from lightning_pipe.schedules import read_schedule
-from lightning_pipe.sensor import SensorModel
 
 log = logging.getLogger(__name__)
+
+# Draw of the capture seen by each camera: the left camera's is the score caches' draw 0;
+# the right camera is an independent sensor (the score caches use draws 1.. for
+# re-recordings of the left image, so the right camera takes a far-away draw).
+CAMERA_DRAW = {False: 0, True: 1000}
 
 def read_schedule_levels(path: str | Path, frame_index: np.ndarray,
                          timestamps_ns: np.ndarray | None = None) -> np.ndarray:
@@ -103,8 +114,10 @@ class FrameSource:
                     ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """Yield (frame_index (B,), linear images (B, H, W, 3)) as the camera recorded them.
 
-        ``noise_seed`` (relit input only) passes each relit frame through the sensor model
-        (shot/read noise, quantisation, clipping), seeded per frame.
+        Relit input goes through the one capture model (:mod:`lightning_pipe.capture`):
+        with ``noise_seed`` each frame is recorded exactly as the score caches and the
+        policy tuples record it (same seed, frame and level give the same image); without,
+        the noise-free expectation (quantised and clipped) — an ablation only.
         """
         if right and not self.stereo:
             raise InputError(self.path, "has no right-camera images (not a stereo table)")
@@ -112,18 +125,17 @@ class FrameSource:
             yield from FrameTable(self.path).iter_images(batch_size, right=right)
             return
         table = DecompositionTable(self.path)
-        sensor = SensorModel.from_json(self.metadata["sensor"]) \
-            if noise_seed is not None and isinstance(self.metadata.get("sensor"), dict) \
-            else (SensorModel() if noise_seed is not None else None)
+        sensor = sensor_from_metadata(self.metadata, str(self.path))
+        capture_level = decomposition_capture_level(self.metadata)
         row = 0
         for idx, ambient, light in table.iter_components(batch_size, right=right):
             images = np.empty_like(ambient)
             for i, frame in enumerate(idx):
-                images[i] = relight(ambient[i], light[i], table.light_colour,
-                                    float(self.levels[row + i]))
-                if sensor is not None:
-                    rng = np.random.default_rng([int(noise_seed), int(frame), int(right)])
-                    images[i] = sensor.record(images[i], rng)
+                level = float(self.levels[row + i])
+                rng = None if noise_seed is None else capture_rng(
+                    noise_seed, int(frame), level, draw=CAMERA_DRAW[right])
+                images[i] = relit_capture(ambient[i], light[i], table.light_colour, level,
+                                          capture_level, sensor, rng)
             row += len(idx)
             yield idx, images
 

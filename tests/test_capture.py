@@ -1,0 +1,113 @@
+"""The one capture model: every stage sees the same image of frame t at level k, and that
+image carries the noise a real capture at k would have."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lightning_pipe.capture import (
+    capture_dn,
+    capture_gray8,
+    capture_linear,
+    capture_rng,
+    extra_variance,
+    noise_variance,
+    relit_capture,
+)
+from lightning_pipe.imaging import linear_to_gray8
+from lightning_pipe.relight import DecompositionTable, decomposition_writer, relight
+from lightning_pipe.schedules import Schedule, write_schedule
+from lightning_pipe.scores.capture import frame_captures
+from lightning_pipe.sensor import SensorModel, mosaic
+from lightning_pipe.sim.robot import capture_dn as sim_capture_dn
+from lightning_pipe.slam.sources import open_source
+
+SENSOR = SensorModel()
+H, W, T = 24, 32, 4
+LEVELS = np.array([0.0, 0.5, 1.0], np.float32)
+
+
+@given(st.floats(0.0, 2.0), st.floats(0.01, 2.0))
+@settings(max_examples=60, deadline=None)
+def test_extra_variance_is_never_negative(image, source):
+    v = extra_variance(np.array([image]), np.array([source]), SENSOR)
+    assert v[0] >= 0.0
+
+
+def test_relit_to_its_own_level_adds_no_noise():
+    """Relighting a capture to the level it was recorded at returns it: nothing to add."""
+    src = np.linspace(0.0, 0.9, 50)
+    assert np.allclose(extra_variance(src, src, SENSOR), 0.0, atol=1e-15)
+
+
+def test_relit_down_gets_the_variance_of_a_real_capture_at_that_level():
+    """A flat grey captured at 50 % and relit to 0 % (a quarter of the light) must be as
+    noisy as a real capture of the quarter-bright radiance, not a scaled-down quiet copy."""
+    rng = np.random.default_rng(0)
+    bright, dim = 0.4, 0.1
+    size = (200, 200, 3)
+    captured = capture_linear(np.full(size, bright, np.float32), SENSOR, rng)  # the 50 % capture
+    relit = captured * (dim / bright)  # what an exact decomposition relit to 0 % gives
+    ours = capture_linear(relit, SENSOR, np.random.default_rng(1), source=captured)
+    real = capture_linear(np.full(size, dim, np.float32), SENSOR, np.random.default_rng(2))
+    scaled_only = np.std(relit[50:-50, 50:-50, 1])
+    assert np.std(ours[50:-50, 50:-50, 1]) == pytest.approx(np.std(real[50:-50, 50:-50, 1]),
+                                                            rel=0.1)
+    assert scaled_only < 0.6 * np.std(real[50:-50, 50:-50, 1])
+    assert np.mean(ours) == pytest.approx(dim, rel=0.02)
+
+
+def test_noise_free_expectation_and_clipping():
+    img = np.full((8, 8, 3), 3.0, np.float32)
+    out = capture_linear(img, SENSOR, None)
+    assert np.all(out == 1.0)  # clipped at white
+    assert capture_dn(img, SENSOR, None).max() == SENSOR.white_level
+    a = capture_gray8(np.full((8, 8, 3), 0.2, np.float32), SENSOR, capture_rng(0, 3, 0.5))
+    b = capture_gray8(np.full((8, 8, 3), 0.2, np.float32), SENSOR, capture_rng(0, 3, 0.5))
+    assert np.array_equal(a, b)
+
+
+def test_simulator_records_through_the_same_model():
+    rng_a, rng_b = np.random.default_rng(5), np.random.default_rng(5)
+    ambient = np.random.default_rng(0).random((H, W, 3)).astype(np.float32) * 0.2
+    light = np.random.default_rng(1).random((H, W, 3)).astype(np.float32)
+    got = sim_capture_dn(ambient, light, 0.3, SENSOR, rng_a)
+    assert np.array_equal(got, capture_dn(ambient + np.float32(0.3) * light, SENSOR, rng_b))
+    assert np.allclose(noise_variance(np.zeros(1), SENSOR),
+                       (SENSOR.read_noise_e / SENSOR.full_well_e) ** 2)
+    assert mosaic(ambient, SENSOR.cfa).shape == (H, W)
+
+
+def _decomposition(path):
+    rng = np.random.default_rng(0)
+    meta = {"intrinsics": {"fx": 30.0, "fy": 30.0, "cx": 15.5, "cy": 11.5},
+            "light_colour": [1.0, 0.9, 0.8], "capture_level": 0.5, "sensor": SENSOR.to_json()}
+    with decomposition_writer(path, H, W, meta) as w:
+        for i in range(T):
+            w.append(frame_index=i, timestamp_ns=1_000_000_000 + i * 100_000_000,
+                     ambient=rng.random((H, W, 3)) * 0.2, light=rng.random((H, W, 1)))
+    return path
+
+
+def test_slam_path_and_score_path_see_identical_images(tmp_path):
+    """Same frame, level and seed: the SLAM feed and the score caches' candidate agree."""
+    dec = _decomposition(tmp_path / "d.parquet")
+    table = DecompositionTable(dec)
+    index = np.array([0, 2, 1, 2])
+    write_schedule(tmp_path / "s.parquet", Schedule(
+        "test", table.table.column("frame_index"), table.timestamps_ns, index, LEVELS))
+    seed = 7
+    src = open_source(decomposition=dec, schedule=tmp_path / "s.parquet")
+    slam_frames = np.concatenate([g for _, g in src.iter_gray8(batch_size=3, noise_seed=seed)])
+    _, ambient, light = next(table.iter_components(batch_size=T))
+    for t in range(T):
+        images = relight(ambient[t], light[t], table.light_colour, LEVELS, clip=False)
+        source = relight(ambient[t], light[t], table.light_colour, 0.5, clip=False)
+        candidates = frame_captures(images, SENSOR, seed, t, LEVELS, source)
+        assert np.array_equal(candidates[index[t]].gray8(0), slam_frames[t])
+        direct = relit_capture(ambient[t], light[t], table.light_colour, float(LEVELS[index[t]]),
+                               0.5, SENSOR, capture_rng(seed, t, float(LEVELS[index[t]])))
+        assert np.array_equal(linear_to_gray8(direct), slam_frames[t])
