@@ -132,8 +132,12 @@ def test_min_run_drops_short_stretches(files):
     run = make_run(root, "run0", flicker, est)
     strict = evaluate_condition(root / "gt.tum", [run], sched, eval_params({"min_run": 10}))
     loose = evaluate_condition(root / "gt.tum", [run], sched, eval_params({"min_run": 5}))
-    assert strict["runs"][0]["C"] == 0.0 and not strict["runs"][0]["usable"]
-    assert loose["runs"][0]["usable"] and loose["runs"][0]["stretches"] == 10
+    # Per-map scores count sustained stretches only; the headline (evo_ape -as protocol)
+    # aligns the whole estimate whatever the states say.
+    assert strict["runs"][0]["C_per_map"] == 0.0 and strict["runs"][0]["tracked_fraction"] == 0
+    assert loose["runs"][0]["per_map"]["stretches"] == 10
+    assert loose["runs"][0]["tracked_fraction"] == pytest.approx(50 / N)
+    assert strict["runs"][0]["C"] == loose["runs"][0]["C"] > 0.9
 
 
 def test_condition_input_checks(files):

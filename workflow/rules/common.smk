@@ -2,6 +2,7 @@
 # and the code version of each stage (so that a change of a stage's code reruns it).
 import json
 import re
+import shlex
 
 from lightning_pipe.workflow_support import (
     check_config,
@@ -263,6 +264,7 @@ def table_inputs(wildcards):
     if config["policy"]["enabled"]:
         extra += [f"results/policy/eval/{s}.json" for s in SEQUENCES]
         extra += ["results/policy/ilc.onnx", "results/policy/train_summary.json"]
+    copied += [f"results/eval/energy/energy_terms{ext}" for ext in (".csv", ".md", ".tex")]
     return {"evals": eval_files(), "include": copied, "extra": extra,
             "weights": oracle_weights_file()}
 

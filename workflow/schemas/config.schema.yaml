@@ -140,6 +140,20 @@ properties:
         type: object
         default: {}
         properties: {insets: {type: integer, minimum: 0, maximum: 12}}
+      calibration:
+        description: >-
+          Energy-term calibration: D and M are mapped to [0, 1] by the [lo, hi] percentiles
+          of their values pooled over the training sequences' score caches.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          percentiles:
+            type: array
+            items: {type: number, minimum: 0, maximum: 100}
+            minItems: 2
+            maxItems: 2
+            default: [5.0, 95.0]
   slam:
     type: object
     default: {}

@@ -25,9 +25,12 @@ from lightning_pipe.atomic import write_text_atomic
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.evaluation.metrics import (
     DEFAULT_POWER,
+    OK_STATE,
+    associate,
     label_tracked_poses,
     light_and_power,
     score_trajectory,
+    sustained_stretches,
 )
 from lightning_pipe.trajectory import read_tum
 
@@ -36,7 +39,7 @@ EVAL_DEFAULTS: dict[str, Any] = {
     "max_time_diff_s": 0.01,  # association tolerance (evo's default)
     "power": dict(DEFAULT_POWER),
 }
-METRICS = ("C", "ATE", "WRMSE", "length_ratio")
+METRICS = ("C", "ATE", "WRMSE", "length_ratio", "tracked_fraction", "ATE_per_map", "C_per_map")
 
 
 def eval_params(raw: Mapping[str, Any] | None, prefix: str = "evaluation.") -> dict[str, Any]:
@@ -102,18 +105,40 @@ def read_gt(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
 def score_files(gt: str | Path, est: str | Path, mode: str, states: str | Path | None,
                 params: Mapping[str, Any]) -> dict[str, Any]:
-    """Score an estimate TUM file (optionally with its per-frame states) against ground truth."""
+    """Score an estimate TUM file (optionally with its per-frame states) against ground truth.
+
+    The headline ``C``, ``ATE``, ``WRMSE`` follow the authors' protocol: one Sim(3) (SE(3)
+    stereo) alignment of the *whole* estimate, exactly ``evo_ape tum GT EST -va -as``, and
+    C from the path length of that aligned estimate over the whole ground truth's. Beside
+    them, named as such: ``tracked_fraction`` (frames in sustained OK tracking / frames) and
+    the per-map scores (``per_map``: each ORB-SLAM3 map aligned on its own, sustained
+    stretches only) — so a reader can tell lost tracking from lost scale.
+    """
     gt_t, gt_xyz = read_gt(gt)
     est_t, est_poses = read_tum(est)
     if len(est_t) and np.any(np.diff(est_t) <= 0):
         raise InputError(est, "estimate timestamps are not strictly increasing")
-    groups = stretches = None
+    headline = score_trajectory(gt_t, gt_xyz, est_t, est_poses[:, :3], mode, None, None,
+                                params["max_time_diff_s"])
+    out = headline.to_json()
     if states is not None:
         st_t, st = read_states(states)
         groups, stretches = label_tracked_poses(est_t, st_t, st, params["min_run"])
-    score = score_trajectory(gt_t, gt_xyz, est_t, est_poses[:, :3], mode, groups, stretches,
-                             params["max_time_diff_s"])
-    return score.to_json()
+        per_map = score_trajectory(gt_t, gt_xyz, est_t, est_poses[:, :3], mode, groups,
+                                   stretches, params["max_time_diff_s"])
+        ok = np.array([s == OK_STATE for s in st], dtype=bool)
+        tracked = int((sustained_stretches(ok, params["min_run"]) >= 0).sum())
+        fraction = tracked / len(gt_t)
+    else:
+        per_map = headline
+        fraction = min(1.0, len(associate(gt_t, est_t, params["max_time_diff_s"])[0]) / len(gt_t))
+    pm = per_map.to_json()
+    out["tracked_fraction"] = float(min(1.0, fraction))
+    out["per_map"] = {k: pm[k] for k in ("C", "ATE", "WRMSE", "groups", "stretches",
+                                          "poses_used")}
+    out["ATE_per_map"] = pm["ATE"]
+    out["C_per_map"] = pm["C"]
+    return out
 
 
 def score_run(run_dir: str | Path, gt: str | Path, params: Mapping[str, Any]) -> dict[str, Any]:

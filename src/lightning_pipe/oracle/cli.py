@@ -13,7 +13,7 @@ import logging
 
 log = logging.getLogger(__name__)
 
-ORACLE_KEYS = {"levels", "weights", "power", "feedback", "figure", "seed"}
+ORACLE_KEYS = {"levels", "weights", "power", "feedback", "figure", "seed", "calibration"}
 PARAMS_HELP = ("the oracle block as JSON: levels, weights {lambda_D, lambda_P, lambda_M, "
                "lambda_S}, power {slope, intercept}, feedback {...}, figure {insets}, seed")
 
@@ -27,8 +27,30 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--out", required=True, help="results/schedules/{seq}/oracle.parquet")
     p.add_argument("--weights", help="JSON/YAML file with lambda_D, lambda_P, lambda_M, lambda_S "
                                      "(e.g. the tuned weights); overrides params.weights")
+    p.add_argument("--calibration", required=True,
+                   help="results/oracle/calibration.json (term ranges from the training caches)")
+    p.add_argument("--sequence", help="the sequence's name (for error messages)")
     p.add_argument("--params", default="{}", help=PARAMS_HELP)
     p.set_defaults(func=run_oracle)
+
+    cal = subparsers.add_parser("oracle-calibrate", parents=[common],
+                                help="fit the energy terms' ranges on the training caches")
+    cal.add_argument("--sequence", action="append", default=[], required=True,
+                     help="name=results/scores/{seq}.npz (training sequences only; repeat)")
+    cal.add_argument("--out", required=True, help="results/oracle/calibration.json")
+    cal.add_argument("--params", default="{}", help=PARAMS_HELP)
+    cal.set_defaults(func=run_calibrate)
+
+    et = subparsers.add_parser("energy-terms", parents=[common],
+                               help="diagnostics table: each energy term's range per sequence")
+    et.add_argument("--sequence", action="append", default=[], required=True,
+                    help="name=scores.npz,oracle.parquet (repeat)")
+    et.add_argument("--roles", nargs="*", help="name=train|eval")
+    et.add_argument("--calibration", required=True, help="results/oracle/calibration.json")
+    et.add_argument("--out-stem", required=True,
+                    help="results/eval/energy/energy_terms (writes .csv, .md, .tex)")
+    et.add_argument("--params", default="{}", help=PARAMS_HELP)
+    et.set_defaults(func=run_energy_terms)
 
     c = subparsers.add_parser("schedule-constant", parents=[common],
                               help="a constant-level schedule (const000 ... const100)")
@@ -81,50 +103,37 @@ def _check_frames(schedule_path, schedule, table) -> None:
 def run_oracle(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from lightning_pipe.errors import ConfigError
-    from lightning_pipe.oracle.dp import optimal_schedule, schedule_energy
-    from lightning_pipe.oracle.energy import PowerModel, Weights, energy_terms, read_weights_file
+    from lightning_pipe.oracle.dp import schedule_energy
+    from lightning_pipe.oracle.energy import PowerModel
+    from lightning_pipe.oracle.solve import read_calibration, solve_sequence, term_swings
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import Schedule, write_schedule
     from lightning_pipe.scores.cache import file_sha256, load_cache
 
     params = _params(args.params)
     levels = params.levels()
-    if args.weights:
-        weights = read_weights_file(args.weights)
-    elif "weights" in params.data:
-        weights = Weights.from_mapping(params.data["weights"], "oracle.weights")
-    else:
-        raise ConfigError("oracle.weights", "missing: give --weights FILE or params "
-                                            "weights {lambda_D, lambda_P, lambda_M, lambda_S}")
+    weights = _weights(args, params)
     power = PowerModel.from_mapping(params.data.get("power"), "oracle.power")
+    calibration = read_calibration(args.calibration)
     table = DecompositionTable(args.decomposition)
     cache = load_cache(args.scores, n_frames=len(table), levels=levels,
                        input_sha256=file_sha256(table.path))
-    unary, pairwise = energy_terms(cache.D, cache.M, levels, weights, power)
-    indices, energy = optimal_schedule(unary, pairwise)
-    check = schedule_energy(indices, unary, pairwise)
-    if not np.isclose(check, energy, rtol=1e-9, atol=1e-9):
-        raise RuntimeError(f"DP energy {energy} != recomputed {check}")
-    t = np.arange(len(indices))
+    name = args.sequence or table.path.stem
+    solution = solve_sequence(cache.D, cache.M, levels, weights, power, calibration, name)
+    indices, energy = solution.indices, solution.energy
     lv = levels.astype(np.float64)
-    match_next = np.full(len(t), np.nan)
-    smooth_next = np.full(len(t), np.nan)
-    if len(t) > 1:
-        match_next[:-1] = cache.M[t[:-1], indices[:-1], indices[1:]]
-        smooth_next[:-1] = np.abs(lv[indices[1:]] - lv[indices[:-1]])
-    terms = {"D": cache.D[t, indices].astype(np.float64),
-             "P": power.normalised(lv[indices]),
-             "unary": unary[t, indices],
-             "match_next": match_next,
-             "smooth_next": smooth_next}
-    constant_energies = {f"{float(lv[k]):.2f}": schedule_energy(np.full(len(t), k), unary, pairwise)
+    t = np.arange(len(indices))
+    constant_energies = {f"{float(lv[k]):.2f}": schedule_energy(np.full(len(t), k),
+                                                                solution.unary, solution.pairwise)
                          for k in range(len(lv))}
     schedule = Schedule("oracle", table.table.column("frame_index"), table.timestamps_ns, indices,
-                        levels, terms,
+                        levels, solution.terms(lv, power),
                         parameters={"weights": weights.to_json(), "power": power.to_json(),
                                     "power_normalisation": "P(k) / P(1)", "energy": energy,
                                     "constant_energies": constant_energies,
+                                    "calibration": calibration.to_json(),
+                                    "term_swings": term_swings(solution.d_unit, solution.m_unit,
+                                                               lv, power),
                                     "scorer": cache.meta.get("scorer"),
                                     "matcher": cache.meta.get("matcher"),
                                     "scores": {"path": str(args.scores),
@@ -132,6 +141,111 @@ def run_oracle(args: argparse.Namespace) -> int:
     write_schedule(args.out, schedule)
     log.info("oracle %s: energy %.4f over %d frames, mean level %.2f (best constant %.4f)",
              args.out, energy, len(t), float(lv[indices].mean()), min(constant_energies.values()))
+    return 0
+
+
+def _weights(args: argparse.Namespace, params):
+    from lightning_pipe.errors import ConfigError
+    from lightning_pipe.oracle.energy import Weights, read_weights_file
+
+    if args.weights:
+        return read_weights_file(args.weights)
+    if "weights" in params.data:
+        return Weights.from_mapping(params.data["weights"], "oracle.weights")
+    raise ConfigError("oracle.weights", "missing: give --weights FILE or params "
+                                        "weights {lambda_D, lambda_P, lambda_M, lambda_S}")
+
+
+def _named_files(specs: list[str], fields: int, option: str) -> dict[str, list[str]]:
+    """``name=path[,path...]`` arguments -> {name: [paths]} (each path checked to exist)."""
+    from pathlib import Path
+
+    from lightning_pipe.errors import ConfigError, InputError
+
+    out: dict[str, list[str]] = {}
+    for spec in specs:
+        name, _, rest = spec.partition("=")
+        paths = rest.split(",") if rest else []
+        if not name or len(paths) != fields:
+            raise ConfigError(option, f"expected name={','.join(['path'] * fields)}, got {spec!r}")
+        for path in paths:
+            if not Path(path).is_file():
+                raise InputError(path, "does not exist")
+        out[name] = paths
+    return out
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    import json
+
+    from lightning_pipe.atomic import write_text_atomic
+    from lightning_pipe.oracle.solve import fit_calibration
+    from lightning_pipe.scores.cache import load_cache
+
+    params = _params(args.params)
+    block = params.block("calibration")
+    block.check_known({"percentiles"})
+    pct = block.data.get("percentiles", [5.0, 95.0])
+    files = _named_files(args.sequence, 1, "--sequence")
+    caches = {name: load_cache(paths[0]) for name, paths in files.items()}
+    calibration = fit_calibration(caches, pct)
+    write_text_atomic(args.out, json.dumps(calibration.to_json(), indent=2) + "\n")
+    log.info("calibration from %s: utility [%.4f, %.4f], matching [%.4f, %.4f]",
+             ", ".join(caches), calibration.utility.lo, calibration.utility.hi,
+             calibration.matching.lo, calibration.matching.hi)
+    return 0
+
+
+def run_energy_terms(args: argparse.Namespace) -> int:
+    import os
+    import tempfile
+    from pathlib import Path
+
+    import numpy as np
+    import pandas as pd
+
+    from lightning_pipe.oracle.energy import PowerModel
+    from lightning_pipe.oracle.solve import read_calibration, term_swings
+    from lightning_pipe.report.tables import write_table
+    from lightning_pipe.schedules import read_schedule
+    from lightning_pipe.scores.cache import load_cache
+
+    params = _params(args.params)
+    levels = params.levels()
+    power = PowerModel.from_mapping(params.data.get("power"), "oracle.power")
+    calibration = read_calibration(args.calibration)
+    roles = dict(r.split("=", 1) for r in args.roles or [])
+    rows = []
+    for name, (scores, oracle) in _named_files(args.sequence, 2, "--sequence").items():
+        cache = load_cache(scores, levels=levels)
+        schedule = read_schedule(oracle, levels)
+        d_unit, m_unit = calibration.penalties(cache.D, cache.M)
+        swing = term_swings(d_unit, m_unit, levels, power)
+        raw = term_swings(cache.D, cache.M, levels, power)
+        weights = schedule.parameters.get("weights", {})
+        rows.append({
+            "sequence": name, "role": roles.get(name, ""),
+            "D raw swing": raw["D"], "M raw swing": raw["M"],
+            "D swing": swing["D"], "M swing": swing["M"], "P swing": swing["P"],
+            "λ_D·D swing": weights.get("lambda_D", np.nan) * swing["D"],
+            "λ_M·M swing": weights.get("lambda_M", np.nan) * swing["M"],
+            "λ_P·P swing": weights.get("lambda_P", np.nan) * swing["P"],
+            "oracle mean level %": 100.0 * float(np.mean(schedule.level)),
+            "oracle levels used": int(len(np.unique(schedule.level_index))),
+        })
+    table = pd.DataFrame(rows)
+    caption = ("Energy terms per sequence: mean per-frame swing (best minus worst level) of "
+               "each term, raw (score cache) and calibrated (range fitted on the training "
+               f"sequences {', '.join(calibration.sequences)}, percentiles "
+               f"{calibration.percentiles[0]:g}-{calibration.percentiles[1]:g}); weighted "
+               "swings with the tuned weights; the oracle's mean light level.")
+    stem = Path(args.out_stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=stem.parent, prefix=".energy-") as tmp:
+        written = write_table(table, Path(tmp) / stem.name, caption=caption)
+        for path in written:  # all three exist before any is published
+            os.replace(path, stem.parent / path.name)
+    log.info("wrote %s.{csv,md,tex}", stem)
     return 0
 
 

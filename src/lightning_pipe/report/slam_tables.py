@@ -27,7 +27,7 @@ def _median(cond: Mapping[str, Any], key: str) -> float:
 
 def _cell(cond: Mapping[str, Any] | None, key: str, digits: int) -> str:
     """``median [min–max]`` over repeats; ``∞`` for a lost track, ``–`` if not run."""
-    if cond is None:
+    if cond is None or key not in cond["summary"]:
         return "–"
     s = cond["summary"][key]
 
@@ -72,6 +72,7 @@ def oracle_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
         for label, name in (("0%", "const000"), ("OIS", "oracle"), ("100%", "const100")):
             row[f"{label} C"] = _cell(c.get(name), "C", 2)
             row[f"{label} WRMSE"] = _cell(c.get(name), "WRMSE", 3)
+            row[f"{label} tracked"] = _cell(c.get(name), "tracked_fraction", 2)
         if with_ilc:
             row["ILC C"] = _cell(c.get("ilc"), "C", 2)
             row["ILC WRMSE"] = _cell(c.get("ilc"), "WRMSE", 3)
@@ -96,6 +97,8 @@ def sweep_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
             rows.append({"Sequence": seq, "Schedule": name,
                          "C": _cell(cond, "C", 2), "ATE (m)": _cell(cond, "ATE", 3),
                          "WRMSE": _cell(cond, "WRMSE", 3),
+                         "Tracked": _cell(cond, "tracked_fraction", 2),
+                         "ATE per map (m)": _cell(cond, "ATE_per_map", 3),
                          "Light μ (%)": f"{cond['light_mean_percent']:.0f}",
                          "Power P (W)": f"{cond['power_w']:.1f}",
                          "Runs": len(cond["runs"]), "Failed runs": cond["runs_failed"]})
@@ -131,6 +134,7 @@ def online_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> pd.Dat
         for label, name in (("0%", "fixed000"), ("ILC", "ilc"), ("100%", "fixed100")):
             row[f"{label} C"] = _cell(c.get(name), "C", 2)
             row[f"{label} WRMSE"] = _cell(c.get(name), "WRMSE", 3)
+            row[f"{label} tracked"] = _cell(c.get(name), "tracked_fraction", 2)
         ilc = c.get("ilc")
         row["ILC light μ (%)"] = f"{ilc['light_mean_percent']:.1f}" if ilc else "–"
         row["ILC power P (W)"] = f"{ilc['power_w']:.2f}" if ilc else "–"
@@ -150,7 +154,10 @@ def write_slam_tables(eval_dir: str | Path, out_dir: str | Path, sequences: Sequ
     out_dir = Path(out_dir)
     paths = write_table(oracle_table(conds, roles, with_ilc), out_dir / "oracle",
                         "Oracle-derived optimal intensity schedule (OIS): SLAM performance "
-                        "(median [min–max] over repeats)")
+                        "(median [min–max] over repeats). C, WRMSE: one Sim(3) alignment of the "
+                        "whole estimate (evo_ape -va -as), C from its path length; tracked: "
+                        "fraction of frames in sustained tracking (tells lost tracking from "
+                        "lost scale)")
     paths += write_table(sweep_table(conds, conditions), out_dir / "oracle_sweep",
                          "Every schedule: constant levels, brightness feedback, oracle, ILC, "
                          "and the real reference recordings")
