@@ -9,6 +9,7 @@ import pytest
 
 from lightning_pipe.cli import main
 from lightning_pipe.oracle import PowerModel, Weights, energy_terms, schedule_energy
+from lightning_pipe.oracle.solve import read_calibration
 from lightning_pipe.schedules import read_schedule
 from lightning_pipe.scores.cache import ScoreChunk, read_scores, write_scores
 from lightning_pipe.scores.synthetic import write_synthetic_decomposition
@@ -27,12 +28,15 @@ def seq(tmp_path_factory):
     assert main(["scores", "--decomposition", str(relit), "--out", str(d / "scores.npz"),
                  "--params", json.dumps(SCORES), "--no-progress"]) == 0
     (d / "weights.json").write_text(json.dumps(WEIGHTS))
+    assert main(["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}",
+                 "--out", str(d / "calibration.json")]) == 0
     return d, relit
 
 
 def _oracle(d, relit, out, *extra):
     return main(["oracle", "--scores", str(d / "scores.npz"), "--decomposition", str(relit),
-                 "--out", str(out), "--params", json.dumps({"levels": LEVELS}), *extra])
+                 "--out", str(out), "--calibration", str(d / "calibration.json"),
+                 "--params", json.dumps({"levels": LEVELS}), *extra])
 
 
 def test_oracle_writes_the_optimal_schedule_with_its_terms(seq, tmp_path):
@@ -52,13 +56,15 @@ def test_oracle_writes_the_optimal_schedule_with_its_terms(seq, tmp_path):
     assert np.isnan(s.terms["match_next"][-1])
     assert s.parameters["energy"] <= min(s.parameters["constant_energies"].values()) + 1e-9
     cache = read_scores(d / "scores.npz")
-    unary, pairwise = energy_terms(cache.D, cache.M, np.array(LEVELS), Weights(**WEIGHTS),
+    d_unit, m_unit = read_calibration(d / "calibration.json").penalties(cache.D, cache.M)
+    assert d_unit.min() >= 0 and d_unit.max() <= 1 and m_unit.min() >= 0 and m_unit.max() <= 1
+    unary, pairwise = energy_terms(d_unit, m_unit, np.array(LEVELS), Weights(**WEIGHTS),
                                    PowerModel())
     assert schedule_energy(s.level_index, unary, pairwise) == pytest.approx(s.parameters["energy"])
     # weights given as params work the same
     out2 = tmp_path / "oracle2.parquet"
     assert main(["oracle", "--scores", str(d / "scores.npz"), "--decomposition", str(relit),
-                 "--out", str(out2), "--params",
+                 "--out", str(out2), "--calibration", str(d / "calibration.json"), "--params",
                  json.dumps({"levels": LEVELS, "weights": WEIGHTS})]) == 0
     assert np.array_equal(read_schedule(out2).level_index, s.level_index)
 
@@ -92,11 +98,13 @@ def test_oracle_refuses_bad_input_before_writing(seq, tmp_path, capsys):
     write_scores(tmp_path / "nan.npz", ScoreChunk(good.D, m, good.levels, 0, 6, good.meta))
     assert main(["oracle", "--scores", str(tmp_path / "nan.npz"), "--decomposition", str(relit),
                  "--out", str(out), "--weights", str(d / "weights.json"),
+                 "--calibration", str(d / "calibration.json"),
                  "--params", json.dumps({"levels": LEVELS})]) == 2
     assert "non-finite" in capsys.readouterr().err
     # other levels than the cache's
     assert main(["oracle", "--scores", str(d / "scores.npz"), "--decomposition", str(relit),
-                 "--out", str(out), "--weights", str(d / "weights.json")]) == 2
+                 "--out", str(out), "--weights", str(d / "weights.json"),
+                 "--calibration", str(d / "calibration.json")]) == 2
     assert "levels" in capsys.readouterr().err
     assert not out.exists()
 
@@ -117,7 +125,7 @@ def test_schedule_commands_and_figure(seq, tmp_path):
     assert f.level_index[0] == 1  # starts at the initial level (0.5)
     assert main(["oracle", "--scores", str(d / "scores.npz"), "--decomposition", str(relit),
                  "--out", str(tmp_path / "o.parquet"), "--weights", str(d / "weights.json"),
-                 "--params", params]) == 0
+                 "--calibration", str(d / "calibration.json"), "--params", params]) == 0
     png = tmp_path / "fig" / "oracle_seq.png"
     assert main(["schedule-figure", "--schedule", str(tmp_path / "o.parquet"),
                  "--compare", str(tmp_path / "f.parquet"), "--decomposition", str(relit),
@@ -130,3 +138,41 @@ def test_schedule_commands_and_figure(seq, tmp_path):
                  "--decomposition", str(other), "--out", str(tmp_path / "bad.png"),
                  "--params", params]) == 2
     assert not (tmp_path / "bad.png").exists()
+
+
+def test_degenerate_terms_are_refused_naming_sequence_and_term(seq, tmp_path, capsys):
+    d, relit = seq
+    good = read_scores(d / "scores.npz")
+    write_scores(tmp_path / "dead.npz", ScoreChunk(good.D, np.zeros_like(good.M), good.levels,
+                                                   0, 6, good.meta))
+    out = tmp_path / "cal.json"
+    assert main(["oracle-calibrate", "--sequence", f"deadseq={tmp_path / 'dead.npz'}",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "deadseq" in err and "matching" in err and "degenerate" in err
+    assert not out.exists()
+    # a sequence whose own M is all zero under a good calibration: refused, not all-zero
+    assert main(["oracle", "--scores", str(tmp_path / "dead.npz"), "--decomposition",
+                 str(relit), "--out", str(tmp_path / "o.parquet"), "--weights",
+                 str(d / "weights.json"), "--calibration", str(d / "calibration.json"),
+                 "--sequence", "deadseq", "--params", json.dumps({"levels": LEVELS})]) == 2
+    err = capsys.readouterr().err
+    assert "deadseq" in err and "term M" in err
+    assert not (tmp_path / "o.parquet").exists()
+
+
+def test_energy_terms_table(seq, tmp_path):
+    d, relit = seq
+    assert _oracle(d, relit, tmp_path / "o.parquet", "--weights", str(d / "weights.json")) == 0
+    stem = tmp_path / "energy" / "energy_terms"
+    assert main(["energy-terms", "--sequence", f"seq={d / 'scores.npz'},{tmp_path / 'o.parquet'}",
+                 "--roles", "seq=train", "--calibration", str(d / "calibration.json"),
+                 "--out-stem", str(stem), "--params", json.dumps({"levels": LEVELS})]) == 0
+    import pandas as pd
+
+    table = pd.read_csv(f"{stem}.csv")
+    assert table["sequence"].tolist() == ["seq"]
+    for term in ("D swing", "M swing", "P swing"):
+        assert 0.0 <= table[term][0] <= 1.0
+    assert table["P swing"][0] == pytest.approx(21.3636 / (21.3636 + 9.5455))
+    assert all(stem.with_suffix(ext).is_file() for ext in (".md", ".tex"))

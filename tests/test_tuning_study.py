@@ -11,17 +11,48 @@ from lightning_pipe.errors import ConfigError
 from lightning_pipe.tuning import study as tuning
 
 
-def test_objective_caps_failed_runs_and_adds_power():
-    assert tuning.objective_value([0.5, math.inf], [0.5, 1.0], 5.0, 0.0) == pytest.approx(2.75)
-    assert tuning.objective_value([None], [0.4], 3.0, 0.5) == pytest.approx(3.2)
+def test_run_cost_caps_wrmse_and_charges_lost_tracking():
+    assert tuning.run_cost(0.5, 1.0, 5.0, 2.0) == pytest.approx(0.5)
+    assert tuning.run_cost(math.inf, 0.0, 5.0, 2.0) == pytest.approx(7.0)   # lost: cap + charge
+    assert tuning.run_cost(None, None, 3.0, 1.0) == pytest.approx(4.0)
+    # Half tracked with a good scale costs more than fully tracked with the same WRMSE.
+    assert tuning.run_cost(1.0, 0.5, 5.0, 2.0) > tuning.run_cost(1.0, 1.0, 5.0, 2.0)
+
+
+def test_objective_adds_power():
+    assert tuning.objective_value([0.5, 5.0], [0.5, 1.0], 0.0) == pytest.approx(2.75)
+    assert tuning.objective_value([3.0], [0.4], 0.5) == pytest.approx(3.2)
     with pytest.raises(ValueError):
-        tuning.objective_value([], [], 1.0, 1.0)
+        tuning.objective_value([], [], 1.0)
 
 
-@given(st.lists(st.floats(0, 100), min_size=1, max_size=5), st.floats(0.1, 10))
-def test_objective_never_exceeds_cap_plus_power(wrmse, cap):
-    value = tuning.objective_value(wrmse, [1.0] * len(wrmse), cap, 1.0)
-    assert value <= cap + 1.0 + 1e-9
+@given(st.lists(st.tuples(st.floats(0, 100), st.floats(0, 1)), min_size=1, max_size=5),
+       st.floats(0.1, 10), st.floats(0, 5))
+def test_objective_never_exceeds_cap_plus_charge_plus_power(runs, cap, lost):
+    costs = [tuning.run_cost(w, f, cap, lost) for w, f in runs]
+    value = tuning.objective_value(costs, [1.0] * len(costs), 1.0)
+    assert value <= cap + lost + 1.0 + 1e-9
+
+
+def test_convergence_and_leave_one_out():
+    trials = [{"number": i, "value": v, "costs": {"a": ca, "b": cb},
+               "power_norm": {"a": 0.5, "b": 0.5}}
+              for i, (v, ca, cb) in enumerate([(3.0, 1.0, 5.0), (2.0, 2.0, 2.0), (2.5, 4.0, 1.0)])]
+    assert [b for *_, b in tuning.convergence(trials)] == [3.0, 2.0, 2.0]
+    rows = {r["held_out"]: r for r in tuning.leave_one_out(trials, 0.0)}
+    # Holding out a, the best on b alone is trial 2 (cost 1); on a it costs 4 vs the best 1.
+    assert rows["a"]["chosen_trial"] == 2 and rows["a"]["regret"] == pytest.approx(3.0)
+    assert rows["b"]["chosen_trial"] == 0 and rows["b"]["regret"] == pytest.approx(4.0)
+
+
+def test_run_key_depends_on_schedule_settings_and_repeat():
+    idx = np.array([0, 1, 2])
+    base = tuning.run_key("abc", idx, {"pace_ms": 30}, {"min_run": 10}, 0)
+    assert base == tuning.run_key("abc", idx.copy(), {"pace_ms": 30}, {"min_run": 10}, 0)
+    assert base != tuning.run_key("abc", np.array([0, 1, 1]), {"pace_ms": 30}, {"min_run": 10}, 0)
+    assert base != tuning.run_key("abc", idx, {"pace_ms": 20}, {"min_run": 10}, 0)
+    assert base != tuning.run_key("abc", idx, {"pace_ms": 30}, {"min_run": 10}, 1)
+    assert base != tuning.run_key("abd", idx, {"pace_ms": 30}, {"min_run": 10}, 0)
 
 
 @given(st.integers(1, 100), st.integers(1, 8))
@@ -36,6 +67,9 @@ def test_worker_shares_add_up(n, workers):
     ({"space": {"lambda_M": [0.1, 1]}}, "tuning.space.lambda_M"),
     ({"space": {"lambda_D": [2, 1]}}, "tuning.space.lambda_D"),
     ({"wrmse_cap": -1}, "tuning.wrmse_cap"),
+    ({"slam_repeats": 0}, "tuning.slam_repeats"),
+    ({"stability_seeds": [-1]}, "tuning.stability_seeds"),
+    ({"lost_weight": -1}, "tuning.lost_weight"),
 ])
 def test_bad_params_name_the_key(raw, key):
     with pytest.raises(ConfigError) as err:
@@ -49,8 +83,8 @@ def test_shared_study_finds_the_better_region(tmp_path, monkeypatch):
     def fake_evaluate(weights, ctx, trial_number):
         # WRMSE is smallest near lambda_D = 1, lambda_S = 0.1; power grows with lambda_P small.
         wrmse = abs(math.log(weights.lambda_D)) + abs(math.log(weights.lambda_S / 0.1))
-        return {"s": {"C": 1.0, "ATE": wrmse, "WRMSE": wrmse, "mean_level": 0.5,
-                      "power_norm": 0.6, "energy": 0.0}}
+        return {"s": {"C": 1.0, "ATE": wrmse, "WRMSE": wrmse, "cost": wrmse,
+                      "mean_level": 0.5, "power_norm": 0.6, "energy": 0.0}}
 
     monkeypatch.setattr(tuning, "evaluate_weights", fake_evaluate)
     params = tuning.tuning_params({"trials": 16, "workers": 2, "startup_trials": 4})

@@ -107,7 +107,7 @@ def oracle_params():
 def oracle_weights_file():
     """Tuned weights (Optuna) unless the config fixes them by hand."""
     if config["oracle"]["weights"] == "tuned":
-        return "results/tuning/weights.yaml"
+        return f"results/tuning/seed{config['tuning']['seed']}/weights.yaml"
     return "results/tuning/fixed_weights.yaml"
 
 
@@ -171,6 +171,15 @@ def tuning_sequence_args(wildcards):
         f"results/frames/{s}/capture.tum"
         for s in TRAIN_SEQUENCES
     )
+
+
+TUNING_SEEDS = [config["tuning"]["seed"], *config["tuning"].get("stability_seeds", [])]
+TUNING_CODE = code_version("tuning", "oracle", "slam", "evaluation", "schedules.py")
+
+
+def tuning_params_for(seed):
+    """The tuning block with the study's seed (the primary seed or a stability seed)."""
+    return {**config["tuning"], "seed": seed}
 
 
 def clid_params():
@@ -265,6 +274,9 @@ def table_inputs(wildcards):
         extra += [f"results/policy/eval/{s}.json" for s in SEQUENCES]
         extra += ["results/policy/ilc.onnx", "results/policy/train_summary.json"]
     copied += [f"results/eval/energy/energy_terms{ext}" for ext in (".csv", ".md", ".tex")]
+    if config["oracle"]["weights"] == "tuned":
+        copied += [f"results/eval/tuning/tuning_{t}{ext}" for t in ("seeds", "loso")
+                   for ext in (".csv", ".md", ".tex")]
     return {"evals": eval_files(), "include": copied, "extra": extra,
             "weights": oracle_weights_file()}
 
@@ -273,6 +285,8 @@ def figure_inputs():
     figures = ["results/figures/relighting.png"]
     figures += [f"results/figures/oracle_{s}.png" for s in SEQUENCES]
     figures += [f"results/figures/ilc_{r}.png" for r in ONLINE_RUNS]
+    if config["oracle"]["weights"] == "tuned":
+        figures.append("results/figures/tuning_convergence.png")
     return figures
 
 

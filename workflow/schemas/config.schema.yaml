@@ -183,6 +183,9 @@ properties:
       startup_trials: {type: integer, minimum: 0, default: 4}
       wrmse_cap: {type: number, minimum: 0, default: 5.0}
       power_weight: {type: number, minimum: 0, default: 0.5}
+      lost_weight: {type: number, minimum: 0, default: 2.0}
+      slam_repeats: {type: integer, minimum: 1, default: 3}
+      stability_seeds: {type: array, items: {type: integer, minimum: 0}, default: []}
       space: {type: object}
   clid:
     type: object

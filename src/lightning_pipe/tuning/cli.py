@@ -69,11 +69,14 @@ def cmd_worker(args: argparse.Namespace) -> int:
     params = tuning_params(parse_json_object(args.params, "tuning"))
     levels = np.asarray(json.loads(args.levels), np.float64)
     sequences = [parse_sequence_arg(s) for s in args.sequence]
+    from lightning_pipe.oracle.solve import read_calibration
+
     ctx = TrialContext(sequences, levels, parse_json_object(args.power, "power"),
                        slam_params(parse_json_object(args.slam_params, "slam")),
                        eval_params(parse_json_object(args.eval_params, "evaluation")),
                        Path(args.vocab) if args.vocab else None,
-                       Path(args.work_dir), params)
+                       Path(args.work_dir), params, read_calibration(args.calibration),
+                       Path(args.run_cache) if args.run_cache else None)
     n = worker_share(params["trials"], params["workers"], args.worker)
     storage, study = _study_of(args)
     ran = run_worker(storage, study, ctx, args.worker, n) if n else 0
@@ -91,6 +94,85 @@ def cmd_best(args: argparse.Namespace) -> int:
     best = best_weights(*_study_of(args))
     write_text_atomic(args.out, yaml.safe_dump(best, sort_keys=False))
     return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Convergence plot, leave-one-sequence-out check and the seeds' weights and schedules."""
+    import os
+    import tempfile
+
+    import numpy as np
+    import pandas as pd
+    import yaml
+
+    from lightning_pipe.errors import InputError
+    from lightning_pipe.oracle.energy import PowerModel, Weights
+    from lightning_pipe.oracle.solve import read_calibration, solve_sequence
+    from lightning_pipe.report.tables import write_table
+    from lightning_pipe.scores.cache import load_cache
+    from lightning_pipe.tuning.study import convergence, leave_one_out, tuning_params
+
+    params = tuning_params(parse_json_object(args.params, "tuning"))
+    levels = np.asarray(json.loads(args.levels), np.float64)
+    power = PowerModel.from_mapping(parse_json_object(args.power, "power"))
+    calibration = read_calibration(args.calibration)
+    bests = []
+    for path in args.best:
+        try:
+            bests.append(yaml.safe_load(Path(path).read_text()))
+        except (OSError, yaml.YAMLError) as exc:
+            raise InputError(path, f"not a readable weights file ({exc})") from exc
+    eval_caches = {}
+    for spec in args.eval_sequence or []:
+        name, _, path = spec.partition("=")
+        eval_caches[name] = load_cache(path, levels=levels)
+    seed_rows = []
+    for seed, best in zip([params["seed"], *params["stability_seeds"]], bests, strict=True):
+        w = Weights.from_mapping(best["weights"])
+        row: dict = {"seed": seed, **w.to_json(), "objective": best["objective"],
+                     "trials": best["trials_complete"]}
+        for name, cache in eval_caches.items():
+            sol = solve_sequence(cache.D, cache.M, levels, w, power, calibration, name)
+            row[f"{name} mean level %"] = 100.0 * float(np.mean(levels[sol.indices]))
+        seed_rows.append(row)
+    loso = pd.DataFrame(leave_one_out(bests[0]["trials"], params["power_weight"]))
+    curve = convergence(bests[0]["trials"])
+    out = Path(args.out_stem)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=".tuning-") as tmp:
+        written = write_table(pd.DataFrame(seed_rows), Path(tmp) / f"{out.name}_seeds",
+                              "Tuned weights of each tuning seed (λ_M = 1) and the mean light "
+                              "level the oracle then chooses on each evaluation sequence")
+        written += write_table(loso, Path(tmp) / f"{out.name}_loso",
+                               "Leave one training sequence out: the trial best on the others, "
+                               "its cost on the held-out one, and the best any trial reached")
+        for path in written:
+            os.replace(path, out.parent / path.name)
+    _plot_convergence(curve, args.figure)
+    return 0
+
+
+def _plot_convergence(curve, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lightning_pipe.atomic import atomic_path
+
+    fig, ax = plt.subplots(figsize=(5, 3.2), dpi=120)
+    if curve:
+        n, value, best = zip(*curve, strict=True)
+        ax.scatter(n, value, s=10, color="0.6", label="trial")
+        ax.step(n, best, where="post", color="C1", label="best so far")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("objective (lower is better)")
+    ax.set_title("Oracle-weight tuning: convergence")
+    ax.legend()
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
 
 
 def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
@@ -120,8 +202,24 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--params", help="JSON tuning params")
     p.add_argument("--slam-params", help="JSON SLAM params")
     p.add_argument("--eval-params", help="JSON evaluation params")
+    p.add_argument("--calibration", required=True, help="results/oracle/calibration.json")
+    p.add_argument("--run-cache", help="directory of SLAM results keyed by schedule hash")
     p.add_argument("--out", required=True, help="marker JSON written when the worker is done")
     p.set_defaults(func=cmd_worker)
+
+    r = subparsers.add_parser("tune-report", parents=[common],
+                              help="convergence plot, leave-one-out check, seed stability")
+    r.add_argument("--best", nargs="+", required=True,
+                   help="weights files of the primary seed, then each stability seed")
+    r.add_argument("--eval-sequence", action="append",
+                   help="name=results/scores/{seq}.npz of an evaluation sequence (repeat)")
+    r.add_argument("--levels", required=True, help="JSON list of the candidate levels")
+    r.add_argument("--power", help="JSON power model {slope, intercept}")
+    r.add_argument("--calibration", required=True, help="results/oracle/calibration.json")
+    r.add_argument("--params", help="JSON tuning params")
+    r.add_argument("--out-stem", required=True, help="results/eval/tuning/tuning")
+    r.add_argument("--figure", required=True, help="results/figures/tuning_convergence.png")
+    r.set_defaults(func=cmd_report)
 
     b = subparsers.add_parser("tune-best", parents=[common],
                               help="write the best trial's weights (YAML)")

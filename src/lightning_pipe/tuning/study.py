@@ -2,13 +2,26 @@
 
 The oracle's argmin is unchanged when every weight is scaled by the same factor, so one weight
 (λ_M) is held at 1 and the other three are searched on a log scale: a 3-D search instead of a
-4-D one with a flat valley. A trial runs the oracle on every *training* sequence with the
-trial's weights, feeds each schedule to SLAM once, and scores it; the objective is
+4-D one with a flat valley. A trial solves the oracle (:mod:`lightning_pipe.oracle.solve`,
+the very code of the ``oracle`` stage, on the calibrated terms) on every *training*
+sequence, runs SLAM ``slam_repeats`` times on each schedule and scores every run as
 
-    mean over training sequences of min(WRMSE, wrmse_cap)  +  power_weight · mean P(μ)/P(1)
+    cost = min(WRMSE, wrmse_cap) + lost_weight · (1 − tracked_fraction)
 
-so a lost track (C = 0, WRMSE = ∞) costs the cap and light costs power. Evaluation sequences
-never take part. Workers share one SQLite study, so several jobs can run trials at once.
+and the trial's objective is
+
+    mean over training sequences of median(cost over runs)  +  power_weight · mean P(μ)/P(1).
+
+Why these terms: WRMSE is the paper's headline (one Sim(3) alignment of the whole estimate,
+C from its path length), so scale collapse and fragmented maps cost through C²; but a capped
+WRMSE makes a half-tracked run cost the same as a lost one, and identical inputs spread
+0.24–10.3 in WRMSE between runs. The tracked fraction charges lost tracking explicitly and
+is far less noisy, and the median of ≥ 3 runs damps ORB-SLAM3's thread nondeterminism.
+
+SLAM results are cached by the hash of (decomposition, schedule, SLAM settings, repeat): a
+trial whose weights give a schedule that an earlier trial already ran reuses its runs.
+Evaluation sequences never take part. Workers share one study, so several jobs can run
+trials at once.
 """
 
 from __future__ import annotations
@@ -35,6 +48,9 @@ DEFAULTS: dict[str, Any] = {
     "startup_trials": 4,     # random trials before TPE starts modelling
     "wrmse_cap": 5.0,        # the cost of a failed or unusable run (metres)
     "power_weight": 0.5,     # objective weight of mean normalised power
+    "lost_weight": 2.0,      # cost of losing every frame (× (1 − tracked fraction))
+    "slam_repeats": 3,       # SLAM runs per training sequence and trial (median taken)
+    "stability_seeds": [],   # further tuning seeds, reported for stability only
     "space": {               # log-uniform bounds of the searched weights (λ_M = 1)
         "lambda_D": [0.1, 200.0],
         "lambda_P": [0.01, 5.0],
@@ -65,21 +81,36 @@ def tuning_params(raw: Mapping[str, Any] | None, prefix: str = "tuning.") -> dic
         v = params[key]
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
             raise ConfigError(f"{prefix}{key}", f"must be an integer >= {lo}, got {v!r}")
-    for key in ("wrmse_cap", "power_weight"):
+    seeds = params["stability_seeds"]
+    if not isinstance(seeds, list) or not all(isinstance(v, int) and not isinstance(v, bool)
+                                              and v >= 0 for v in seeds):
+        raise ConfigError(f"{prefix}stability_seeds", f"must be a list of integers >= 0, "
+                                                      f"got {seeds!r}")
+    v = params["slam_repeats"]
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise ConfigError(f"{prefix}slam_repeats", f"must be an integer >= 1, got {v!r}")
+    for key in ("wrmse_cap", "power_weight", "lost_weight"):
         v = params[key]
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
             raise ConfigError(f"{prefix}{key}", f"must be a finite number >= 0, got {v!r}")
     return params
 
 
-def objective_value(wrmse: Sequence[float], power_norm: Sequence[float], wrmse_cap: float,
+def run_cost(wrmse: float | None, tracked_fraction: float | None, wrmse_cap: float,
+             lost_weight: float) -> float:
+    """The cost of one SLAM run (see the module docstring); a missing value is the worst."""
+    w = wrmse_cap if wrmse is None or not math.isfinite(wrmse) else min(float(wrmse), wrmse_cap)
+    f = 0.0 if tracked_fraction is None or not math.isfinite(tracked_fraction) \
+        else min(1.0, max(0.0, float(tracked_fraction)))
+    return w + lost_weight * (1.0 - f)
+
+
+def objective_value(costs: Sequence[float], power_norm: Sequence[float],
                     power_weight: float) -> float:
-    """The tuning objective of one trial (lower is better); see the module docstring."""
-    if len(wrmse) == 0 or len(wrmse) != len(power_norm):
-        raise ValueError("need one WRMSE and one power per training sequence")
-    capped = [min(float(w), wrmse_cap) if w is not None and math.isfinite(w) else wrmse_cap
-              for w in wrmse]
-    return float(np.mean(capped) + power_weight * np.mean(power_norm))
+    """The tuning objective of one trial (lower is better) from per-sequence median costs."""
+    if len(costs) == 0 or len(costs) != len(power_norm):
+        raise ValueError("need one cost and one power per training sequence")
+    return float(np.mean(costs) + power_weight * np.mean(power_norm))
 
 
 @dataclass(frozen=True)
@@ -102,7 +133,17 @@ class TrialContext:
     vocab: Path | None
     work_dir: Path
     params: Mapping[str, Any]
+    calibration: Any = None           # EnergyCalibration (lightning_pipe.oracle.solve)
+    run_cache: Path | None = None     # SLAM results by schedule hash (None: no reuse)
     _caches: dict[str, Any] = field(default_factory=dict)
+    _shas: dict[str, str] = field(default_factory=dict)
+
+    def decomposition_sha(self, seq: TrainingSequence) -> str:
+        from lightning_pipe.scores.cache import file_sha256
+
+        if seq.name not in self._shas:
+            self._shas[seq.name] = file_sha256(seq.decomposition)
+        return self._shas[seq.name]
 
     def cache(self, seq: TrainingSequence):
         from lightning_pipe.scores.cache import load_cache
@@ -140,41 +181,84 @@ def weights_of(trial, space: Mapping[str, Sequence[float]]):
     )
 
 
+def run_key(decomposition_sha: str, indices: np.ndarray, slam: Mapping[str, Any],
+            evaluation: Mapping[str, Any], repeat: int) -> str:
+    """The identity of one SLAM run of a schedule (what the run cache is keyed by)."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    digest.update(decomposition_sha.encode())
+    digest.update(np.asarray(indices, np.int16).tobytes())
+    digest.update(json.dumps({"slam": dict(slam), "evaluation": dict(evaluation),
+                              "repeat": int(repeat)}, sort_keys=True, default=str).encode())
+    return digest.hexdigest()[:32]
+
+
 def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str, Any]:
-    """Oracle → SLAM (one run) → metrics on every training sequence."""
+    """Oracle → SLAM (``slam_repeats`` runs, cached by schedule) → metrics per training seq."""
+    from lightning_pipe.atomic import write_text_atomic
     from lightning_pipe.evaluation.aggregate import score_run
-    from lightning_pipe.oracle.dp import optimal_schedule
-    from lightning_pipe.oracle.energy import PowerModel, energy_terms
+    from lightning_pipe.oracle.energy import PowerModel
+    from lightning_pipe.oracle.solve import solve_sequence
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import Schedule, write_schedule
     from lightning_pipe.slam.runner import run_slam
     from lightning_pipe.slam.sources import open_source
 
+    if ctx.calibration is None:
+        raise ConfigError("tuning", "a trial needs the energy calibration")
     power = PowerModel.from_mapping(dict(ctx.power))
+    p = ctx.params
     per_seq: dict[str, Any] = {}
     for seq in ctx.sequences:
         cache = ctx.cache(seq)
-        unary, pairwise = energy_terms(cache.D, cache.M, ctx.levels, weights, power)
-        indices, energy = optimal_schedule(unary, pairwise)
+        solution = solve_sequence(cache.D, cache.M, ctx.levels, weights, power, ctx.calibration,
+                                  seq.name)
+        indices = solution.indices
         table = DecompositionTable(seq.decomposition)
         if len(table) != len(indices):
             raise InputError(seq.scores, f"holds {len(indices)} frames, the decomposition "
                                          f"{seq.decomposition} has {len(table)}")
         trial_dir = ctx.work_dir / f"trial{trial_number:04d}" / seq.name
         schedule_path = trial_dir / "oracle.parquet"
-        write_schedule(schedule_path, Schedule(
-            "oracle", table.table.column("frame_index"), table.timestamps_ns, indices,
-            ctx.levels, parameters={"weights": weights.to_json(), "trial": trial_number}))
-        source = open_source(decomposition=seq.decomposition, schedule=schedule_path)
-        run_dir = trial_dir / "run0"
-        run_slam(source, run_dir, ctx.slam, repeat=trial_number, vocab=ctx.vocab)
-        metrics = score_run(run_dir, seq.gt, ctx.evaluation)
+        runs: list[dict[str, Any]] = []
+        reused = 0
+        for repeat in range(p["slam_repeats"]):
+            key = run_key(ctx.decomposition_sha(seq), indices, ctx.slam, ctx.evaluation, repeat)
+            cached = ctx.run_cache / f"{key}.json" if ctx.run_cache is not None else None
+            if cached is not None and cached.is_file():
+                runs.append(json.loads(cached.read_text()))
+                reused += 1
+                continue
+            if not schedule_path.is_file():
+                write_schedule(schedule_path, Schedule(
+                    "oracle", table.table.column("frame_index"), table.timestamps_ns, indices,
+                    ctx.levels, parameters={"weights": weights.to_json(), "trial": trial_number}))
+            source = open_source(decomposition=seq.decomposition, schedule=schedule_path)
+            run_dir = trial_dir / f"run{repeat}"
+            run_slam(source, run_dir, ctx.slam, repeat=repeat, vocab=ctx.vocab)
+            m = score_run(run_dir, seq.gt, ctx.evaluation)
+            run = {k: m.get(k) for k in ("C", "ATE", "WRMSE", "tracked_fraction", "C_per_map",
+                                          "ATE_per_map")}
+            runs.append(run)
+            if cached is not None:
+                write_text_atomic(cached, json.dumps(run) + "\n")
+        costs = [run_cost(r["WRMSE"], r["tracked_fraction"], p["wrmse_cap"], p["lost_weight"])
+                 for r in runs]
         mean_level = float(np.mean(ctx.levels[indices]))
+
+        def median(key: str, runs: list[dict[str, Any]] = runs) -> float | None:
+            values = [math.inf if r[key] is None and key == "WRMSE" else r[key] for r in runs]
+            values = [v for v in values if v is not None]
+            return float(np.median(values)) if values else None
+
         per_seq[seq.name] = {
-            "C": metrics.get("C"), "ATE": metrics.get("ATE"), "WRMSE": metrics.get("WRMSE"),
+            "cost": float(np.median(costs)), "costs": costs, "runs_reused": reused,
+            "C": median("C"), "WRMSE": median("WRMSE"), "ATE": median("ATE"),
+            "tracked_fraction": median("tracked_fraction"),
             "mean_level": mean_level,
             "power_norm": float(power.normalised(np.array([mean_level]))[0]),
-            "energy": float(energy),
+            "energy": float(solution.energy),
         }
         if not ctx.params.get("keep_runs", False):
             shutil.rmtree(trial_dir, ignore_errors=True)
@@ -217,10 +301,9 @@ def run_worker(storage: str, study_name: str, ctx: TrialContext, worker: int,
     def objective(trial) -> float:
         weights = weights_of(trial, params["space"])
         per_seq = evaluate_weights(weights, ctx, trial.number)
-        value = objective_value([v["WRMSE"] if v["WRMSE"] is not None else math.inf
-                                 for v in per_seq.values()],
+        value = objective_value([v["cost"] for v in per_seq.values()],
                                 [v["power_norm"] for v in per_seq.values()],
-                                params["wrmse_cap"], params["power_weight"])
+                                params["power_weight"])
         trial.set_user_attr("sequences", per_seq)
         trial.set_user_attr("worker", worker)
         log.info("trial %d (worker %d): %s -> %.4f", trial.number, worker,
@@ -247,5 +330,50 @@ def best_weights(storage: str, study_name: str) -> dict[str, Any]:
         "trial": best.number,
         "trials_complete": len(complete),
         "sequences": best.user_attrs.get("sequences", {}),
-        "trials": [{"number": t.number, "value": t.value, **t.params} for t in complete],
+        "trials": [{"number": t.number, "value": t.value, **t.params,
+                    "costs": {name: v.get("cost") for name, v in
+                              (t.user_attrs.get("sequences") or {}).items()},
+                    "power_norm": {name: v.get("power_norm") for name, v in
+                                   (t.user_attrs.get("sequences") or {}).items()}}
+                   for t in sorted(complete, key=lambda t: t.number)],
     }
+
+
+def convergence(trials: Sequence[Mapping[str, Any]]) -> list[tuple[int, float, float]]:
+    """(trial number, value, best value so far) in trial order."""
+    out: list[tuple[int, float, float]] = []
+    best = math.inf
+    for t in sorted(trials, key=lambda t: t["number"]):
+        best = min(best, float(t["value"]))
+        out.append((int(t["number"]), float(t["value"]), best))
+    return out
+
+
+def leave_one_out(trials: Sequence[Mapping[str, Any]], power_weight: float
+                  ) -> list[dict[str, Any]]:
+    """Do the weights transfer? For each training sequence s: the trial that is best on the
+    *other* sequences, its cost on s, against the best cost any trial reached on s (the
+    regret is what choosing without s cost on s)."""
+    names = sorted({n for t in trials for n in (t.get("costs") or {})})
+    rows = []
+    for held in names:
+        usable = [t for t in trials if all((t.get("costs") or {}).get(n) is not None
+                                           for n in names)]
+        if len(names) < 2 or not usable:
+            continue
+
+        def others(t: Mapping[str, Any], held: str = held) -> float:
+            rest = [n for n in names if n != held]
+            return float(np.mean([t["costs"][n] + power_weight * t["power_norm"][n]
+                                  for n in rest]))
+
+        def own(t: Mapping[str, Any], held: str = held) -> float:
+            return float(t["costs"][held] + power_weight * t["power_norm"][held])
+
+        chosen = min(usable, key=lambda t: (others(t), t["number"]))
+        oracle_best = min(usable, key=lambda t: (own(t), t["number"]))
+        rows.append({"held_out": held, "chosen_trial": chosen["number"],
+                     "held_out_cost": own(chosen), "best_trial_on_held_out": oracle_best["number"],
+                     "best_cost_on_held_out": own(oracle_best),
+                     "regret": own(chosen) - own(oracle_best)})
+    return rows
