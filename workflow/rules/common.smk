@@ -29,9 +29,9 @@ ONLINE_CONDITIONS = ["fixed000", "ilc", "fixed100"]
 wildcard_constraints:
     seq="|".join(re.escape(s) for s in SEQUENCES) if SEQUENCES else "NONE",
     ref=r"ref\d{3}",
-    rec=r"capture|ref\d{3}",
+    rec=r"capture|ref\d{3}|replay_oracle|replay_ilc",
     run="|".join(re.escape(r) for r in ONLINE_RUNS) if ONLINE_RUNS else "NONE",
-    cond=r"const\d{3}|feedback|oracle|ilc|real\d{3}|fixed\d{3}",
+    cond=r"const\d{3}|feedback|oracle|ilc|real\d{3}|fixed\d{3}|captured_oracle|captured_ilc",
 
 
 def seq_settings(seq):
@@ -50,6 +50,8 @@ def recording_path(wildcards):
     rec = getattr(wildcards, "rec", "capture")
     if rec == "capture":
         return s.get("path") or f"data/sequences/{wildcards.seq}.mcap"
+    if rec.startswith("replay_"):
+        return f"data/replay/{wildcards.seq}/{rec.removeprefix('replay_')}.mcap"
     refs = s.get("reference_paths") or {}
     return refs.get(rec) or f"data/references/{wildcards.seq}/{rec}.mcap"
 
@@ -134,7 +136,14 @@ def relit_conditions(seq):
 
 
 def real_conditions(seq):
-    return [level_tag("real", k) for k in seq_settings(seq)["references"]]
+    """Real captures: the fixed-level reference recordings and, for simulated sequences,
+    the oracle's (and ILC's) schedules replayed on the virtual robot's camera."""
+    names = [level_tag("real", k) for k in seq_settings(seq)["references"]]
+    if seq_settings(seq)["source"] == "sim":
+        names.append("captured_oracle")
+        if config["policy"]["enabled"]:
+            names.append("captured_ilc")
+    return names
 
 
 def condition_repeats(cond):
@@ -147,8 +156,8 @@ def condition_repeats(cond):
 def condition_inputs(wildcards):
     seq, cond = wildcards.seq, wildcards.cond
     runs = [f"results/slam/{seq}/{cond}/run{r}" for r in range(condition_repeats(cond))]
-    if cond.startswith("real"):
-        rec = f"ref{cond[4:]}"
+    if cond.startswith("real") or cond.startswith("captured_"):
+        rec = f"ref{cond[4:]}" if cond.startswith("real") else f"replay_{cond[9:]}"
         return {"runs": runs, "gt": f"results/frames/{seq}/{rec}.tum",
                 "levels": f"results/frames/{seq}/{rec}.parquet"}
     return {"runs": runs, "gt": f"results/frames/{seq}/capture.tum",

@@ -37,6 +37,28 @@ use rule simulate_sequence as simulate_reference with:
         "benchmarks/sim/{seq}/{ref}.tsv"
 
 
+rule simulate_replay:
+    input:
+        schedule="results/schedules/{seq}/{sched}.parquet",
+    output:
+        "data/replay/{seq}/{sched,oracle|ilc}.mcap",
+    params:
+        scenario=lambda wc: seq_settings(wc.seq)["scenario"],
+        seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
+        stage=as_json_arg(lambda wc: sim_params(wc.seq)),
+        code=code_version("sim", "formats"),
+    log:
+        "logs/sim/{seq}/replay_{sched}.log",
+    benchmark:
+        "benchmarks/sim/{seq}/replay_{sched}.tsv"
+    threads: 1
+    conda:
+        CONDA_ENV
+    shell:
+        "lightning-pipe simulate-sequence --scenario {params.scenario:q} --seed {params.seed} "
+        "--schedule {input.schedule} --out {output} --params {params.stage:q} > {log} 2>&1"
+
+
 rule simulate_static:
     output:
         directory("data/static"),

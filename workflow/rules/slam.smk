@@ -71,6 +71,18 @@ rule slam_real:
         "--repeat {wildcards.r} --params {params.stage:q} > {log} 2>&1"
 
 
+use rule slam_real as slam_captured with:
+    input:
+        frames="results/frames/{seq}/replay_{sched}.parquet",
+        vocab=vocabulary_file(),
+    output:
+        directory("results/slam/{seq}/captured_{sched,oracle|ilc}/run{r,\\d+}"),
+    log:
+        "logs/slam/{seq}/captured_{sched}/run{r}.log",
+    benchmark:
+        "benchmarks/slam/{seq}/captured_{sched}/run{r}.tsv"
+
+
 rule evaluate_condition:
     input:
         unpack(condition_inputs),

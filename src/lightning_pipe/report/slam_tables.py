@@ -76,6 +76,9 @@ def oracle_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
         if with_ilc:
             row["ILC C"] = _cell(c.get("ilc"), "C", 2)
             row["ILC WRMSE"] = _cell(c.get("ilc"), "WRMSE", 3)
+        # The oracle's schedule replayed on the real (virtual) camera, not relit.
+        row["OIS (captured) C"] = _cell(c.get("captured_oracle"), "C", 2)
+        row["OIS (captured) WRMSE"] = _cell(c.get("captured_oracle"), "WRMSE", 3)
         oracle = c.get("oracle")
         row["OIS light μ (%)"] = f"{oracle['light_mean_percent']:.0f}" if oracle else "–"
         row["OIS power P (W)"] = f"{oracle['power_w']:.1f}" if oracle else "–"

@@ -18,6 +18,8 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
                      help="light level in [0, 1] for the whole run (default 0.5, the capture "
                           "level; 0.0 / 1.0 for reference recordings)")
     seq.add_argument("--seed", type=int, default=0, help="scenario variant (scene and path)")
+    seq.add_argument("--schedule", help="replay a schedule (Parquet) on the real camera: frame t "
+                                        "recorded at the schedule's level k_t (OIS captured)")
     seq.add_argument("--params", default="{}", help=PARAMS_HELP)
     seq.set_defaults(func=_run_sequence)
 
@@ -64,6 +66,8 @@ def _count_and_seed(args: argparse.Namespace) -> None:
 
 
 def _run_sequence(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from lightning_pipe.errors import ConfigError
     from lightning_pipe.ingest.params import parse_params
     from lightning_pipe.sim import params as p
@@ -71,9 +75,21 @@ def _run_sequence(args: argparse.Namespace) -> int:
 
     settings = p.sequence_settings(parse_params(args.params, p.SEQUENCE_PARAMS))
     scenario = p.check_scenario(args.scenario)
-    level = p.check_level(args.level)
+    level: float | list[float] = p.check_level(args.level)
     if args.seed < 0:
         raise ConfigError("seed", f"must be >= 0, got {args.seed}")
+    if args.schedule:
+        from lightning_pipe.errors import InputError
+        from lightning_pipe.schedules import read_schedule
+
+        schedule = read_schedule(args.schedule)
+        if settings.frames is not None and len(schedule) != settings.frames:
+            raise InputError(args.schedule, f"has {len(schedule)} frames, the run "
+                                            f"{settings.frames}")
+        if not (schedule.frame_index == range(len(schedule))).all():
+            raise InputError(args.schedule, "frame_index must be 0..T-1 (a simulated sequence)")
+        level = [float(v) for v in schedule.level]
+        settings = replace(settings, frames=len(schedule))
     write_sequence(args.out, scenario, args.seed, level, settings)
     return 0
 

@@ -1,5 +1,6 @@
 """The material library of the virtual buildings: matte paint, brick, concrete, carpet,
-wood, glossy tiles, a glossy whiteboard, brushed metal, laminated posters, light sources.
+wood, glossy tiles, a glossy whiteboard, brushed metal, laminated posters, glass-fronted
+displays, light sources.
 
 Albedo levels follow real surfaces (white paint ~0.75, concrete ~0.4, carpet ~0.25);
 specular strengths and exponents are chosen so that the co-located LED produces the
@@ -11,6 +12,8 @@ from __future__ import annotations
 
 from lightning_pipe.sim.scene import Material
 
+# Busy prints (a glass-fronted display must have texture for the glare to erase).
+GLASS_PHOTOS = ("astronaut", "coffee", "chelsea", "motorcycle", "page", "coins", "ihc")
 POSTER_PHOTOS = ("astronaut", "coffee", "chelsea", "rocket", "hubble", "motorcycle",
                  "camera", "moon", "coins", "page", "color", "ihc", "clock")
 
@@ -67,4 +70,7 @@ LIBRARY: tuple[Material, ...] = (
 ) + tuple(
     Material(f"glossy_{p}", p, mapping="fit", gain=0.9, specular=0.18, shininess=120)
     for p in POSTER_PHOTOS
+) + tuple(
+    Material(f"glass_{p}", p, mapping="fit", gain=0.35, specular=0.2, shininess=8)
+    for p in GLASS_PHOTOS
 )

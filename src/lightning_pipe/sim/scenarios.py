@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lightning_pipe.sim.materials import LIBRARY, POSTER_PHOTOS
+from lightning_pipe.sim.materials import GLASS_PHOTOS, LIBRARY, POSTER_PHOTOS
 from lightning_pipe.sim.motion import PathSpec, Trajectory, walk
 from lightning_pipe.sim.scene import Opening, PointLight, Scene, SceneBuilder
 
@@ -48,12 +48,17 @@ class _Design:
         self.b.add_materials(LIBRARY)
         self.rng = _rng(name, seed, "layout")
         self._posters = list(self.rng.permutation(POSTER_PHOTOS))
+        self._glass = list(self.rng.permutation(GLASS_PHOTOS))
 
     def lamp_factor(self) -> float:
         return float(self.rng.uniform(0.85, 1.15))
 
-    def poster(self, glossy: bool = False) -> str:
-        """The next poster photo (cycled in a seeded order)."""
+    def poster(self, glossy: bool = False, glass: bool = False) -> str:
+        """The next poster photo (cycled in a seeded order); ``glass``: a glass-fronted print."""
+        if glass:
+            photo = self._glass.pop(0)
+            self._glass.append(photo)
+            return f"glass_{photo}"
         photo = self._posters.pop(0)
         self._posters.append(photo)
         return f"{'glossy' if glossy else 'poster'}_{photo}"
@@ -105,7 +110,8 @@ def _darklab(d: _Design) -> tuple[str, PathSpec]:
     for x, y in ((2.2, 2.0), (6.8, 2.0), (2.2, 5.2), (6.8, 5.2)):
         d.lamp(x, y, 3.0, 0.0, NEUTRAL_K, ["lab"], on=False)   # lab lights switched off
     b.panel("y1", *room, 4.6, 2.4, 0.7, 1.9, "whiteboard")
-    b.panel("x1", *room, 3.0, 0.8, 1.0, 1.8, "calibration_board")
+    b.panel("x1", *room, 1.5, 2.4, 0.2, 2.2, d.poster(glass=True))   # glass display case
+    b.panel("x1", *room, 3.4, 0.8, 1.0, 1.8, "calibration_board")
     b.panel("x1", *room, 5.4, 1.0, 0.8, 1.8, d.poster(glossy=True))
     b.panel("x0", *room, 1.6, 0.9, 0.9, 1.9, d.poster())
     b.panel("y0", *room, 7.0, 1.0, 1.0, 2.0, d.poster())
@@ -121,7 +127,7 @@ def _darklab(d: _Design) -> tuple[str, PathSpec]:
     b.lights.append(_glow((0.5, 3.5, 0.98), (1.0, 0.0, 0.0), 0.6 * 0.35 * 120.0, ["lab"]))
     b.box((7.9, 9.0), (0.0, 0.7), (0.0, 0.9), "wood")
     b.lights.append(_spot((8.4, 0.4, 1.5), 35.0 * d.lamp_factor(), TUNGSTEN_K, ["lab"]))
-    path = d.path([(0.9, 1.4), (7.3, 1.4), (7.7, 4.3), (5.2, 4.4), (4.6, 6.1), (2.0, 6.0),
+    path = d.path([(0.9, 1.4), (7.0, 1.4), (8.1, 1.4), (8.0, 2.3), (7.7, 4.3), (5.2, 4.4), (4.6, 6.1), (2.0, 6.0),
                    (1.3, 4.8), (1.4, 1.9)], height_m=0.9)
     return ("Dark lab, lights off: only a monitor glow and a desk lamp. 0 % starves "
             "features almost everywhere; the frontal approach to the glossy whiteboard "
@@ -153,13 +159,13 @@ def _corridor_window(d: _Design) -> tuple[str, PathSpec]:
     b.panel("y1", *corr, 19.0, 0.8, 0.9, 1.8, d.poster(glossy=True))
     b.box((12.0, 12.25), (0.0, 0.6), (0.15, 0.8), "pipe_metal")   # radiator
     b.box((8.0, 9.2), (0.0, 0.45), (0.0, 0.85), "wood")            # bench
-    b.panel("y1", *office, 22.6, 1.6, 0.7, 1.8, "whiteboard")
+    b.panel("y1", *office, 22.2, 2.4, 0.3, 2.2, d.poster(glass=True))  # glass notice board
     b.panel("x0", *office, 4.8, 0.9, 0.9, 1.8, d.poster(glossy=True))
     b.box((23.2, 24.8), (5.4, 6.9), (0.0, 0.75), "wood")           # desk
     path = d.path([(2.6, 1.1), (9.0, 1.25), (15.0, 0.95), (21.4, 1.1), (22.0, 3.6),
-                   (22.2, 5.7)], cruise_mps=1.05, height_m=0.85)
+                   (22.2, 5.9)], cruise_mps=1.05, height_m=0.85)
     return ("Dim corridor (sparse, half of them off) walking towards a bright window, "
-            "then left into a daylight office ending ~1.2 m before a whiteboard: "
+            "then left into a daylight office ending ~1.1 m before a glass-fronted notice board: "
             "0 % starves the first half, 100 % blows out the bright end and the board."), path
 
 
@@ -214,17 +220,17 @@ def _tunnel_in(d: _Design) -> tuple[str, PathSpec]:
     b.box((8.0, 22.0), (4.95, 5.1), (1.6, 1.72), "pipe_metal")
     for x, side, glossy in ((11.0, "y0", False), (14.5, "y1", True), (18.0, "y0", False)):
         b.panel(side, *tunnel, x, 0.8, 0.8, 1.6, d.poster(glossy))
-    b.panel("x1", *tunnel, 4.1, 1.0, 0.0, 2.1, "metal_door", standoff=0.02)
+    b.panel("x1", *tunnel, 4.1, 2.0, 0.2, 2.3, d.poster(glass=True))  # glass display case
     b.box((2.0, 3.0), (2.6, 3.2), (0.0, 1.1), "lacquer_cabinet", top="glazed_tiles")  # display
     b.panel("y1", *atrium, 3.0, 1.2, 1.0, 2.2, d.poster(glossy=True))
     b.panel("y1", *atrium, 6.0, 1.0, 1.0, 2.0, d.poster())
     b.box((0.4, 1.2), (6.6, 7.6), (0.0, 0.5), "grass_mat", top="grass_mat")  # planter
     b.box((6.2, 7.6), (0.3, 0.8), (0.0, 0.45), "wood")                      # bench
     path = d.path([(1.4, 1.6), (3.0, 1.7), (4.8, 3.0), (6.5, 4.1), (12.0, 4.0), (16.0, 4.2),
-                   (20.8, 4.1)], height_m=0.8)
+                   (20.9, 4.1)], height_m=0.8)
     return ("Bright daylight atrium (glossy floor, a glazed display case passed at ~0.7 m) "
-            "into a dark service tunnel with one dim lamp: 100 % saturates the atrium, 0 % "
-            "leaves the tunnel black."), path
+            "into a dark service tunnel with one dim lamp, ending ~1.1 m before a glass display "
+            "case: 100 % saturates the atrium and the case, 0 % leaves the tunnel black."), path
 
 
 def _office_loop(d: _Design) -> tuple[str, PathSpec]:
@@ -243,6 +249,7 @@ def _office_loop(d: _Design) -> tuple[str, PathSpec]:
             d.lamp(x, y, 2.8, 110.0, WARM_LED_K, ["east"], on=x > 7)
     b.panel("y0", *office, 2.2, 2.0, 0.7, 1.9, "whiteboard")
     b.panel("x0", *office, 4.5, 0.9, 0.9, 1.8, d.poster())
+    b.panel("x0", *office, 6.8, 2.4, 0.3, 2.2, d.poster(glass=True))  # glass display, dark half
     b.panel("y0", *office, 4.6, 0.9, 0.9, 1.8, d.poster())
     b.panel("y0", *office, 7.5, 0.9, 0.9, 1.8, d.poster(glossy=True))
     b.panel("y1", *office, 2.5, 0.9, 0.9, 1.8, d.poster())
@@ -257,11 +264,11 @@ def _office_loop(d: _Design) -> tuple[str, PathSpec]:
     b.box((10.6, 12.0), (7.4, 9.0), (0.0, 0.74), "wood")
     b.box((0.0, 1.2), (7.6, 9.0), (0.0, 1.9), "lacquer_cabinet")
     b.box((0.0, 0.6), (0.0, 1.6), (0.0, 1.2), "wood")
-    path = d.path([(3.2, 2.0), (9.7, 2.1), (10.0, 6.7), (2.3, 6.8), (1.9, 3.4), (2.2, 1.5)],
-                  height_m=0.85, cruise_mps=1.05)
+    path = d.path([(3.2, 2.0), (9.7, 2.1), (10.0, 6.7), (3.0, 6.8), (1.2, 6.8), (1.5, 5.6),
+                   (1.9, 3.4), (2.2, 1.5)], height_m=0.85, cruise_mps=1.05)
     return ("Open office loop: the east half is lit by windows and lamps, the west half is "
-            "dark (lamps off); four 90 degree turns, the last one facing a glossy whiteboard "
-            "in the dark half from ~1.5 m."), path
+            "dark (lamps off); four 90 degree turns: in the dark half the robot walks up to a "
+            "glass-fronted display (~1.2 m) and later faces a glossy whiteboard from ~1.5 m."), path
 
 
 def _kitchen_loop(d: _Design) -> tuple[str, PathSpec]:
@@ -281,10 +288,11 @@ def _kitchen_loop(d: _Design) -> tuple[str, PathSpec]:
     b.box((3.0, 3.6), (5.38, 5.4), (0.15, 0.75), "steel_appliance")       # oven front
     b.box((2.6, 4.6), (2.4, 3.2), (0.0, 0.9), "wood", top="glazed_tiles")  # island
     b.box((3.4, 3.7), (2.6, 2.9), (0.9, 1.2), "crate")
-    b.panel("x0", *room, 2.2, 0.8, 1.0, 1.8, d.poster())
+    b.panel("x0", *room, 3.2, 0.8, 1.0, 1.8, d.poster())
+    b.panel("x0", *room, 1.3, 1.8, 0.3, 2.2, d.poster(glass=True))  # glass-fronted cabinet
     b.panel("y0", *room, 1.4, 0.7, 1.0, 1.7, d.poster(glossy=True))
     b.panel("y0", *room, 6.6, 0.7, 1.0, 1.7, d.poster())
-    path = d.path([(2.0, 1.3), (2.0, 4.2), (5.8, 4.3), (6.3, 2.2), (3.5, 1.2), (1.2, 1.4),
+    path = d.path([(2.0, 1.3), (2.0, 4.2), (5.8, 4.3), (6.3, 2.2), (3.5, 1.2), (1.0, 1.3),
                    (1.0, 3.0), (1.7, 4.2)], height_m=0.95, cruise_mps=0.9)
     return ("Dim kitchen loop lit by a warm lamp and a dusk window: the robot faces the "
             "glazed backsplash and the wall cabinets at ~1.4 m, where 100 % blows out, and "
@@ -310,9 +318,10 @@ def _dark_hall(d: _Design) -> tuple[str, PathSpec]:
         b.box((x, x + 1.0), (y, y + 1.0), (0.0, h), "crate")
     b.box((13.8, 15.8), (10.8, 11.8), (0.0, 1.0), "steel_appliance")  # workbench
     b.box((9.4, 11.6), (11.5, 12.0), (0.0, 2.0), "steel_appliance")   # metal lockers
+    b.quad(1, 11.49, (9.6, 0.3), (11.4, 1.9), -1, d.poster(glass=True))  # notice board on them
     b.panel("y1", *hall, 8.3, 0.8, 1.0, 1.9, d.poster(glossy=True))
-    path = d.path([(2.5, 2.0), (8.0, 2.3), (12.0, 4.8), (10.6, 9.9), (5.0, 9.3), (3.6, 7.4)],
-                  height_m=0.75, cruise_mps=1.1)
+    path = d.path([(2.5, 2.0), (8.0, 2.3), (12.0, 4.8), (10.5, 8.8), (10.5, 10.4), (9.0, 9.9),
+                   (5.0, 9.3), (3.6, 7.4)], height_m=0.75, cruise_mps=1.1)
     return ("Large dark hall (5 m ceiling, 0.7 lux), lit by an exit sign and one high lamp: "
             "far walls stay dark even at 100 %; crates passed at 1-2 m and a row of metal "
             "lockers faced from ~1.6 m flare at full power."), path

@@ -48,35 +48,43 @@ class SequenceSettings:
     topics: Topics = field(default_factory=Topics)
 
 
-def write_sequence(path: str | Path, scenario: str, seed: int, level: float,
+def write_sequence(path: str | Path, scenario: str, seed: int, level: float | Sequence[float],
                    settings: SequenceSettings = SequenceSettings()) -> dict[str, Any]:  # noqa: B008
-    """Record scenario ``scenario`` (variant ``seed``) at a fixed light ``level`` into an
-    MCAP bag at ``path``. Same seed: same scene and path at any level; the sensor noise
-    differs per level. Returns a summary (frames, length, duration)."""
+    """Record scenario ``scenario`` (variant ``seed``) at light ``level`` into an MCAP bag at
+    ``path``: one level for the whole run, or one per frame (replaying a schedule on the
+    real camera: "OIS (captured)"). Same seed: same scene and path at any level; the sensor
+    noise of frame t at level k is that of a fixed-level recording at k. Returns a summary
+    (frames, length, duration)."""
     robot = VirtualRobot(scenario, seed, width=settings.width, height=settings.height,
                          focal_px=settings.focal_px, stereo=settings.stereo,
                          baseline_m=settings.baseline_m, sensor=settings.sensor,
                          noise=settings.noise)
     n = len(robot) if settings.frames is None else min(settings.frames, len(robot))
+    per_frame = np.broadcast_to(np.asarray(level, np.float64), (n,)) if np.ndim(level) == 0 \
+        else np.asarray(level, np.float64)
+    if per_frame.shape != (n,):
+        raise ValueError(f"{len(per_frame)} levels for a run of {n} frames")
     sensor = settings.sensor
     with SequenceBagWriter(path, robot.calibration, sensor, topics=settings.topics,
                            stereo=settings.stereo) as bag:
-        for i in tqdm(range(n), desc=f"simulate {scenario} @ {level:.2f}", unit="frame",
+        label = f"{float(level):.2f}" if np.ndim(level) == 0 else "schedule"
+        for i in tqdm(range(n), desc=f"simulate {scenario} @ {label}", unit="frame",
                       leave=False):
+            level_i = float(per_frame[i])
             stamp = int(robot.trajectory.stamps_ns[i])
             views = robot.views(i)
-            mosaics = [capture_dn(a, s, level, sensor,
-                                  noise_rng(robot.noise_seed, i, level, cam)
+            mosaics = [capture_dn(a, s, level_i, sensor,
+                                  noise_rng(robot.noise_seed, i, level_i, cam)
                                   if settings.noise else None)
                        for cam, (a, s) in enumerate(views)]
-            bag.write_frame(stamp, mosaics[0], mosaics[1] if settings.stereo else None, level)
+            bag.write_frame(stamp, mosaics[0], mosaics[1] if settings.stereo else None, level_i)
             bag.write_pose(stamp, robot.trajectory.pose7[i])
     positions = robot.trajectory.positions[:n]
-    summary = {"scenario": scenario, "seed": seed, "level": level, "frames": n,
+    summary = {"scenario": scenario, "seed": seed, "level": float(per_frame.mean()), "frames": n,
                "length_m": float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum()),
                "duration_s": (n - 1) / robot.scenario.path.rate_hz}
-    log.info("%s: %d frames of %s (seed %d) at level %.2f, %.1f m", path, n, scenario, seed,
-             level, summary["length_m"])
+    log.info("%s: %d frames of %s (seed %d) at mean level %.2f, %.1f m", path, n, scenario,
+             seed, summary["level"], summary["length_m"])
     return summary
 
 
