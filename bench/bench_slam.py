@@ -22,8 +22,9 @@ import numpy as np
 
 from lightning_pipe.evaluation.aggregate import eval_params, score_run
 from lightning_pipe.imaging import linear_to_gray8
+from lightning_pipe.oracle.baselines import constant_schedule
 from lightning_pipe.relight import decomposition_writer
-from lightning_pipe.schedules import constant_schedule, write_schedule
+from lightning_pipe.schedules import write_schedule
 from lightning_pipe.slam.settings import DEFAULTS
 from lightning_pipe.slam.synthetic import Corridor, pose_to_tum
 from lightning_pipe.slam.vocabulary import descriptors_of_frames, train_vocabulary

@@ -14,9 +14,9 @@ from test_policy_common import LEVELS, TINY_CLID, tiny_params
 
 from lightning_pipe.clid.model import CLIDEncoder
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.formats.demosaic import decode_linear
 from lightning_pipe.formats.encodings import lookup
 from lightning_pipe.formats.rosbag import PinholeCalibration
-from lightning_pipe.ingest.demosaic import decode_linear
 from lightning_pipe.policy.checkpoint import policy_config, save_policy
 from lightning_pipe.policy.controller import Controller
 from lightning_pipe.policy.model import IlluminationPolicy

@@ -6,7 +6,7 @@ import pandas as pd
 
 from lightning_pipe.evaluation.aggregate import spread, write_condition
 from lightning_pipe.report import slam_tables
-from lightning_pipe.report.tables import write_table
+from lightning_pipe.tables import write_table
 
 
 def _cond(c_values, wrmse_values, light=0.5):

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.oracle.baselines import FeedbackParams, feedback_schedule, run_feedback
 from lightning_pipe.relight import DecompositionTable
-from lightning_pipe.schedules import FeedbackParams, feedback_schedule, run_feedback
 from lightning_pipe.scores.synthetic import write_synthetic_decomposition
 
 LEVELS = np.round(np.linspace(0, 1, 11), 1)

@@ -10,14 +10,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from lightning_pipe.errors import ConfigError, InputError
-from lightning_pipe.schedules import (
-    Schedule,
-    constant_level,
-    constant_name,
-    constant_schedule,
-    read_schedule,
-    write_schedule,
-)
+from lightning_pipe.levels import constant_level, constant_name
+from lightning_pipe.oracle.baselines import constant_schedule
+from lightning_pipe.schedules import Schedule, read_schedule, write_schedule
 
 LEVELS = np.round(np.linspace(0, 1, 11), 1).astype(np.float32)
 

@@ -13,8 +13,9 @@ import pytest
 from lightning_pipe.cli import main
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.evaluation.aggregate import eval_params, score_run
+from lightning_pipe.oracle.baselines import constant_schedule
 from lightning_pipe.relight import decomposition_writer
-from lightning_pipe.schedules import constant_schedule, write_schedule
+from lightning_pipe.schedules import write_schedule
 from lightning_pipe.slam import runner
 from lightning_pipe.slam.process import run_with_timeout
 from lightning_pipe.slam.settings import slam_params

@@ -8,10 +8,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.levels import level_tag
 from lightning_pipe.workflow_support import (
     check_config,
     code_version,
-    level_tag,
     sequence_settings,
 )
 

@@ -16,19 +16,12 @@ from pathlib import Path
 from typing import Any
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.levels import level_tag
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 # Modules every stage depends on: a change here reruns everything.
 SHARED_MODULES = ("store.py", "params.py", "frames.py", "relight.py", "sensor.py", "imaging.py",
                   "atomic.py", "errors.py", "trajectory.py")
-
-
-def level_tag(prefix: str, level: float) -> str:
-    """``level_tag('ref', 0.5) == 'ref050'``: recordings named by percent, three digits."""
-    percent = round(float(level) * 100)
-    if not 0 <= percent <= 100 or abs(percent - float(level) * 100) > 1e-6:
-        raise ConfigError("levels", f"{level} is not a whole percent in [0, 1]")
-    return f"{prefix}{percent:03d}"
 
 
 def code_version(*parts: str) -> str:

@@ -3,10 +3,10 @@
 import json
 import re
 
+from lightning_pipe.levels import level_tag
 from lightning_pipe.workflow_support import (
     check_config,
     code_version,
-    level_tag,
     sequence_settings,
     use_interpreter_scripts,
 )

@@ -23,7 +23,7 @@ from lightning_pipe.clid.infer import (
 from lightning_pipe.clid.train import resolve_device
 from lightning_pipe.errors import InputError
 from lightning_pipe.frames import FrameTable
-from lightning_pipe.report.tables import write_table
+from lightning_pipe.tables import write_table
 
 log = logging.getLogger(__name__)
 

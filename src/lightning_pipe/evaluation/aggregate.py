@@ -24,11 +24,11 @@ from lightning_pipe import __version__
 from lightning_pipe.atomic import write_text_atomic
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.evaluation.metrics import (
-    DEFAULT_POWER,
     label_tracked_poses,
     light_and_power,
     score_trajectory,
 )
+from lightning_pipe.power import DEFAULT_POWER, PowerModel
 from lightning_pipe.trajectory import read_tum
 
 EVAL_DEFAULTS: dict[str, Any] = {
@@ -46,14 +46,7 @@ def eval_params(raw: Mapping[str, Any] | None, prefix: str = "evaluation.") -> d
         if key not in EVAL_DEFAULTS:
             raise ConfigError(f"{prefix}{key}", f"unknown key (known: {', '.join(EVAL_DEFAULTS)})")
         if key == "power":
-            if not isinstance(value, Mapping):
-                raise ConfigError(f"{prefix}power", "must be a mapping with slope, intercept")
-            for k, v in value.items():
-                if k not in DEFAULT_POWER:
-                    raise ConfigError(f"{prefix}power.{k}", "unknown key (slope, intercept)")
-                if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                    raise ConfigError(f"{prefix}power.{k}", f"must be a number, got {v!r}")
-                params["power"][k] = float(v)
+            params["power"] = PowerModel.from_mapping(value, f"{prefix}power").to_json()
         else:
             params[key] = value
     mr = params["min_run"]

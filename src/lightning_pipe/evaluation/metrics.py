@@ -36,10 +36,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from lightning_pipe.power import DEFAULT_POWER, PowerModel
+
 OK_STATE = "OK"
 MAP_RESET_STATES = frozenset({"NOT_INITIALIZED", "LOST", "NO_IMAGES_YET", "SYSTEM_NOT_READY"})
 MIN_POSES_TO_ALIGN = 3
-DEFAULT_POWER = {"slope": 21.3636, "intercept": 9.5455}
 
 
 def path_length(xyz: np.ndarray) -> float:
@@ -224,4 +225,4 @@ def light_and_power(levels: np.ndarray, slope: float = DEFAULT_POWER["slope"],
     if len(levels) == 0 or not np.all(np.isfinite(levels)):
         raise ValueError("light levels must be a non-empty array of finite numbers")
     mu = float(levels.mean())
-    return mu, slope * mu + intercept
+    return mu, PowerModel(slope, intercept).mean_watts(mu)

@@ -35,8 +35,8 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 
 
 def _run_sequence(args: argparse.Namespace) -> int:
-    from lightning_pipe.ingest.params import parse_params
     from lightning_pipe.ingest.sequence import SEQUENCE_PARAMS, SequenceParams, ingest_sequence
+    from lightning_pipe.params import parse_params
 
     params = SequenceParams.from_json(parse_params(args.params, SEQUENCE_PARAMS))
     ingest_sequence(args.bag, args.out, args.gt_tum, params)
@@ -44,8 +44,8 @@ def _run_sequence(args: argparse.Namespace) -> int:
 
 
 def _run_static(args: argparse.Namespace) -> int:
-    from lightning_pipe.ingest.params import parse_params
     from lightning_pipe.ingest.static import STATIC_PARAMS, ingest_static
+    from lightning_pipe.params import parse_params
 
     ingest_static(args.root, args.out, parse_params(args.params, STATIC_PARAMS))
     return 0
@@ -53,7 +53,7 @@ def _run_static(args: argparse.Namespace) -> int:
 
 def _run_mit(args: argparse.Namespace) -> int:
     from lightning_pipe.ingest.mit import MIT_PARAMS, MitParams, ingest_mit
-    from lightning_pipe.ingest.params import parse_params
+    from lightning_pipe.params import parse_params
 
     ingest_mit(args.root, args.out, MitParams.from_json(parse_params(args.params, MIT_PARAMS)))
     return 0

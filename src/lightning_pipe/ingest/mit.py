@@ -19,7 +19,7 @@ import numpy as np
 
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.formats.exr import read_exr
-from lightning_pipe.ingest.params import get_bool, get_choice, get_number
+from lightning_pipe.params import get_bool, get_choice, get_number
 from lightning_pipe.store import ArraySpec, TensorTableWriter
 
 log = logging.getLogger(__name__)

@@ -20,6 +20,7 @@ import numpy as np
 
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.formats import ros2_msgs
+from lightning_pipe.formats.demosaic import decode_linear
 from lightning_pipe.formats.encodings import ENCODINGS, Encoding, lookup
 from lightning_pipe.formats.rosbag import (
     SENSOR_METADATA_NAME,
@@ -30,15 +31,8 @@ from lightning_pipe.formats.rosbag import (
     image_pixels,
 )
 from lightning_pipe.frames import POSE_COLUMNS, frame_writer
-from lightning_pipe.ingest.demosaic import decode_linear
-from lightning_pipe.ingest.params import (
-    build_sensor,
-    file_fingerprint,
-    get_bool,
-    get_choice,
-    get_number,
-    sensor_overrides,
-)
+from lightning_pipe.ingest.params import build_sensor, file_fingerprint
+from lightning_pipe.params import get_bool, get_choice, get_number, sensor_overrides
 from lightning_pipe.sensor import SensorModel
 from lightning_pipe.trajectory import write_tum
 

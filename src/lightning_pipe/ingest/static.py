@@ -17,11 +17,12 @@ from typing import Any
 import numpy as np
 
 from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.formats.demosaic import decode_linear
 from lightning_pipe.formats.dng import RawStill, read_dng
 from lightning_pipe.formats.encodings import bayer_encoding, lookup
 from lightning_pipe.formats.exr import read_exr
-from lightning_pipe.ingest.demosaic import decode_linear
-from lightning_pipe.ingest.params import build_sensor, sensor_overrides
+from lightning_pipe.ingest.params import build_sensor
+from lightning_pipe.params import sensor_overrides
 from lightning_pipe.sensor import SensorModel
 from lightning_pipe.store import ArraySpec, TensorTableWriter
 

@@ -59,8 +59,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 
 
 def _params(text: str):
-    from lightning_pipe.params import parse_json_object
-    from lightning_pipe.scores.params import Params
+    from lightning_pipe.params import Params, parse_json_object
 
     params = Params(parse_json_object(text), "oracle")
     params.check_known(ORACLE_KEYS)
@@ -136,8 +135,10 @@ def run_oracle(args: argparse.Namespace) -> int:
 
 
 def run_constant(args: argparse.Namespace) -> int:
+    from lightning_pipe.levels import constant_level
+    from lightning_pipe.oracle.baselines import constant_schedule
     from lightning_pipe.relight import DecompositionTable
-    from lightning_pipe.schedules import constant_level, constant_schedule, write_schedule
+    from lightning_pipe.schedules import write_schedule
 
     params = _params(args.params)
     levels = params.levels()
@@ -151,8 +152,9 @@ def run_constant(args: argparse.Namespace) -> int:
 
 
 def run_feedback_command(args: argparse.Namespace) -> int:
+    from lightning_pipe.oracle.baselines import FeedbackParams, feedback_schedule
     from lightning_pipe.relight import DecompositionTable
-    from lightning_pipe.schedules import FeedbackParams, feedback_schedule, write_schedule
+    from lightning_pipe.schedules import write_schedule
 
     params = _params(args.params)
     levels = params.levels()

@@ -7,8 +7,8 @@ Power is normalised for the cost: ``P(k) = (slope·k + intercept) / (slope + int
 i.e. watts divided by the watts at full light, so P(1) = 1 and λ_P weighs a quantity of
 the same order as D and 1 − M whatever the lamp. (The intercept — the robot's draw with
 the light off — shifts every schedule's energy by the same T·λ_P·intercept/P(1), so it
-changes reported energies but never the optimum.) Defaults are the paper's LED,
-21.3636·k + 9.5455 W.
+changes reported energies but never the optimum.) The model and its defaults live in
+:mod:`lightning_pipe.power`.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.power import PowerModel
 
 WEIGHT_KEYS = ("lambda_D", "lambda_P", "lambda_M", "lambda_S")
 
@@ -85,42 +86,6 @@ def read_weights_file(path: str | Path) -> Weights:
     except ConfigError as exc:
         raise InputError(path, exc.problem if exc.key == str(path) else
                          f"{exc.key.removeprefix(str(path) + '.')}: {exc.problem}") from exc
-
-
-@dataclass(frozen=True)
-class PowerModel:
-    """Electrical power of the light at level k: ``slope·k + intercept`` watts."""
-
-    slope: float = 21.3636
-    intercept: float = 9.5455
-
-    @classmethod
-    def from_mapping(cls, data: Mapping[str, Any] | None, key: str = "power") -> PowerModel:
-        data = {} if data is None else data
-        if not isinstance(data, Mapping):
-            raise ConfigError(key, f"must be a mapping with slope, intercept, got {data!r}")
-        unknown = sorted(set(data) - {"slope", "intercept"})
-        if unknown:
-            raise ConfigError(f"{key}.{unknown[0]}", "unknown parameter; known: slope, intercept")
-        out = {}
-        for name, default in (("slope", cls.slope), ("intercept", cls.intercept)):
-            v = data.get(name, default)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
-                raise ConfigError(f"{key}.{name}", f"must be a finite number >= 0, got {v!r}")
-            out[name] = float(v)
-        if out["slope"] + out["intercept"] <= 0:
-            raise ConfigError(key, "slope + intercept must be > 0 (power at full light)")
-        return cls(**out)
-
-    def watts(self, levels: np.ndarray) -> np.ndarray:
-        return self.slope * np.asarray(levels, np.float64) + self.intercept
-
-    def normalised(self, levels: np.ndarray) -> np.ndarray:
-        """P(k) / P(1): the dimensionless power the energy uses."""
-        return self.watts(levels) / (self.slope + self.intercept)
-
-    def to_json(self) -> dict[str, float]:
-        return asdict(self)
 
 
 def energy_terms(D: np.ndarray, M: np.ndarray, levels: np.ndarray, weights: Weights,

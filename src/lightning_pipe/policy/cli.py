@@ -79,8 +79,8 @@ def cmd_rollout(args: argparse.Namespace) -> int:
 
 
 def cmd_online(args: argparse.Namespace) -> int:
-    from lightning_pipe.oracle import PowerModel
     from lightning_pipe.policy.online import OnlineRun, run_online
+    from lightning_pipe.power import PowerModel
 
     params = _params(args)
     run = OnlineRun.from_args(args.scenario, args.seed, parse_json_object(args.sim_params, "--sim-params"))
@@ -94,8 +94,9 @@ def cmd_online(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from lightning_pipe.oracle import PowerModel, Weights, read_weights_file
+    from lightning_pipe.oracle import Weights, read_weights_file
     from lightning_pipe.policy.evaluate import evaluate_policy
+    from lightning_pipe.power import PowerModel
 
     params = _params(args)
     weights = (read_weights_file(args.weights) if args.weights is not None

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from lightning_pipe.power import PowerModel
+
 
 def agreement(policy_index: np.ndarray, oracle_index: np.ndarray, levels: Sequence[float]
               ) -> dict[str, float]:
@@ -36,11 +38,11 @@ def agreement(policy_index: np.ndarray, oracle_index: np.ndarray, levels: Sequen
 
 def light_use(level_index: np.ndarray, levels: Sequence[float], power: Mapping[str, float]
               ) -> dict[str, float]:
-    """Mean light (percent) and mean power (W) with P = slope·k + intercept."""
+    """Mean light (percent) and mean power (W) of :class:`~lightning_pipe.power.PowerModel`."""
     k = np.asarray(levels, dtype=np.float64)[np.asarray(level_index, dtype=np.int64)]
     mean = float(k.mean())
     return {"mean_light_percent": 100.0 * mean,
-            "power_w": float(power["slope"]) * mean + float(power["intercept"])}
+            "power_w": PowerModel.from_mapping(power).mean_watts(mean)}
 
 
 def energy_comparison(policy_energy: float, oracle_energy: float) -> dict[str, float]:

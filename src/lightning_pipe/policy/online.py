@@ -25,10 +25,11 @@ from tqdm import tqdm
 from lightning_pipe.atomic import atomic_path
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.imaging import linear_to_rgb8
+from lightning_pipe.levels import level_index_of
 from lightning_pipe.policy.params import PolicyParams
 from lightning_pipe.policy.preprocess import ImageProblem, policy_input
 from lightning_pipe.policy.rollout import HeldCommand
-from lightning_pipe.schedules import level_index_of
+from lightning_pipe.power import PowerModel
 from lightning_pipe.sim.writers import SequenceSettings
 
 log = logging.getLogger(__name__)
@@ -181,10 +182,7 @@ def run_online(run: OnlineRun, params: PolicyParams, controller, fixed_level: fl
     if (controller is None) == (fixed_level is None):
         raise ConfigError("--model/--fixed-level", "give exactly one")
     levels = np.asarray(params.levels, dtype=np.float32)
-    if power is None:
-        from lightning_pipe.oracle import PowerModel
-
-        power = PowerModel().to_json()
+    power_model = PowerModel.from_mapping(power)
     if fixed_level is not None:
         start = level_index_of(fixed_level, levels, key="--fixed-level")
         hold = HeldCommand(start, params.decision_interval, params.actuation_delay)
@@ -235,7 +233,7 @@ def run_online(run: OnlineRun, params: PolicyParams, controller, fixed_level: fl
                "controller": "ilc" if controller is not None else f"fixed:{fixed_level}",
                "decisions": decisions, "decision_interval": params.decision_interval,
                "mean_light_percent": 100.0 * mean,
-               "power_w": float(power["slope"]) * mean + float(power["intercept"])}
+               "power_w": power_model.mean_watts(mean)}
     log.info("%s (seed %d): %d frames, %s, mean light %.1f %%, %.2f W", run.scenario, run.seed,
              t, summary["controller"], summary["mean_light_percent"], summary["power_w"])
     return summary

@@ -12,12 +12,13 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.levels import DEFAULT_LEVELS
 
 PREFIX = "policy"
 # Keys of the config block that belong to the workflow, not to the commands: type-checked
 # here so the whole block can be passed as --params, otherwise ignored.
 WORKFLOW_KEYS = {"enabled": bool, "online": dict}
-DEFAULT_LEVELS = tuple(round(0.1 * i, 1) for i in range(11))
+
 CLASS_WEIGHTINGS = ("inverse_frequency", "none")
 
 

@@ -15,7 +15,7 @@ from typing import Any
 import pandas as pd
 
 from lightning_pipe.evaluation.aggregate import read_condition
-from lightning_pipe.report.tables import write_table
+from lightning_pipe.tables import write_table
 
 
 def _median(cond: Mapping[str, Any], key: str) -> float:

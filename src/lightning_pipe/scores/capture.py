@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from lightning_pipe.formats.demosaic import demosaic
 from lightning_pipe.imaging import linear_to_gray8
-from lightning_pipe.ingest.demosaic import demosaic
 from lightning_pipe.sensor import SensorModel, mosaic
 
 log = logging.getLogger(__name__)

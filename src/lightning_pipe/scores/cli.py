@@ -37,7 +37,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 
 
 def run_scores(args: argparse.Namespace) -> int:
-    from lightning_pipe.params import parse_json_object
+    from lightning_pipe.params import Params, parse_json_object
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.scores.cache import (
         chunk_bounds,
@@ -48,7 +48,6 @@ def run_scores(args: argparse.Namespace) -> int:
     )
     from lightning_pipe.scores.capture import sensor_from_metadata
     from lightning_pipe.scores.matching import build_matcher
-    from lightning_pipe.scores.params import Params
     from lightning_pipe.scores.utility import build_scorer
 
     params = Params(parse_json_object(args.params), "scores")

@@ -23,6 +23,7 @@ import numpy as np
 
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.imaging import linear_to_rgb8
+from lightning_pipe.params import Params
 from lightning_pipe.scores.capture import Capture
 from lightning_pipe.scores.features import (
     BinaryFeatures,
@@ -30,7 +31,6 @@ from lightning_pipe.scores.features import (
     second_best,
     similarity_matrix,
 )
-from lightning_pipe.scores.params import Params
 
 
 class Matcher(Protocol):

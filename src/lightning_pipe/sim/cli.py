@@ -65,7 +65,7 @@ def _count_and_seed(args: argparse.Namespace) -> None:
 
 def _run_sequence(args: argparse.Namespace) -> int:
     from lightning_pipe.errors import ConfigError
-    from lightning_pipe.ingest.params import parse_params
+    from lightning_pipe.params import parse_params
     from lightning_pipe.sim import params as p
     from lightning_pipe.sim.writers import write_sequence
 
@@ -79,7 +79,7 @@ def _run_sequence(args: argparse.Namespace) -> int:
 
 
 def _run_static(args: argparse.Namespace) -> int:
-    from lightning_pipe.ingest.params import parse_params
+    from lightning_pipe.params import parse_params
     from lightning_pipe.sim import params as p
     from lightning_pipe.sim.writers import StillSettings, write_static
 
@@ -94,7 +94,7 @@ def _run_static(args: argparse.Namespace) -> int:
 
 def _run_mit(args: argparse.Namespace) -> int:
     from lightning_pipe.errors import ConfigError
-    from lightning_pipe.ingest.params import parse_params
+    from lightning_pipe.params import parse_params
     from lightning_pipe.sim import params as p
     from lightning_pipe.sim.writers import StillSettings, mit_size, write_mit
 

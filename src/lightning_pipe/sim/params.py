@@ -1,7 +1,8 @@
 """Checking the simulator's ``--params`` JSON: every bad value names its key.
 
 The generic checks (JSON object, unknown keys, numbers, booleans, sensor fields) are the
-ingest stage's, so a parameter means and is checked the same on both sides of the data.
+ground floor's (:mod:`lightning_pipe.params`), shared with ingest, so a parameter means and is
+checked the same on both sides of the data.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from typing import Any
 
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.formats.rosbag import Topics
-from lightning_pipe.ingest.params import get_bool, get_number, sensor_overrides
+from lightning_pipe.params import get_bool, get_number, sensor_overrides
 from lightning_pipe.sensor import CFA_PATTERNS, SensorModel
 from lightning_pipe.sim.scenarios import scenario_names
 from lightning_pipe.sim.writers import STATIC_LEVELS, SequenceSettings

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lightning_pipe.formats.demosaic import decode_linear
 from lightning_pipe.formats.encodings import bayer_encoding, lookup
 from lightning_pipe.formats.rosbag import PinholeCalibration
-from lightning_pipe.ingest.demosaic import decode_linear
 from lightning_pipe.sensor import SensorModel, mosaic
 from lightning_pipe.sim.raycast import PinholeCamera
 from lightning_pipe.sim.render import (

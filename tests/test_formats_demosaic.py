@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from lightning_pipe.formats.demosaic import decode_linear
 from lightning_pipe.formats.encodings import ENCODINGS, lookup
-from lightning_pipe.ingest.demosaic import decode_linear
 from lightning_pipe.sensor import CFA_PATTERNS, SensorModel, mosaic
 
 
