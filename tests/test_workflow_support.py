@@ -67,18 +67,78 @@ def test_sequence_settings_merge_defaults_and_overrides():
     assert BASE["recording"]["topics"]["image"] == "/a"  # defaults not mutated
 
 
-def test_code_version_changes_with_the_code(tmp_path, monkeypatch):
+STAGES = ("clid", "evaluation", "ingest", "oracle", "policy", "report", "scores", "sim", "slam",
+          "tuning")
+
+
+def _package(tmp_path, files):
+    root = tmp_path / "lightning_pipe"
+    for rel, text in {"__init__.py": "", "cli.py": "", **files}.items():
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text)
+    return root
+
+
+def test_code_version_follows_the_imports_not_the_folders(tmp_path, monkeypatch):
     import lightning_pipe.workflow_support as ws
 
-    (tmp_path / "stage").mkdir()
-    (tmp_path / "stage" / "a.py").write_text("x = 1\n")
-    for name in ws.SHARED_MODULES:
-        (tmp_path / name).write_text("")
-    monkeypatch.setattr(ws, "PACKAGE_ROOT", tmp_path)
-    before = code_version("stage")
-    assert code_version("stage") == before
-    (tmp_path / "stage" / "a.py").write_text("x = 2\n")
-    assert code_version("stage") != before
+    root = _package(tmp_path, {
+        "ground.py": "x = 1\n",
+        "other.py": "y = 1\n",
+        "a/__init__.py": "",
+        "a/x.py": "def f():\n    from lightning_pipe.ground import x\n    return x\n",
+        "b/__init__.py": "from . import y\n",
+        "b/y.py": "from lightning_pipe import other\n",
+    })
+    monkeypatch.setattr(ws, "PACKAGE_ROOT", root)
+    before = {s: code_version(s) for s in ("a", "b")}
+    assert code_version("a") == before["a"]
+    (root / "ground.py").write_text("x = 2\n")  # imported inside a function of a only
+    assert code_version("a") != before["a"] and code_version("b") == before["b"]
+    before = {s: code_version(s) for s in ("a", "b")}
+    (root / "other.py").write_text("y = 2\n")  # reached by b through a relative import
+    assert code_version("a") == before["a"] and code_version("b") != before["b"]
+    before = {s: code_version(s) for s in ("a", "b")}
+    (root / "cli.py").write_text("# the dispatcher runs every command\n")
+    assert all(code_version(s) != before[s] for s in ("a", "b"))
+    with pytest.raises(FileNotFoundError):
+        code_version("nope")
+
+
+@pytest.mark.parametrize("module", ["params.py", "scores/cache.py", "slam/runner.py",
+                                    "evaluation/aggregate.py", "clid/model.py", "power.py"])
+def test_touching_a_module_reruns_exactly_the_stages_that_import_it(tmp_path, monkeypatch, module):
+    """On a copy of the real package: the stages whose version changes are the stages whose
+    import closure holds the module, and the closure is what the source says."""
+    import shutil
+
+    import lightning_pipe.workflow_support as ws
+    from lightning_pipe.import_graph import import_closure
+
+    root = tmp_path / "lightning_pipe"
+    shutil.copytree(ws.PACKAGE_ROOT, root, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(ws, "PACKAGE_ROOT", root)
+    users = {s for s in STAGES
+             if root / module in import_closure([f"lightning_pipe.{s}"], root)}
+    before = {s: code_version(s) for s in STAGES}
+    with open(root / module, "a") as fh:
+        fh.write("# touched\n")
+    changed = {s for s in STAGES if code_version(s) != before[s]}
+    assert changed == users
+    stage = module.split("/")[0]
+    if stage in STAGES:
+        assert stage in changed
+
+
+def test_the_oracle_version_covers_the_checker_of_its_parameters():
+    """The drift that motivated closures: the oracle's parameters are checked in params.py."""
+    import lightning_pipe.workflow_support as ws
+    from lightning_pipe.import_graph import import_closure
+
+    closure = import_closure(["lightning_pipe.oracle"], ws.PACKAGE_ROOT)
+    assert ws.PACKAGE_ROOT / "params.py" in closure
+    assert ws.PACKAGE_ROOT / "scores" / "cache.py" in closure
+    assert ws.PACKAGE_ROOT / "slam" / "runner.py" not in closure
 
 
 def test_default_config_passes_checks_and_schema():

@@ -2,7 +2,9 @@
 per-sequence settings, recording names, and the code version of a stage.
 
 Snakemake reruns a job when its params change, but not when code inside an imported package
-changes; each rule therefore carries ``code_version(<stage modules>)`` as a param.
+changes; each rule therefore carries ``code_version(<stage>)`` as a param: a hash of the files
+the stage really imports (read from the source, :mod:`lightning_pipe.import_graph`), so that
+touching a module reruns exactly the stages that import it.
 """
 
 from __future__ import annotations
@@ -16,31 +18,35 @@ from pathlib import Path
 from typing import Any
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.import_graph import PACKAGE, import_closure
 from lightning_pipe.levels import level_tag
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
-# Modules every stage depends on: a change here reruns everything.
-SHARED_MODULES = ("store.py", "params.py", "frames.py", "relight.py", "sensor.py", "imaging.py",
-                  "atomic.py", "errors.py", "trajectory.py")
+# Every command runs through the dispatcher (its argument parsing and error handling), so its
+# own file is part of every version; its imports (all the stages' CLIs) are not followed.
+DISPATCHER = "cli.py"
 
 
-def code_version(*parts: str) -> str:
-    """sha256 (16 hex digits) of the stage's source files plus the shared modules.
+def _module(part: str) -> str:
+    """``'policy'``, ``'schedules.py'``, ``'ingest/params.py'`` -> a ``lightning_pipe`` module name."""
+    return ".".join([PACKAGE, *part.removesuffix(".py").replace("/", ".").split(".")])
 
-    ``parts`` are paths relative to the package (a module file or a subpackage directory).
+
+def code_version(*stages: str) -> str:
+    """sha256 (16 hex digits) of the files in the import closure of ``stages``.
+
+    ``stages`` are names relative to the package: a stage (``'oracle'``: all of its
+    modules) or a module (``'schedules'``). The closure follows every ``lightning_pipe``
+    import transitively, in functions too; the dispatcher's own file is added.
     """
+    files = import_closure([_module(s) for s in stages], PACKAGE_ROOT)
+    dispatcher = PACKAGE_ROOT / DISPATCHER
+    if dispatcher.is_file() and dispatcher not in files:
+        files.append(dispatcher)
     digest = hashlib.sha256()
-    files: list[Path] = []
-    for part in (*SHARED_MODULES, *parts):
-        path = PACKAGE_ROOT / part
-        if path.is_dir():
-            files += sorted(path.rglob("*.py"))
-        elif path.is_file():
-            files.append(path)
-        else:
-            raise FileNotFoundError(f"code_version: no module {part} in {PACKAGE_ROOT}")
-    for f in files:
+    for f in sorted(files):
         digest.update(str(f.relative_to(PACKAGE_ROOT)).encode())
+        digest.update(b"\0")
         digest.update(f.read_bytes())
     return digest.hexdigest()[:16]
 

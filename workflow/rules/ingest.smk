@@ -9,7 +9,7 @@ rule ingest_sequence:
         gt="results/frames/{seq}/{rec}.tum",
     params:
         stage=as_json_arg(lambda wc: ingest_params(wc.seq, wc.rec)),
-        code=code_version("formats", "ingest"),
+        code=code_version("ingest"),
     log:
         "logs/ingest/{seq}/{rec}.log",
     benchmark:
@@ -28,7 +28,7 @@ rule ingest_static:
     output:
         "results/ingest/static.parquet",
     params:
-        code=code_version("formats", "ingest"),
+        code=code_version("ingest"),
     log:
         "logs/ingest/static.log",
     threads: 1
@@ -52,7 +52,7 @@ rule ingest_mit:
                 "max_scenes": config["mit"]["scenes"],
             }
         ),
-        code=code_version("formats", "ingest"),
+        code=code_version("ingest"),
     log:
         "logs/ingest/mit.log",
     threads: 1

@@ -10,7 +10,7 @@ rule oracle:
         "results/schedules/{seq}/oracle.parquet",
     params:
         stage=as_json_arg(oracle_params()),
-        code=code_version("oracle", "schedules.py"),
+        code=code_version("oracle"),
     log:
         "logs/oracle/{seq}.log",
     threads: 1
@@ -28,7 +28,7 @@ rule schedule_constant:
         "results/schedules/{seq}/const{percent,\\d{3}}.parquet",
     params:
         stage=as_json_arg(oracle_params()),
-        code=code_version("oracle", "schedules.py"),
+        code=code_version("oracle"),
     log:
         "logs/schedules/{seq}/const{percent}.log",
     threads: 1
@@ -46,7 +46,7 @@ rule schedule_feedback:
         "results/schedules/{seq}/feedback.parquet",
     params:
         stage=as_json_arg(oracle_params()),
-        code=code_version("oracle", "schedules.py"),
+        code=code_version("oracle"),
     log:
         "logs/schedules/{seq}/feedback.log",
     threads: 1
@@ -65,7 +65,7 @@ rule oracle_figure:
         report("results/figures/oracle_{seq}.png", caption="../report/oracle.rst", category="Oracle"),
     params:
         stage=as_json_arg(oracle_params()),
-        code=code_version("oracle", "schedules.py"),
+        code=code_version("oracle"),
     log:
         "logs/figures/oracle_{seq}.log",
     threads: 1

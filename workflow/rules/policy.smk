@@ -38,7 +38,7 @@ rule policy_train:
         summary="results/policy/train_summary.json",
     params:
         stage=as_json_arg(policy_params()),
-        code=code_version("policy", "clid"),
+        code=code_version("policy"),
     log:
         "logs/policy/train.log",
     benchmark:
@@ -60,7 +60,7 @@ rule policy_export:
         summary="results/policy/onnx_summary.json",
     params:
         stage=as_json_arg(policy_params()),
-        code=code_version("policy", "clid"),
+        code=code_version("policy"),
     log:
         "logs/policy/export.log",
     threads: 1
@@ -79,7 +79,7 @@ rule policy_replay:
         "results/schedules/{seq}/ilc.parquet",
     params:
         stage=as_json_arg(policy_params()),
-        code=code_version("policy", "clid"),
+        code=code_version("policy"),
     log:
         "logs/policy/replay/{seq}.log",
     threads: 1
@@ -101,7 +101,7 @@ rule policy_evaluate:
     params:
         power=as_json(config["power"]),
         stage=as_json_arg(policy_params()),
-        code=code_version("policy", "oracle"),
+        code=code_version("policy"),
     log:
         "logs/policy/eval/{seq}.log",
     threads: 1
@@ -132,7 +132,7 @@ rule online_run:
         sim=as_json_arg(lambda wc: online_sim_params(wc.run)),
         power=as_json(config["power"]),
         stage=as_json_arg(policy_params()),
-        code=code_version("policy", "sim", "formats"),
+        code=code_version("policy"),
     log:
         "logs/online/{run}/{cond}.log",
     benchmark:
@@ -155,7 +155,7 @@ use rule ingest_sequence as ingest_online with:
         gt="results/online/{run}/{cond}.tum",
     params:
         stage=as_json_arg(lambda wc: online_ingest_params()),
-        code=code_version("formats", "ingest"),
+        code=code_version("ingest"),
     log:
         "logs/online/{run}/{cond}_ingest.log",
     benchmark:

@@ -12,7 +12,7 @@ rule tables:
         conditions=lambda wc: " ".join(all_conditions()),
         ilc="--with-ilc" if config["policy"]["enabled"] else "",
         online=" ".join(ONLINE_RUNS),
-        code=code_version("report", "evaluation"),
+        code=code_version("report"),
     log:
         "logs/report/tables.log",
     threads: 1

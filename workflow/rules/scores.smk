@@ -9,7 +9,7 @@ rule score_chunk:
     params:
         chunks=config["scores"]["chunks"],
         stage=as_json_arg(scores_params()),
-        code=code_version("scores", "ingest/demosaic.py"),
+        code=code_version("scores"),
     log:
         "logs/scores/{seq}/chunk{chunk}.log",
     benchmark:

@@ -9,7 +9,7 @@ rule simulate_sequence:
         seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
         level=lambda wc: seq_settings(wc.seq)["capture_level"],
         stage=as_json_arg(lambda wc: sim_params(wc.seq)),
-        code=code_version("sim", "formats"),
+        code=code_version("sim"),
     log:
         "logs/sim/{seq}/capture.log",
     benchmark:
@@ -30,7 +30,7 @@ use rule simulate_sequence as simulate_reference with:
         seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
         level=lambda wc: int(wc.ref[3:]) / 100,
         stage=as_json_arg(lambda wc: sim_params(wc.seq)),
-        code=code_version("sim", "formats"),
+        code=code_version("sim"),
     log:
         "logs/sim/{seq}/{ref}.log",
     benchmark:
@@ -46,7 +46,7 @@ rule simulate_static:
         height=config["static"]["height"],
         seed=config["seed"],
         stage=as_json_arg({"levels": config["static"]["levels"]}),
-        code=code_version("sim", "formats"),
+        code=code_version("sim"),
     log:
         "logs/sim/static.log",
     benchmark:
@@ -67,7 +67,7 @@ rule simulate_mit:
         scenes=config["mit"]["scenes"],
         mip=config["mit"]["mip"],
         seed=config["seed"] + 1,
-        code=code_version("sim", "formats"),
+        code=code_version("sim"),
     log:
         "logs/sim/mit.log",
     benchmark:

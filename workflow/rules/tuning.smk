@@ -34,7 +34,7 @@ rule tune_worker:
         stage=as_json_arg(config["tuning"]),
         slam=as_json_arg({**slam_params(), "repeats": 1}),
         evaluation=as_json_arg(config["evaluation"]),
-        code=code_version("tuning", "oracle", "slam", "evaluation", "schedules.py"),
+        code=code_version("tuning"),
     log:
         "logs/tuning/worker{w}.log",
     benchmark:
