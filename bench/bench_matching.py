@@ -16,18 +16,23 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+
+# The synthetic wall is a test fixture (tests/fixtures/), not part of the package.
+import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from fixtures.scores import write_synthetic_decomposition  # noqa: E402
+
 from lightning_pipe.relight import DecompositionTable  # noqa: E402
 from lightning_pipe.scores import capture as capture_module  # noqa: E402
 from lightning_pipe.scores.cache import compute_chunk  # noqa: E402
 from lightning_pipe.scores.capture import sensor_from_metadata  # noqa: E402
 from lightning_pipe.scores.matching import build_matcher  # noqa: E402
-from lightning_pipe.scores.synthetic import write_synthetic_decomposition  # noqa: E402
 from lightning_pipe.scores.utility import build_scorer  # noqa: E402
 
 

@@ -20,14 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
-from lightning_pipe.evaluation.aggregate import eval_params, score_run
-from lightning_pipe.imaging import linear_to_gray8
-from lightning_pipe.oracle.baselines import constant_schedule
-from lightning_pipe.relight import decomposition_writer
-from lightning_pipe.schedules import write_schedule
-from lightning_pipe.slam.settings import DEFAULTS
-from lightning_pipe.slam.synthetic import Corridor, pose_to_tum
-from lightning_pipe.slam.vocabulary import descriptors_of_frames, train_vocabulary
+# The synthetic corridor is a test fixture (tests/fixtures/), not part of the package.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from fixtures.slam import Corridor, pose_to_tum  # noqa: E402
+
+from lightning_pipe.evaluation.aggregate import eval_params, score_run  # noqa: E402
+from lightning_pipe.imaging import linear_to_gray8  # noqa: E402
+from lightning_pipe.oracle.baselines import constant_schedule  # noqa: E402
+from lightning_pipe.relight import decomposition_writer  # noqa: E402
+from lightning_pipe.schedules import write_schedule  # noqa: E402
+from lightning_pipe.slam.settings import DEFAULTS  # noqa: E402
+from lightning_pipe.slam.vocabulary import descriptors_of_frames, train_vocabulary  # noqa: E402
 
 
 def make_inputs(out: Path, n: int) -> tuple[Path, Path, Path, list[np.ndarray]]:

@@ -6,12 +6,12 @@ import json
 
 import numpy as np
 import pytest
+from fixtures.clid import write_mit_table, write_static_table
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lightning_pipe.clid.config import DEFAULTS, parse_params
 from lightning_pipe.clid.data import BatchSampler, load_mit_pairs, load_static, split_scenes
-from lightning_pipe.clid.synthetic import write_mit_table, write_static_table
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.store import ArraySpec, TensorTableWriter
 

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from fixtures.clid import write_mit_table, write_sequence_tables, write_static_table
 
 from lightning_pipe.cli import main
 from lightning_pipe.clid import evaluate as ev
@@ -15,7 +16,6 @@ from lightning_pipe.clid.checkpoint import save_checkpoint
 from lightning_pipe.clid.cli import parse_sequence
 from lightning_pipe.clid.config import ModelConfig
 from lightning_pipe.clid.model import CLIDNet
-from lightning_pipe.clid.synthetic import write_mit_table, write_sequence_tables, write_static_table
 from lightning_pipe.errors import ConfigError
 
 H, W = 24, 32

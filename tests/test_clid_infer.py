@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from fixtures.clid import write_sequence_tables
 
 from lightning_pipe.clid.checkpoint import save_checkpoint
 from lightning_pipe.clid.config import ModelConfig, parse_params
 from lightning_pipe.clid.infer import decompose, relight_sequence
 from lightning_pipe.clid.model import CLIDNet
-from lightning_pipe.clid.synthetic import write_sequence_tables
 from lightning_pipe.errors import InputError
 from lightning_pipe.frames import FRAMES_KIND, SCALARS, FrameTable, frame_writer
 from lightning_pipe.relight import DecompositionTable, relight

@@ -6,13 +6,13 @@ import csv
 
 import pytest
 import torch
+from fixtures.clid import write_mit_table, write_static_table
 
 from lightning_pipe.clid.checkpoint import load_model
 from lightning_pipe.clid.config import model_config, parse_params
 from lightning_pipe.clid.data import BatchSampler, load_mit_pairs
 from lightning_pipe.clid.losses import clid_losses, image_distance, log_distance
 from lightning_pipe.clid.model import CLIDNet
-from lightning_pipe.clid.synthetic import write_mit_table, write_static_table
 from lightning_pipe.clid.train import LOG_COLUMNS, train_stage
 from lightning_pipe.errors import InputError
 

@@ -6,12 +6,12 @@ import json
 
 import numpy as np
 import pytest
+from fixtures.scores import write_synthetic_decomposition
 
 from lightning_pipe.cli import main
 from lightning_pipe.oracle import PowerModel, Weights, energy_terms, schedule_energy
 from lightning_pipe.schedules import read_schedule
 from lightning_pipe.scores.cache import ScoreChunk, read_scores, write_scores
-from lightning_pipe.scores.synthetic import write_synthetic_decomposition
 
 LEVELS = [0.0, 0.5, 1.0]
 SCORES = {"levels": LEVELS, "scorer": {"cell": 8},

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fixtures.scores import write_synthetic_decomposition
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.oracle.baselines import FeedbackParams, feedback_schedule, run_feedback
 from lightning_pipe.relight import DecompositionTable
-from lightning_pipe.scores.synthetic import write_synthetic_decomposition
 
 LEVELS = np.round(np.linspace(0, 1, 11), 1)
 

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from fixtures.scores import write_synthetic_decomposition
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -19,7 +20,6 @@ from lightning_pipe.scores.cache import (
     read_scores,
     write_scores,
 )
-from lightning_pipe.scores.synthetic import write_synthetic_decomposition
 
 # Small but real: 96x72 frames, 3 levels, a cheap scorer grid and few ORB features.
 PARAMS = {"levels": [0.0, 0.5, 1.0], "seed": 3, "batch_frames": 2,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fixtures.scores import write_synthetic_decomposition
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -19,7 +20,6 @@ from lightning_pipe.scores.features import (
     similarity_matrix,
 )
 from lightning_pipe.scores.matching import OrbMatcher, build_matcher
-from lightning_pipe.scores.synthetic import write_synthetic_decomposition
 from lightning_pipe.sensor import SensorModel
 
 LEVELS = np.array([0.0, 0.2, 0.5, 1.0], np.float32)

@@ -7,13 +7,13 @@ import types
 
 import numpy as np
 import pytest
+from fixtures.scores import write_synthetic_decomposition
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.relight import DecompositionTable
 from lightning_pipe.scores.capture import Capture, frame_captures, record_gray8, record_linear
-from lightning_pipe.scores.synthetic import write_synthetic_decomposition
 from lightning_pipe.scores.utility import FeatureStabilityScorer, build_scorer, m_feat
 from lightning_pipe.sensor import SensorModel
 

@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from fixtures.slam import Corridor, pose_to_tum
 
 from lightning_pipe.cli import main
 from lightning_pipe.errors import ConfigError, InputError
@@ -20,7 +21,6 @@ from lightning_pipe.slam import runner
 from lightning_pipe.slam.process import run_with_timeout
 from lightning_pipe.slam.settings import slam_params
 from lightning_pipe.slam.sources import open_source
-from lightning_pipe.slam.synthetic import Corridor, pose_to_tum
 from lightning_pipe.trajectory import read_tum
 
 PY = sys.executable

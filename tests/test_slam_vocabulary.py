@@ -141,7 +141,7 @@ def test_vocab_params_checked():
 
 
 def test_slam_vocab_command(tmp_path):
-    from lightning_pipe.slam.synthetic import Corridor
+    from fixtures.slam import Corridor
 
     corridor = Corridor(width=96, height=72, focal=72.0)
     path = tmp_path / "frames.parquet"
