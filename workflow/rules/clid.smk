@@ -4,10 +4,10 @@
 
 rule clid_pretrain:
     input:
-        mit="results/ingest/mit.parquet",
+        mit=PATHS.mit,
     output:
-        model="results/clid/pretrained.pt",
-        log_csv="results/clid/pretrain_log.csv",
+        model=PATHS.clid_pretrained,
+        log_csv=PATHS.clid_pretrain_log,
     params:
         stage=as_json_arg(clid_params()),
         code=code_version("clid"),
@@ -19,17 +19,17 @@ rule clid_pretrain:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe clid-train --mit {input.mit} --out {output.model} "
-        "--log-csv {output.log_csv} --params {params.stage:q} --threads {threads} > {log} 2>&1"
+        "lightning-pipe clid-train --mit {input.mit:q} --out {output.model:q} "
+        "--log-csv {output.log_csv:q} --params {params.stage:q} --threads {threads} > {log:q} 2>&1"
 
 
 rule clid_finetune:
     input:
-        static="results/ingest/static.parquet",
-        init="results/clid/pretrained.pt",
+        static=PATHS.static,
+        init=rules.clid_pretrain.output.model,
     output:
-        model="results/clid/model.pt",
-        log_csv="results/clid/finetune_log.csv",
+        model=PATHS.clid_model,
+        log_csv=PATHS.clid_finetune_log,
     params:
         stage=as_json_arg(clid_params()),
         code=code_version("clid"),
@@ -41,17 +41,17 @@ rule clid_finetune:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe clid-train --static {input.static} --init {input.init} "
-        "--out {output.model} --log-csv {output.log_csv} --params {params.stage:q} "
-        "--threads {threads} > {log} 2>&1"
+        "lightning-pipe clid-train --static {input.static:q} --init {input.init:q} "
+        "--out {output.model:q} --log-csv {output.log_csv:q} --params {params.stage:q} "
+        "--threads {threads} > {log:q} 2>&1"
 
 
 rule relight:
     input:
-        model="results/clid/model.pt",
-        frames="results/frames/{seq}/capture.parquet",
+        model=rules.clid_finetune.output.model,
+        frames=fill(PATHS.frames, rec="capture"),
     output:
-        "results/relit/{seq}.parquet",
+        PATHS.relit,
     params:
         stage=as_json_arg(clid_params()),
         code=code_version("clid"),
@@ -63,23 +63,25 @@ rule relight:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe relight --model {input.model} --frames {input.frames} --out {output} "
-        "--params {params.stage:q} --threads {threads} > {log} 2>&1"
+        "lightning-pipe relight --model {input.model:q} --frames {input.frames:q} --out {output:q} "
+        "--params {params.stage:q} --threads {threads} > {log:q} 2>&1"
 
 
 rule relight_eval:
     input:
         unpack(relight_eval_inputs),
     output:
-        tables=multiext("results/eval/relighting/relighting", ".csv", ".md", ".tex"),
-        sequences=multiext("results/eval/relighting/relighting_sequences", ".csv", ".md", ".tex"),
+        tables=multiext(f"{PATHS.relighting_dir}/relighting", *TABLE_FORMATS),
+        sequences=multiext(f"{PATHS.relighting_dir}/relighting_sequences", *TABLE_FORMATS),
+        pairs=f"{PATHS.relighting_dir}/relighting_pairs.csv",
         figure=report(
-            "results/figures/relighting.png",
+            PATHS.relighting_figure,
             caption="../report/relighting.rst",
             category="CLID relighting",
         ),
     params:
         sequences=relight_eval_sequence_args,
+        out_dir=lambda wc, output: os.path.dirname(output.pairs),
         stage=as_json_arg(clid_params()),
         code=code_version("clid"),
     log:
@@ -90,6 +92,6 @@ rule relight_eval:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe relight-eval --model {input.model} --static {input.static} "
-        "{params.sequences} --out-dir results/eval/relighting --figure {output.figure} "
-        "--params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe relight-eval --model {input.model:q} --static {input.static:q} "
+        "{params.sequences} --out-dir {params.out_dir:q} --figure {output.figure:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"

@@ -1,7 +1,14 @@
-# Shared helpers of the workflow: config checks, sequence lists, input functions,
-# and the code version of each stage (so that a change of a stage's code reruns it).
+# Shared helpers of the workflow: config checks, sequence lists, every artefact path (written
+# once, in PATHS), input functions, and the code version of each stage (so that a change of
+# a stage's code reruns it).
+#
+# Shell lines quote every interpolated value with {x:q}; the few params that hold several
+# arguments (the *_args helpers below) quote each word themselves with shlex.quote.
 import json
+import os
 import re
+import shlex
+from types import SimpleNamespace
 
 from lightning_pipe.levels import level_tag
 from lightning_pipe.workflow_support import (
@@ -33,6 +40,78 @@ wildcard_constraints:
     cond=r"const\d{3}|feedback|oracle|ilc|real\d{3}|fixed\d{3}",
 
 
+# Every artefact of the workflow, once. Templates keep their wildcards; fill() sets some.
+PATHS = SimpleNamespace(
+    # the virtual robot's recordings (simulated sources only)
+    capture_bag="data/sequences/{seq}.mcap",
+    reference_bag="data/references/{seq}/{ref}.mcap",
+    static_sim="data/static",
+    mit_sim="data/mit",
+    # ingest
+    frames="results/frames/{seq}/{rec}.parquet",
+    gt="results/frames/{seq}/{rec}.tum",
+    static="results/ingest/static.parquet",
+    mit="results/ingest/mit.parquet",
+    # CLID
+    clid_pretrained="results/clid/pretrained.pt",
+    clid_pretrain_log="results/clid/pretrain_log.csv",
+    clid_model="results/clid/model.pt",
+    clid_finetune_log="results/clid/finetune_log.csv",
+    relit="results/relit/{seq}.parquet",
+    relighting_dir="results/eval/relighting",
+    relighting_figure="results/figures/relighting.png",
+    # scores, oracle, tuning
+    score_chunk="results/scores/{seq}/chunk{chunk}.npz",
+    scores="results/scores/{seq}.npz",
+    schedule="results/schedules/{seq}/{sched}.parquet",
+    oracle_figure="results/figures/oracle_{seq}.png",
+    study="results/tuning/study.json",
+    study_storage="results/tuning/study.sqlite",
+    tuning_worker="results/tuning/worker{w}.json",
+    tuning_work_dir="results/tuning/work{w}",
+    tuned_weights="results/tuning/weights.yaml",
+    fixed_weights="results/tuning/fixed_weights.yaml",
+    # SLAM and evaluation
+    vocabulary="results/slam/vocabulary/orbvoc.txt",
+    vocabulary_summary="results/slam/vocabulary/summary.json",
+    slam_run="results/slam/{seq}/{cond}/run{r}",
+    slam_online_run="results/slam/online/{run}/{cond}/run{r}",
+    eval_dir="results/eval",
+    condition_eval="results/eval/{seq}/{cond}.json",
+    online_eval_dir="results/eval/online",
+    online_eval="results/eval/online/{run}/{cond}.json",
+    # ILC policy and its closed-loop runs
+    tuples="results/policy/tuples.parquet",
+    policy_model="results/policy/model.pt",
+    policy_train_log="results/policy/train_log.csv",
+    policy_train_summary="results/policy/train_summary.json",
+    policy_onnx="results/policy/ilc.onnx",
+    policy_onnx_summary="results/policy/onnx_summary.json",
+    policy_eval="results/policy/eval/{seq}.json",
+    online_bag="results/online/{run}/{cond}.mcap",
+    online_trace="results/online/{run}/{cond}_levels.csv",
+    online_insets="results/online/{run}/{cond}_insets.npz",
+    online_summary="results/online/{run}/{cond}_summary.json",
+    online_frames="results/online/{run}/{cond}.parquet",
+    online_gt="results/online/{run}/{cond}.tum",
+    online_figure="results/figures/ilc_{run}.png",
+    # the paper's tables
+    tables="results/tables",
+)
+
+
+def fill(template, **values):
+    """A path template with some wildcards set; the others stay wildcards (or constraints)."""
+    for key, value in values.items():
+        template = template.replace(f"{{{key}}}", str(value))
+    return template
+
+
+def shell_words(words):
+    """Several shell arguments in one params entry, each quoted."""
+    return " ".join(shlex.quote(str(w)) for w in words)
+
+
 def seq_settings(seq):
     """The sequence's config entry merged over the recording defaults."""
     return sequence_settings(config, seq)
@@ -48,9 +127,9 @@ def recording_path(wildcards):
     s = seq_settings(wildcards.seq)
     rec = getattr(wildcards, "rec", "capture")
     if rec == "capture":
-        return s.get("path") or f"data/sequences/{wildcards.seq}.mcap"
+        return s.get("path") or fill(PATHS.capture_bag, seq=wildcards.seq)
     refs = s.get("reference_paths") or {}
-    return refs.get(rec) or f"data/references/{wildcards.seq}/{rec}.mcap"
+    return refs.get(rec) or fill(PATHS.reference_bag, seq=wildcards.seq, ref=rec)
 
 
 CONDA_ENV = "../../envs/environment.yaml"
@@ -106,8 +185,8 @@ def oracle_params():
 def oracle_weights_file():
     """Tuned weights (Optuna) unless the config fixes them by hand."""
     if config["oracle"]["weights"] == "tuned":
-        return "results/tuning/weights.yaml"
-    return "results/tuning/fixed_weights.yaml"
+        return PATHS.tuned_weights
+    return PATHS.fixed_weights
 
 
 def slam_params():
@@ -117,11 +196,11 @@ def slam_params():
 
 def vocabulary_file():
     """The project's own trained vocabulary, or the official ORBvoc.txt from config."""
-    return config["slam"].get("vocabulary_path") or "results/slam/vocabulary/orbvoc.txt"
+    return config["slam"].get("vocabulary_path") or PATHS.vocabulary
 
 
 def vocabulary_frames():
-    return [f"results/frames/{s}/capture.parquet" for s in TRAIN_SEQUENCES]
+    return [fill(PATHS.frames, seq=s, rec="capture") for s in TRAIN_SEQUENCES]
 
 
 def relit_conditions(seq):
@@ -145,31 +224,32 @@ def condition_repeats(cond):
 
 def condition_inputs(wildcards):
     seq, cond = wildcards.seq, wildcards.cond
-    runs = [f"results/slam/{seq}/{cond}/run{r}" for r in range(condition_repeats(cond))]
+    runs = [fill(PATHS.slam_run, seq=seq, cond=cond, r=r) for r in range(condition_repeats(cond))]
     if cond.startswith("real"):
         rec = f"ref{cond[4:]}"
-        return {"runs": runs, "gt": f"results/frames/{seq}/{rec}.tum",
-                "levels": f"results/frames/{seq}/{rec}.parquet"}
-    return {"runs": runs, "gt": f"results/frames/{seq}/capture.tum",
-            "levels": f"results/schedules/{seq}/{cond}.parquet"}
+        return {"runs": runs, "gt": fill(PATHS.gt, seq=seq, rec=rec),
+                "levels": fill(PATHS.frames, seq=seq, rec=rec)}
+    return {"runs": runs, "gt": fill(PATHS.gt, seq=seq, rec="capture"),
+            "levels": fill(PATHS.schedule, seq=seq, sched=cond)}
 
 
 def tuning_inputs(wildcards):
     return {
-        "scores": [f"results/scores/{s}.npz" for s in TRAIN_SEQUENCES],
-        "decompositions": [f"results/relit/{s}.parquet" for s in TRAIN_SEQUENCES],
-        "gt": [f"results/frames/{s}/capture.tum" for s in TRAIN_SEQUENCES],
+        "scores": [fill(PATHS.scores, seq=s) for s in TRAIN_SEQUENCES],
+        "decompositions": [fill(PATHS.relit, seq=s) for s in TRAIN_SEQUENCES],
+        "gt": [fill(PATHS.gt, seq=s, rec="capture") for s in TRAIN_SEQUENCES],
         "vocab": vocabulary_file(),
     }
 
 
-def tuning_sequence_args(wildcards):
-    """--sequence name=scores,decomposition,gt for each training sequence."""
-    return " ".join(
-        f"--sequence {s}=results/scores/{s}.npz,results/relit/{s}.parquet,"
-        f"results/frames/{s}/capture.tum"
-        for s in TRAIN_SEQUENCES
-    )
+def tuning_sequence_args(wildcards, input):
+    """--sequence name=scores,decomposition,gt for each training sequence (the inputs)."""
+    words = []
+    for s, scores, decomposition, gt in zip(
+        TRAIN_SEQUENCES, input.scores, input.decompositions, input.gt, strict=True
+    ):
+        words += ["--sequence", f"{s}={scores},{decomposition},{gt}"]
+    return shell_words(words)
 
 
 def clid_params():
@@ -180,24 +260,24 @@ def sequences_with_references():
     return [s for s in SEQUENCES if {0.0, 1.0} <= set(seq_settings(s)["references"])]
 
 
+RELIGHT_EVAL_RECORDINGS = ("capture", "ref000", "ref100")
+
+
 def relight_eval_inputs(wildcards):
-    frames = []
-    for s in sequences_with_references():
-        frames += [f"results/frames/{s}/{r}.parquet" for r in ("capture", "ref000", "ref100")]
-    return {"model": "results/clid/model.pt", "static": "results/ingest/static.parquet",
-            "frames": frames}
+    frames = [fill(PATHS.frames, seq=s, rec=r)
+              for s in sequences_with_references() for r in RELIGHT_EVAL_RECORDINGS]
+    return {"model": PATHS.clid_model, "static": PATHS.static, "frames": frames}
 
 
-def relight_eval_sequence_args(wildcards):
+def relight_eval_sequence_args(wildcards, input):
+    """--sequences name=capture,ref000,ref100 ... from the declared frame inputs."""
     names = sequences_with_references()
     if not names:
         return ""
-    specs = " ".join(
-        f"{s}=results/frames/{s}/capture.parquet,results/frames/{s}/ref000.parquet,"
-        f"results/frames/{s}/ref100.parquet"
-        for s in names
-    )
-    return f"--sequences {specs}"
+    n = len(RELIGHT_EVAL_RECORDINGS)
+    frames = list(input.frames)
+    specs = [f"{s}={','.join(frames[i * n:(i + 1) * n])}" for i, s in enumerate(names)]
+    return shell_words(["--sequences", *specs])
 
 
 def policy_params():
@@ -229,12 +309,12 @@ def online_ingest_params():
 
 def static_root():
     src = config["static"]["source"]
-    return "data/static" if src == "sim" else src
+    return PATHS.static_sim if src == "sim" else src
 
 
 def mit_root():
     src = config["mit"]["source"]
-    return "data/mit" if src == "sim" else src
+    return PATHS.mit_sim if src == "sim" else src
 
 
 def all_conditions():
@@ -248,31 +328,35 @@ def eval_files():
     files = []
     for s in SEQUENCES:
         conds = relit_conditions(s) + real_conditions(s)
-        files += [f"results/eval/{s}/{c}.json" for c in conds]
-    files += [f"results/eval/online/{r}/{c}.json" for r in ONLINE_RUNS for c in ONLINE_CONDITIONS]
+        files += [fill(PATHS.condition_eval, seq=s, cond=c) for c in conds]
+    files += [fill(PATHS.online_eval, run=r, cond=c) for r in ONLINE_RUNS for c in ONLINE_CONDITIONS]
     return files
+
+
+RELIGHTING_TABLES = ("relighting", "relighting_sequences")
+TABLE_FORMATS = (".csv", ".md", ".tex")
 
 
 def table_inputs(wildcards):
     copied = [
-        f"results/eval/relighting/{stem}{ext}"
-        for stem in ("relighting", "relighting_sequences")
-        for ext in (".csv", ".md", ".tex")
+        f"{PATHS.relighting_dir}/{stem}{ext}"
+        for stem in RELIGHTING_TABLES
+        for ext in TABLE_FORMATS
     ]
     extra = []
     if config["policy"]["enabled"]:
-        extra += [f"results/policy/eval/{s}.json" for s in SEQUENCES]
-        extra += ["results/policy/ilc.onnx", "results/policy/train_summary.json"]
+        extra += [fill(PATHS.policy_eval, seq=s) for s in SEQUENCES]
+        extra += [PATHS.policy_onnx, PATHS.policy_train_summary]
     return {"evals": eval_files(), "include": copied, "extra": extra,
             "weights": oracle_weights_file()}
 
 
 def figure_inputs():
-    figures = ["results/figures/relighting.png"]
-    figures += [f"results/figures/oracle_{s}.png" for s in SEQUENCES]
-    figures += [f"results/figures/ilc_{r}.png" for r in ONLINE_RUNS]
+    figures = [PATHS.relighting_figure]
+    figures += [fill(PATHS.oracle_figure, seq=s) for s in SEQUENCES]
+    figures += [fill(PATHS.online_figure, run=r) for r in ONLINE_RUNS]
     return figures
 
 
 def all_targets():
-    return ["results/tables", *figure_inputs()]
+    return [PATHS.tables, *figure_inputs()]

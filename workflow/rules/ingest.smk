@@ -5,8 +5,8 @@ rule ingest_sequence:
     input:
         bag=recording_path,
     output:
-        frames="results/frames/{seq}/{rec}.parquet",
-        gt="results/frames/{seq}/{rec}.tum",
+        frames=PATHS.frames,
+        gt=PATHS.gt,
     params:
         stage=as_json_arg(lambda wc: ingest_params(wc.seq, wc.rec)),
         code=code_version("ingest"),
@@ -18,15 +18,15 @@ rule ingest_sequence:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe ingest-sequence --bag {input.bag} --out {output.frames} "
-        "--gt-tum {output.gt} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe ingest-sequence --bag {input.bag:q} --out {output.frames:q} "
+        "--gt-tum {output.gt:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule ingest_static:
     input:
         static_root(),
     output:
-        "results/ingest/static.parquet",
+        PATHS.static,
     params:
         code=code_version("ingest"),
     log:
@@ -35,14 +35,14 @@ rule ingest_static:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe ingest-static --root {input} --out {output} > {log} 2>&1"
+        "lightning-pipe ingest-static --root {input:q} --out {output:q} > {log:q} 2>&1"
 
 
 rule ingest_mit:
     input:
         mit_root(),
     output:
-        "results/ingest/mit.parquet",
+        PATHS.mit,
     params:
         stage=as_json_arg(
             {
@@ -59,5 +59,5 @@ rule ingest_mit:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe ingest-mit --root {input} --out {output} --params {params.stage:q} "
-        "> {log} 2>&1"
+        "lightning-pipe ingest-mit --root {input:q} --out {output:q} --params {params.stage:q} "
+        "> {log:q} 2>&1"

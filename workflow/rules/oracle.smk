@@ -3,11 +3,11 @@
 
 rule oracle:
     input:
-        scores="results/scores/{seq}.npz",
-        decomposition="results/relit/{seq}.parquet",
+        scores=PATHS.scores,
+        decomposition=PATHS.relit,
         weights=oracle_weights_file(),
     output:
-        "results/schedules/{seq}/oracle.parquet",
+        fill(PATHS.schedule, sched="oracle"),
     params:
         stage=as_json_arg(oracle_params()),
         code=code_version("oracle"),
@@ -17,15 +17,15 @@ rule oracle:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe oracle --scores {input.scores} --decomposition {input.decomposition} "
-        "--weights {input.weights} --out {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe oracle --scores {input.scores:q} --decomposition {input.decomposition:q} "
+        "--weights {input.weights:q} --out {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule schedule_constant:
     input:
-        decomposition="results/relit/{seq}.parquet",
+        decomposition=PATHS.relit,
     output:
-        "results/schedules/{seq}/const{percent,\\d{3}}.parquet",
+        fill(PATHS.schedule, sched="const{percent,\\d{3}}"),
     params:
         stage=as_json_arg(oracle_params()),
         code=code_version("oracle"),
@@ -35,15 +35,16 @@ rule schedule_constant:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe schedule-constant --decomposition {input.decomposition} "
-        "--name const{wildcards.percent} --out {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe schedule-constant --decomposition {input.decomposition:q} "
+        "--name const{wildcards.percent:q} --out {output:q} --params {params.stage:q} "
+        "> {log:q} 2>&1"
 
 
 rule schedule_feedback:
     input:
-        decomposition="results/relit/{seq}.parquet",
+        decomposition=PATHS.relit,
     output:
-        "results/schedules/{seq}/feedback.parquet",
+        fill(PATHS.schedule, sched="feedback"),
     params:
         stage=as_json_arg(oracle_params()),
         code=code_version("oracle"),
@@ -53,16 +54,16 @@ rule schedule_feedback:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe schedule-feedback --decomposition {input.decomposition} "
-        "--out {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe schedule-feedback --decomposition {input.decomposition:q} "
+        "--out {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule oracle_figure:
     input:
-        schedule="results/schedules/{seq}/oracle.parquet",
-        decomposition="results/relit/{seq}.parquet",
+        schedule=rules.oracle.output[0],
+        decomposition=PATHS.relit,
     output:
-        report("results/figures/oracle_{seq}.png", caption="../report/oracle.rst", category="Oracle"),
+        report(PATHS.oracle_figure, caption="../report/oracle.rst", category="Oracle"),
     params:
         stage=as_json_arg(oracle_params()),
         code=code_version("oracle"),
@@ -72,6 +73,6 @@ rule oracle_figure:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe schedule-figure --schedule {input.schedule} "
-        "--decomposition {input.decomposition} --out {output} --title {wildcards.seq} "
-        "--params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe schedule-figure --schedule {input.schedule:q} "
+        "--decomposition {input.decomposition:q} --out {output:q} --title {wildcards.seq:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"

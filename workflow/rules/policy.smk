@@ -5,14 +5,17 @@
 
 rule policy_tuples:
     input:
-        decompositions=expand("results/relit/{seq}.parquet", seq=TRAIN_SEQUENCES),
-        schedules=expand("results/schedules/{seq}/oracle.parquet", seq=TRAIN_SEQUENCES),
+        decompositions=expand(PATHS.relit, seq=TRAIN_SEQUENCES),
+        schedules=expand(fill(PATHS.schedule, sched="oracle"), seq=TRAIN_SEQUENCES),
     output:
-        "results/policy/tuples.parquet",
+        PATHS.tuples,
     params:
-        sequences=" ".join(
-            f"--sequence {s} results/relit/{s}.parquet results/schedules/{s}/oracle.parquet"
-            for s in TRAIN_SEQUENCES
+        sequences=lambda wc, input: shell_words(
+            word
+            for s, relit, schedule in zip(
+                TRAIN_SEQUENCES, input.decompositions, input.schedules, strict=True
+            )
+            for word in ("--sequence", s, relit, schedule)
         ),
         stage=as_json_arg(policy_params()),
         code=code_version("policy"),
@@ -24,18 +27,18 @@ rule policy_tuples:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe policy-tuples {params.sequences} --output {output} "
-        "--params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe policy-tuples {params.sequences} --output {output:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"
 
 
 rule policy_train:
     input:
-        tuples="results/policy/tuples.parquet",
-        clid="results/clid/model.pt",
+        tuples=rules.policy_tuples.output[0],
+        clid=rules.clid_finetune.output.model,
     output:
-        model="results/policy/model.pt",
-        log_csv="results/policy/train_log.csv",
-        summary="results/policy/train_summary.json",
+        model=PATHS.policy_model,
+        log_csv=PATHS.policy_train_log,
+        summary=PATHS.policy_train_summary,
     params:
         stage=as_json_arg(policy_params()),
         code=code_version("policy"),
@@ -47,17 +50,17 @@ rule policy_train:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe policy-train --tuples {input.tuples} --clid {input.clid} "
-        "--output {output.model} --log-csv {output.log_csv} --summary {output.summary} "
-        "--params {params.stage:q} --threads {threads} > {log} 2>&1"
+        "lightning-pipe policy-train --tuples {input.tuples:q} --clid {input.clid:q} "
+        "--output {output.model:q} --log-csv {output.log_csv:q} --summary {output.summary:q} "
+        "--params {params.stage:q} --threads {threads} > {log:q} 2>&1"
 
 
 rule policy_export:
     input:
-        "results/policy/model.pt",
+        rules.policy_train.output.model,
     output:
-        onnx="results/policy/ilc.onnx",
-        summary="results/policy/onnx_summary.json",
+        onnx=PATHS.policy_onnx,
+        summary=PATHS.policy_onnx_summary,
     params:
         stage=as_json_arg(policy_params()),
         code=code_version("policy"),
@@ -67,16 +70,16 @@ rule policy_export:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe export-onnx --model {input} --output {output.onnx} "
-        "--summary {output.summary} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe export-onnx --model {input:q} --output {output.onnx:q} "
+        "--summary {output.summary:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule policy_replay:
     input:
-        model="results/policy/model.pt",
-        decomposition="results/relit/{seq}.parquet",
+        model=rules.policy_train.output.model,
+        decomposition=PATHS.relit,
     output:
-        "results/schedules/{seq}/ilc.parquet",
+        fill(PATHS.schedule, sched="ilc"),
     params:
         stage=as_json_arg(policy_params()),
         code=code_version("policy"),
@@ -86,18 +89,18 @@ rule policy_replay:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe rollout --model {input.model} --decomposition {input.decomposition} "
-        "--output {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe rollout --model {input.model:q} --decomposition {input.decomposition:q} "
+        "--output {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule policy_evaluate:
     input:
-        policy="results/schedules/{seq}/ilc.parquet",
-        oracle="results/schedules/{seq}/oracle.parquet",
-        scores="results/scores/{seq}.npz",
+        policy=rules.policy_replay.output[0],
+        oracle=rules.oracle.output[0],
+        scores=PATHS.scores,
         weights=oracle_weights_file(),
     output:
-        "results/policy/eval/{seq}.json",
+        PATHS.policy_eval,
     params:
         power=as_json(config["power"]),
         stage=as_json_arg(policy_params()),
@@ -108,24 +111,23 @@ rule policy_evaluate:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe policy-evaluate --policy-schedule {input.policy} "
-        "--oracle-schedule {input.oracle} --scores {input.scores} --weights {input.weights} "
-        "--power {params.power:q} --output {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe policy-evaluate --policy-schedule {input.policy:q} "
+        "--oracle-schedule {input.oracle:q} --scores {input.scores:q} --weights {input.weights:q} "
+        "--power {params.power:q} --output {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule online_run:
     input:
-        model=lambda wc: "results/policy/model.pt" if wc.cond == "ilc" else [],
+        model=lambda wc: PATHS.policy_model if wc.cond == "ilc" else [],
     output:
-        bag="results/online/{run}/{cond}.mcap",
-        trace="results/online/{run}/{cond}_levels.csv",
-        insets="results/online/{run}/{cond}_insets.npz",
-        summary="results/online/{run}/{cond}_summary.json",
+        bag=PATHS.online_bag,
+        trace=PATHS.online_trace,
+        insets=PATHS.online_insets,
+        summary=PATHS.online_summary,
     params:
-        controller=lambda wc: (
-            "--model results/policy/model.pt"
-            if wc.cond == "ilc"
-            else f"--fixed-level {int(wc.cond[5:]) / 100}"
+        controller=lambda wc, input: shell_words(
+            ["--model", input.model] if wc.cond == "ilc"
+            else ["--fixed-level", int(wc.cond[5:]) / 100]
         ),
         scenario=lambda wc: online_run_settings(wc.run)["scenario"],
         seed=lambda wc: online_run_settings(wc.run)["seed"],
@@ -141,18 +143,18 @@ rule online_run:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe rollout-online {params.controller} --scenario {params.scenario} "
-        "--seed {params.seed} --sim-params {params.sim:q} --output {output.bag} "
-        "--trace {output.trace} --insets {output.insets} --summary {output.summary} "
-        "--power {params.power:q} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe rollout-online {params.controller} --scenario {params.scenario:q} "
+        "--seed {params.seed:q} --sim-params {params.sim:q} --output {output.bag:q} "
+        "--trace {output.trace:q} --insets {output.insets:q} --summary {output.summary:q} "
+        "--power {params.power:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 use rule ingest_sequence as ingest_online with:
     input:
-        bag="results/online/{run}/{cond}.mcap",
+        bag=rules.online_run.output.bag,
     output:
-        frames="results/online/{run}/{cond}.parquet",
-        gt="results/online/{run}/{cond}.tum",
+        frames=PATHS.online_frames,
+        gt=PATHS.online_gt,
     params:
         stage=as_json_arg(lambda wc: online_ingest_params()),
         code=code_version("ingest"),
@@ -164,10 +166,10 @@ use rule ingest_sequence as ingest_online with:
 
 use rule slam_real as slam_online with:
     input:
-        frames="results/online/{run}/{cond}.parquet",
+        frames=rules.ingest_online.output.frames,
         vocab=vocabulary_file(),
     output:
-        directory("results/slam/online/{run}/{cond}/run{r,\\d+}"),
+        directory(fill(PATHS.slam_online_run, r="{r,\\d+}")),
     log:
         "logs/slam/online/{run}/{cond}/run{r}.log",
     benchmark:
@@ -177,25 +179,28 @@ use rule slam_real as slam_online with:
 use rule evaluate_condition as evaluate_online with:
     input:
         runs=lambda wc: [
-            f"results/slam/online/{wc.run}/{wc.cond}/run{r}" for r in range(config["slam"]["repeats"])
+            fill(PATHS.slam_online_run, run=wc.run, cond=wc.cond, r=r)
+            for r in range(config["slam"]["repeats"])
         ],
-        gt="results/online/{run}/{cond}.tum",
-        levels="results/online/{run}/{cond}.parquet",
+        gt=rules.ingest_online.output.gt,
+        levels=rules.ingest_online.output.frames,
     output:
-        "results/eval/online/{run}/{cond}.json",
+        PATHS.online_eval,
     log:
         "logs/eval/online/{run}/{cond}.log",
 
 
 rule online_figure:
     input:
-        traces=expand("results/online/{{run}}/{cond}_levels.csv", cond=ONLINE_CONDITIONS),
-        insets="results/online/{run}/ilc_insets.npz",
+        traces=expand(fill(PATHS.online_trace, run="{{run}}"), cond=ONLINE_CONDITIONS),
+        insets=fill(PATHS.online_insets, cond="ilc"),
     output:
-        report("results/figures/ilc_{run}.png", caption="../report/ilc.rst", category="ILC"),
+        report(PATHS.online_figure, caption="../report/ilc.rst", category="ILC"),
     params:
-        traces=lambda wc: " ".join(
-            f"--trace {c}=results/online/{wc.run}/{c}_levels.csv" for c in ONLINE_CONDITIONS
+        traces=lambda wc, input: shell_words(
+            word
+            for c, trace in zip(ONLINE_CONDITIONS, input.traces, strict=True)
+            for word in ("--trace", f"{c}={trace}")
         ),
         code=code_version("policy"),
     log:
@@ -204,5 +209,5 @@ rule online_figure:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe policy-figure {params.traces} --insets {input.insets} "
-        "--title {wildcards.run} --output {output} > {log} 2>&1"
+        "lightning-pipe policy-figure {params.traces} --insets {input.insets:q} "
+        "--title {wildcards.run:q} --output {output:q} > {log:q} 2>&1"

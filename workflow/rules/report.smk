@@ -5,13 +5,15 @@ rule tables:
     input:
         unpack(table_inputs),
     output:
-        directory("results/tables"),
+        directory(PATHS.tables),
     params:
-        sequences=" ".join(SEQUENCES),
+        sequences=SEQUENCES,
         roles=as_json({s: config["sequences"][s]["role"] for s in SEQUENCES}),
-        conditions=lambda wc: " ".join(all_conditions()),
+        conditions=lambda wc: all_conditions(),
         ilc="--with-ilc" if config["policy"]["enabled"] else "",
-        online=" ".join(ONLINE_RUNS),
+        eval_dir=PATHS.eval_dir,
+        online_eval_dir=PATHS.online_eval_dir,
+        online=ONLINE_RUNS,
         code=code_version("report"),
     log:
         "logs/report/tables.log",
@@ -19,10 +21,10 @@ rule tables:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe tables --eval-dir results/eval --sequences {params.sequences} "
-        "--roles {params.roles:q} --conditions {params.conditions} {params.ilc} "
-        "--online-eval-dir results/eval/online --online-runs {params.online} "
-        "--include {input.include} --out-dir {output} > {log} 2>&1"
+        "lightning-pipe tables --eval-dir {params.eval_dir:q} --sequences {params.sequences:q} "
+        "--roles {params.roles:q} --conditions {params.conditions:q} {params.ilc} "
+        "--online-eval-dir {params.online_eval_dir:q} --online-runs {params.online:q} "
+        "--include {input.include:q} --out-dir {output:q} > {log:q} 2>&1"
 
 
 rule figures:

@@ -3,9 +3,9 @@
 
 rule score_chunk:
     input:
-        decomposition="results/relit/{seq}.parquet",
+        decomposition=PATHS.relit,
     output:
-        temp("results/scores/{seq}/chunk{chunk}.npz"),
+        temp(PATHS.score_chunk),
     params:
         chunks=config["scores"]["chunks"],
         stage=as_json_arg(scores_params()),
@@ -18,19 +18,19 @@ rule score_chunk:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe scores --decomposition {input.decomposition} --out {output} "
-        "--chunk {wildcards.chunk} --chunks {params.chunks} --params {params.stage:q} "
-        "> {log} 2>&1"
+        "lightning-pipe scores --decomposition {input.decomposition:q} --out {output:q} "
+        "--chunk {wildcards.chunk:q} --chunks {params.chunks:q} --params {params.stage:q} "
+        "> {log:q} 2>&1"
 
 
 rule score_merge:
     input:
         chunks=lambda wc: [
-            f"results/scores/{wc.seq}/chunk{i}.npz" for i in range(config["scores"]["chunks"])
+            fill(PATHS.score_chunk, seq=wc.seq, chunk=i) for i in range(config["scores"]["chunks"])
         ],
-        decomposition="results/relit/{seq}.parquet",
+        decomposition=PATHS.relit,
     output:
-        "results/scores/{seq}.npz",
+        PATHS.scores,
     params:
         code=code_version("scores"),
     log:
@@ -39,5 +39,5 @@ rule score_merge:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe scores-merge --inputs {input.chunks} --out {output} "
-        "--decomposition {input.decomposition} > {log} 2>&1"
+        "lightning-pipe scores-merge --inputs {input.chunks:q} --out {output:q} "
+        "--decomposition {input.decomposition:q} > {log:q} 2>&1"

@@ -3,7 +3,7 @@
 
 rule simulate_sequence:
     output:
-        "data/sequences/{seq}.mcap",
+        PATHS.capture_bag,
     params:
         scenario=lambda wc: seq_settings(wc.seq)["scenario"],
         seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
@@ -18,13 +18,13 @@ rule simulate_sequence:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe simulate-sequence --scenario {params.scenario} --seed {params.seed} "
-        "--level {params.level} --out {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe simulate-sequence --scenario {params.scenario:q} --seed {params.seed:q} "
+        "--level {params.level:q} --out {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 use rule simulate_sequence as simulate_reference with:
     output:
-        "data/references/{seq}/{ref}.mcap",
+        PATHS.reference_bag,
     params:
         scenario=lambda wc: seq_settings(wc.seq)["scenario"],
         seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
@@ -39,7 +39,7 @@ use rule simulate_sequence as simulate_reference with:
 
 rule simulate_static:
     output:
-        directory("data/static"),
+        directory(PATHS.static_sim),
     params:
         scenes=config["static"]["scenes"],
         width=config["static"]["width"],
@@ -55,14 +55,14 @@ rule simulate_static:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe simulate-static --out {output} --count {params.scenes} "
-        "--width {params.width} --height {params.height} --seed {params.seed} "
-        "--params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe simulate-static --out {output:q} --count {params.scenes:q} "
+        "--width {params.width:q} --height {params.height:q} --seed {params.seed:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"
 
 
 rule simulate_mit:
     output:
-        directory("data/mit"),
+        directory(PATHS.mit_sim),
     params:
         scenes=config["mit"]["scenes"],
         mip=config["mit"]["mip"],
@@ -76,5 +76,5 @@ rule simulate_mit:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe simulate-mit --out {output} --count {params.scenes} --mip {params.mip} "
-        "--seed {params.seed} > {log} 2>&1"
+        "lightning-pipe simulate-mit --out {output:q} --count {params.scenes:q} "
+        "--mip {params.mip:q} --seed {params.seed:q} > {log:q} 2>&1"

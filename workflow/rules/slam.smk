@@ -6,8 +6,8 @@ rule slam_vocabulary:
     input:
         frames=vocabulary_frames(),
     output:
-        vocab="results/slam/vocabulary/orbvoc.txt",
-        summary="results/slam/vocabulary/summary.json",
+        vocab=PATHS.vocabulary,
+        summary=PATHS.vocabulary_summary,
     params:
         stage=as_json_arg(config["slam"]["vocabulary"]),
         code=code_version("slam"),
@@ -19,17 +19,19 @@ rule slam_vocabulary:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe slam-vocab --frames {input.frames} --out {output.vocab} "
-        "--summary {output.summary} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe slam-vocab --frames {input.frames:q} --out {output.vocab:q} "
+        "--summary {output.summary:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule slam_relit:
     input:
-        decomposition="results/relit/{seq}.parquet",
-        schedule="results/schedules/{seq}/{sched}.parquet",
+        decomposition=PATHS.relit,
+        schedule=PATHS.schedule,
         vocab=vocabulary_file(),
     output:
-        directory("results/slam/{seq}/{sched,const\\d{3}|feedback|oracle|ilc}/run{r,\\d+}"),
+        directory(
+            fill(PATHS.slam_run, cond="{sched,const\\d{3}|feedback|oracle|ilc}", r="{r,\\d+}")
+        ),
     params:
         stage=as_json_arg(slam_params()),
         code=code_version("slam"),
@@ -43,17 +45,17 @@ rule slam_relit:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe slam-run --decomposition {input.decomposition} "
-        "--schedule {input.schedule} --vocab {input.vocab} --out {output} "
-        "--repeat {wildcards.r} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe slam-run --decomposition {input.decomposition:q} "
+        "--schedule {input.schedule:q} --vocab {input.vocab:q} --out {output:q} "
+        "--repeat {wildcards.r:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule slam_real:
     input:
-        frames="results/frames/{seq}/ref{percent}.parquet",
+        frames=fill(PATHS.frames, rec="ref{percent}"),
         vocab=vocabulary_file(),
     output:
-        directory("results/slam/{seq}/real{percent,\\d{3}}/run{r,\\d+}"),
+        directory(fill(PATHS.slam_run, cond="real{percent,\\d{3}}", r="{r,\\d+}")),
     params:
         stage=as_json_arg(slam_params()),
         code=code_version("slam"),
@@ -67,15 +69,15 @@ rule slam_real:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe slam-run --frames {input.frames} --vocab {input.vocab} --out {output} "
-        "--repeat {wildcards.r} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe slam-run --frames {input.frames:q} --vocab {input.vocab:q} "
+        "--out {output:q} --repeat {wildcards.r:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule evaluate_condition:
     input:
         unpack(condition_inputs),
     output:
-        "results/eval/{seq}/{cond}.json",
+        PATHS.condition_eval,
     params:
         stage=as_json_arg({**config["evaluation"], "power": config["power"]}),
         code=code_version("evaluation"),
@@ -85,5 +87,5 @@ rule evaluate_condition:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe evaluate-condition --gt {input.gt} --runs {input.runs} "
-        "--schedule {input.levels} --out {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe evaluate-condition --gt {input.gt:q} --runs {input.runs:q} "
+        "--schedule {input.levels:q} --out {output:q} --params {params.stage:q} > {log:q} 2>&1"

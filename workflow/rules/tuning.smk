@@ -7,7 +7,8 @@ rule tune_init:
     input:
         unpack(tuning_inputs),
     output:
-        "results/tuning/study.json",
+        study=PATHS.study,
+        storage=PATHS.study_storage,
     params:
         stage=as_json_arg(config["tuning"]),
         code=code_version("tuning"),
@@ -17,18 +18,19 @@ rule tune_init:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe tune-init --storage results/tuning/study.sqlite --out {output} "
-        "--params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe tune-init --storage {output.storage:q} --out {output.study:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"
 
 
 rule tune_worker:
     input:
         unpack(tuning_inputs),
-        study="results/tuning/study.json",
+        study=rules.tune_init.output.study,
     output:
-        "results/tuning/worker{w}.json",
+        PATHS.tuning_worker,
     params:
         sequences=tuning_sequence_args,
+        work_dir=PATHS.tuning_work_dir,
         levels=as_json(LEVELS),
         power=as_json(config["power"]),
         stage=as_json_arg(config["tuning"]),
@@ -45,19 +47,21 @@ rule tune_worker:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe tune-worker --study-file {input.study} --worker {wildcards.w} "
+        "lightning-pipe tune-worker --study-file {input.study:q} --worker {wildcards.w:q} "
         "{params.sequences} --levels {params.levels:q} --power {params.power:q} "
-        "--vocab {input.vocab} --work-dir results/tuning/work{wildcards.w} "
+        "--vocab {input.vocab:q} --work-dir {params.work_dir:q} "
         "--params {params.stage:q} --slam-params {params.slam:q} "
-        "--eval-params {params.evaluation:q} --out {output} > {log} 2>&1"
+        "--eval-params {params.evaluation:q} --out {output:q} > {log:q} 2>&1"
 
 
 rule tune_best:
     input:
-        study="results/tuning/study.json",
-        workers=expand("results/tuning/worker{w}.json", w=range(config["tuning"]["workers"])),
+        study=rules.tune_init.output.study,
+        # the study file names the storage; the workers have written their trials there
+        storage=rules.tune_init.output.storage,
+        workers=expand(PATHS.tuning_worker, w=range(config["tuning"]["workers"])),
     output:
-        "results/tuning/weights.yaml",
+        PATHS.tuned_weights,
     params:
         code=code_version("tuning"),
     log:
@@ -66,12 +70,12 @@ rule tune_best:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe tune-best --study-file {input.study} --out {output} > {log} 2>&1"
+        "lightning-pipe tune-best --study-file {input.study:q} --out {output:q} > {log:q} 2>&1"
 
 
 rule fixed_weights:
     output:
-        "results/tuning/fixed_weights.yaml",
+        PATHS.fixed_weights,
     params:
         weights=lambda wc: as_json(config["oracle"]["weights"]),
     log:
@@ -80,4 +84,4 @@ rule fixed_weights:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe weights-file --weights {params.weights:q} --out {output} > {log} 2>&1"
+        "lightning-pipe weights-file --weights {params.weights:q} --out {output:q} > {log:q} 2>&1"
