@@ -66,13 +66,13 @@ def test_command_line_writes_json(tmp_path):
     args = ["policy-evaluate", "--policy-schedule", str(tmp_path / "ilc.parquet"),
             "--oracle-schedule", str(tmp_path / "oracle.parquet"),
             "--scores", str(tmp_path / "scores.npz"),
-            "--weights-json", json.dumps(WEIGHTS.to_json()), "--output", str(out),
+            "--weights-json", json.dumps(WEIGHTS.to_json()), "--out", str(out),
             "--params", json.dumps(tiny_params().to_json())]
     assert main(args) == 0
     report = json.loads(out.read_text())
     assert set(report) >= {"agreement", "energy", "light"}
-    bad = args[:args.index("--weights-json") + 1] + ['{"lambda_D": 1}'] + args[args.index("--output"):]
-    bad[bad.index("--output") + 1] = str(tmp_path / "bad.json")
+    bad = args[:args.index("--weights-json") + 1] + ['{"lambda_D": 1}'] + args[args.index("--out"):]
+    bad[bad.index("--out") + 1] = str(tmp_path / "bad.json")
     assert main(bad) == 2 and not (tmp_path / "bad.json").exists()
 
 

@@ -124,22 +124,22 @@ def test_command_line_tuples_and_train(tmp_path):
     a = write_sequence(tmp_path, "a", 12)
     tuples = tmp_path / "tuples.parquet"
     assert main(["policy-tuples", "--sequence", "a", str(a.decomposition), str(a.schedule),
-                 "--output", str(tuples), "--params", params]) == 0
+                 "--out", str(tuples), "--params", params]) == 0
     out = tmp_path / "policy" / "model.pt"
-    assert main(["policy-train", "--tuples", str(tuples), "--clid", str(clid), "--output",
+    assert main(["policy-train", "--tuples", str(tuples), "--clid", str(clid), "--out",
                  str(out), "--log-csv", str(tmp_path / "policy" / "log.csv"), "--summary",
                  str(tmp_path / "policy" / "summary.json"), "--params", params]) == 0
     summary = json.loads((tmp_path / "policy" / "summary.json").read_text())
     assert summary["checkpoint_bytes"] == out.stat().st_size and summary["parameters"] > 0
     # A bad key is named before anything is read or written.
-    assert main(["policy-train", "--tuples", str(tuples), "--clid", str(clid), "--output",
+    assert main(["policy-train", "--tuples", str(tuples), "--clid", str(clid), "--out",
                  str(tmp_path / "x.pt"), "--log-csv", str(tmp_path / "x.csv"),
                  "--params", '{"epochs": -1}']) == 2
     assert not (tmp_path / "x.pt").exists()
     # A CLID checkpoint that is not one is refused by name.
     (tmp_path / "bad.pt").write_bytes(b"\0" * 10)
     assert main(["policy-train", "--tuples", str(tuples), "--clid", str(tmp_path / "bad.pt"),
-                 "--output", str(tmp_path / "x.pt"), "--log-csv", str(tmp_path / "x.csv"),
+                 "--out", str(tmp_path / "x.pt"), "--log-csv", str(tmp_path / "x.csv"),
                  "--params", params]) == 2
 
 

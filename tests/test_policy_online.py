@@ -167,11 +167,11 @@ def test_command_line_figure(tmp_path):
     out = tmp_path / "figures" / "ilc_fake.png"
     assert main(["policy-figure", "--trace", f"fixed000={tmp_path / 'f0.0.csv'}", "--trace",
                  f"fixed100={tmp_path / 'f1.0.csv'}", "--insets", str(tmp_path / "i0.0.npz"),
-                 "--output", str(out)]) == 0
+                 "--out", str(out)]) == 0
     assert out.is_file()
-    assert main(["policy-figure", "--trace", "nonsense", "--output", str(out)]) == 2
+    assert main(["policy-figure", "--trace", "nonsense", "--out", str(out)]) == 2
     (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
-    assert main(["policy-figure", "--trace", f"x={tmp_path / 'bad.csv'}", "--output",
+    assert main(["policy-figure", "--trace", f"x={tmp_path / 'bad.csv'}", "--out",
                  str(tmp_path / "y.png")]) == 2
 
 
@@ -187,7 +187,7 @@ def test_the_real_simulator_in_closed_loop_and_ingest_reads_the_bag(tmp_path):
     sim = json.dumps({"width": 48, "height": 32, "frames": 9, "stereo": False})
     bag, trace = tmp_path / "online" / "ilc.mcap", tmp_path / "online" / "ilc_levels.csv"
     assert main(["rollout-online", "--model", str(tmp_path / "p.pt"), "--scenario",
-                 "kitchen_loop", "--seed", "1", "--sim-params", sim, "--output", str(bag),
+                 "kitchen_loop", "--seed", "1", "--sim-params", sim, "--out", str(bag),
                  "--trace", str(trace), "--summary", str(tmp_path / "online" / "ilc.json"),
                  "--params", json.dumps(params.to_json())]) == 0
     summary = json.loads((tmp_path / "online" / "ilc.json").read_text())

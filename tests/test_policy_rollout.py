@@ -153,23 +153,23 @@ def test_command_line_rollout_and_export(tmp_path, policy_file):
     src = write_sequence(tmp_path, "a", frames=9)
     out = tmp_path / "ilc.parquet"
     assert main(["rollout", "--model", str(policy_file), "--decomposition", str(src.decomposition),
-                 "--output", str(out), "--params", params]) == 0
+                 "--out", str(out), "--params", params]) == 0
     assert len(read_schedule(out)) == 9
     onnx_path = tmp_path / "ilc.onnx"
-    assert main(["export-onnx", "--model", str(policy_file), "--output", str(onnx_path),
+    assert main(["export-onnx", "--model", str(policy_file), "--out", str(onnx_path),
                  "--params", params]) == 0
     out2 = tmp_path / "ilc_onnx.parquet"
     assert main(["rollout", "--model", str(onnx_path), "--backend", "onnx", "--decomposition",
-                 str(src.decomposition), "--output", str(out2), "--params", params]) == 0
+                 str(src.decomposition), "--out", str(out2), "--params", params]) == 0
     np.testing.assert_array_equal(read_schedule(out2).level_index, read_schedule(out).level_index)
     # Another level set than the checkpoint's: a clear error, exit 2, nothing written.
     other = json.dumps(tiny_params(levels=[0.0, 1.0]).to_json())
     assert main(["rollout", "--model", str(policy_file), "--decomposition", str(src.decomposition),
-                 "--output", str(tmp_path / "x.parquet"), "--params", other]) == 2
+                 "--out", str(tmp_path / "x.parquet"), "--params", other]) == 2
     assert not (tmp_path / "x.parquet").exists()
     assert main(["rollout", "--model", str(policy_file), "--decomposition", str(src.decomposition),
-                 "--output", str(tmp_path / "x.parquet"), "--params", "{not json"]) == 2
+                 "--out", str(tmp_path / "x.parquet"), "--params", "{not json"]) == 2
     assert main(["rollout", "--model", str(onnx_path), "--backend", "onnx", "--decomposition",
-                 str(src.decomposition), "--output", str(tmp_path / "x.parquet"),
+                 str(src.decomposition), "--out", str(tmp_path / "x.parquet"),
                  "--params", other]) == 2
     assert not (tmp_path / "x.parquet").exists()

@@ -33,6 +33,8 @@ STAGE_MODULES = (
     "lightning_pipe.policy.cli",
     "lightning_pipe.report.cli",
 )
+# Stages whose commands run torch: their thread count is set before the command starts.
+TORCH_STAGES = frozenset({"lightning_pipe.clid.cli", "lightning_pipe.policy.cli"})
 
 
 def _common_parser() -> argparse.ArgumentParser:
@@ -53,13 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="<stage>", required=True)
     common = _common_parser()
     for name in STAGE_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if name.startswith(str(exc.name)):  # stage not built yet
-                continue
-            raise
+        # A stage that fails to import is an error (never a silently missing command).
+        module = importlib.import_module(name)
+        before = set(subparsers.choices)
         module.register(subparsers, common)
+        if name in TORCH_STAGES:
+            for command in set(subparsers.choices) - before:
+                subparsers.choices[command].set_defaults(uses_torch=True)
     return parser
 
 
@@ -83,7 +85,7 @@ def _configure(args: argparse.Namespace) -> None:
         cv2.setNumThreads(threads)
     except ImportError:  # pragma: no cover - OpenCV is a hard dependency
         pass
-    if "torch" in sys.modules or args.command in {"clid", "policy", "relight"}:
+    if "torch" in sys.modules or getattr(args, "uses_torch", False):
         import torch
 
         torch.set_num_threads(threads)

@@ -27,7 +27,7 @@ rule policy_tuples:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe policy-tuples {params.sequences} --output {output:q} "
+        "lightning-pipe policy-tuples {params.sequences} --out {output:q} "
         "--params {params.stage:q} > {log:q} 2>&1"
 
 
@@ -51,7 +51,7 @@ rule policy_train:
         CONDA_ENV
     shell:
         "lightning-pipe policy-train --tuples {input.tuples:q} --clid {input.clid:q} "
-        "--output {output.model:q} --log-csv {output.log_csv:q} --summary {output.summary:q} "
+        "--out {output.model:q} --log-csv {output.log_csv:q} --summary {output.summary:q} "
         "--params {params.stage:q} --threads {threads} > {log:q} 2>&1"
 
 
@@ -70,7 +70,7 @@ rule policy_export:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe export-onnx --model {input:q} --output {output.onnx:q} "
+        "lightning-pipe export-onnx --model {input:q} --out {output.onnx:q} "
         "--summary {output.summary:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
@@ -90,7 +90,7 @@ rule policy_replay:
         CONDA_ENV
     shell:
         "lightning-pipe rollout --model {input.model:q} --decomposition {input.decomposition:q} "
-        "--output {output:q} --params {params.stage:q} > {log:q} 2>&1"
+        "--out {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule policy_evaluate:
@@ -113,7 +113,7 @@ rule policy_evaluate:
     shell:
         "lightning-pipe policy-evaluate --policy-schedule {input.policy:q} "
         "--oracle-schedule {input.oracle:q} --scores {input.scores:q} --weights {input.weights:q} "
-        "--power {params.power:q} --output {output:q} --params {params.stage:q} > {log:q} 2>&1"
+        "--power {params.power:q} --out {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule online_run:
@@ -144,7 +144,7 @@ rule online_run:
         CONDA_ENV
     shell:
         "lightning-pipe rollout-online {params.controller} --scenario {params.scenario:q} "
-        "--seed {params.seed:q} --sim-params {params.sim:q} --output {output.bag:q} "
+        "--seed {params.seed:q} --sim-params {params.sim:q} --out {output.bag:q} "
         "--trace {output.trace:q} --insets {output.insets:q} --summary {output.summary:q} "
         "--power {params.power:q} --params {params.stage:q} > {log:q} 2>&1"
 
@@ -210,4 +210,4 @@ rule online_figure:
         CONDA_ENV
     shell:
         "lightning-pipe policy-figure {params.traces} --insets {input.insets:q} "
-        "--title {wildcards.run:q} --output {output:q} > {log:q} 2>&1"
+        "--title {wildcards.run:q} --out {output:q} > {log:q} 2>&1"

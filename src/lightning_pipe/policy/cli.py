@@ -40,7 +40,7 @@ def cmd_tuples(args: argparse.Namespace) -> int:
 
     params = _params(args)
     sources = [SequenceSource(name, Path(d), Path(s)) for name, d, s in args.sequence]
-    write_tuples(args.output, sources, params)
+    write_tuples(args.out, sources, params)
     return 0
 
 
@@ -49,7 +49,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     params = _params(args)
     _torch_threads(args)
-    summary = train_policy(args.tuples, args.clid, params, args.output, args.log_csv)
+    summary = train_policy(args.tuples, args.clid, params, args.out, args.log_csv)
     if args.summary:
         _write_json(args.summary, summary)
     return 0
@@ -72,7 +72,7 @@ def cmd_rollout(args: argparse.Namespace) -> int:
 
     params = _params(args)
     controller = _controller(args, params)
-    replay_offline(args.decomposition, controller.decide, params, args.output,
+    replay_offline(args.decomposition, controller.decide, params, args.out,
                    extra_metadata={"model": str(args.model), "backend": args.backend,
                                    "model_sha256": file_sha256(args.model)})
     return 0
@@ -86,7 +86,7 @@ def cmd_online(args: argparse.Namespace) -> int:
     run = OnlineRun.from_args(args.scenario, args.seed, parse_json_object(args.sim_params, "--sim-params"))
     power = PowerModel.from_mapping(parse_json_object(args.power, "power")).to_json()
     controller = _controller(args, params) if args.model is not None else None
-    summary = run_online(run, params, controller, args.fixed_level, args.output, args.trace,
+    summary = run_online(run, params, controller, args.fixed_level, args.out, args.trace,
                          args.insets, power=power)
     if args.summary:
         _write_json(args.summary, summary)
@@ -106,7 +106,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     _torch_threads(args)
     report = evaluate_policy(params, args.policy_schedule, args.oracle_schedule, args.scores,
                              weights, power, args.tuples, args.model)
-    _write_json(args.output, report)
+    _write_json(args.out, report)
     return 0
 
 
@@ -115,7 +115,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     params = _params(args)
     _torch_threads(args)
-    info = export_onnx(args.model, args.output, params)
+    info = export_onnx(args.model, args.out, params)
     if args.summary:
         _write_json(args.summary, info)
     return 0
@@ -130,7 +130,7 @@ def cmd_figure(args: argparse.Namespace) -> int:
         if not sep or not name or not path:
             raise ConfigError("--trace", f"expected NAME=CSV, got {item!r}")
         traces[name] = Path(path)
-    figure_from_files(args.output, traces, args.insets, args.count, args.title)
+    figure_from_files(args.out, traces, args.insets, args.count, args.title)
     return 0
 
 
@@ -144,7 +144,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
                    metavar=("NAME", "DECOMPOSITION", "SCHEDULE"),
                    help="a training sequence: name, results/relit/{seq}.parquet, "
                         "results/schedules/{seq}/oracle.parquet (repeat per sequence)")
-    p.add_argument("--output", required=True, help="tuple table, e.g. results/policy/tuples.parquet")
+    p.add_argument("--out", required=True, help="tuple table, e.g. results/policy/tuples.parquet")
     p.add_argument("--params", default="{}", help=params_help)
     p.set_defaults(func=cmd_tuples)
 
@@ -152,7 +152,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
                               help="train ILC (CLID encoder + MLP head) by behaviour cloning")
     p.add_argument("--tuples", required=True, help="tuple table from policy-tuples")
     p.add_argument("--clid", required=True, help="CLID checkpoint whose encoder ILC reuses")
-    p.add_argument("--output", required=True, help="policy checkpoint, e.g. results/policy/model.pt")
+    p.add_argument("--out", required=True, help="policy checkpoint, e.g. results/policy/model.pt")
     p.add_argument("--log-csv", required=True, help="per-epoch training log CSV")
     p.add_argument("--summary", help="training summary JSON (parameters, size, time)")
     p.add_argument("--params", default="{}", help=params_help)
@@ -163,7 +163,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--model", required=True, help="policy checkpoint (or .onnx with --backend onnx)")
     p.add_argument("--backend", choices=("torch", "onnx"), default="torch")
     p.add_argument("--decomposition", required=True, help="results/relit/{seq}.parquet")
-    p.add_argument("--output", required=True, help="results/schedules/{seq}/ilc.parquet")
+    p.add_argument("--out", required=True, help="results/schedules/{seq}/ilc.parquet")
     p.add_argument("--params", default="{}", help=params_help)
     p.set_defaults(func=cmd_rollout)
 
@@ -179,7 +179,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--sim-params", default="{}",
                    help="the simulator's sequence settings as JSON, as for simulate-sequence "
                         "(width, height, stereo, frames, sensor, topics, ...)")
-    p.add_argument("--output", required=True, help="results/online/{run}/{ilc,fixed000,fixed100}.mcap")
+    p.add_argument("--out", required=True, help="results/online/{run}/{ilc,fixed000,fixed100}.mcap")
     p.add_argument("--trace", required=True, help="level trace CSV written alongside")
     p.add_argument("--insets", help="NPZ of small frames at decision times (for policy-figure)")
     p.add_argument("--summary", help="run summary JSON (frames, decisions, mean light, power)")
@@ -203,14 +203,14 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
                         "paper's LED)")
     p.add_argument("--tuples", help="held-out tuple table for teacher-forced accuracy per stride")
     p.add_argument("--model", help="policy checkpoint (needed with --tuples)")
-    p.add_argument("--output", required=True, help="results/policy/eval/{seq}.json")
+    p.add_argument("--out", required=True, help="results/policy/eval/{seq}.json")
     p.add_argument("--params", default="{}", help=params_help)
     p.set_defaults(func=cmd_evaluate)
 
     p = subparsers.add_parser("export-onnx", parents=[common],
                               help="export the policy to ONNX for deployment")
     p.add_argument("--model", required=True, help="policy checkpoint")
-    p.add_argument("--output", required=True, help="e.g. results/policy/ilc.onnx")
+    p.add_argument("--out", required=True, help="e.g. results/policy/ilc.onnx")
     p.add_argument("--summary", help="export summary JSON")
     p.add_argument("--params", default="{}", help=params_help)
     p.set_defaults(func=cmd_export)
@@ -222,5 +222,5 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--insets", help="insets NPZ from rollout-online")
     p.add_argument("--count", type=int, default=3, help="number of inset frames")
     p.add_argument("--title", default="")
-    p.add_argument("--output", required=True, help="results/figures/ilc_{run}.png")
+    p.add_argument("--out", required=True, help="results/figures/ilc_{run}.png")
     p.set_defaults(func=cmd_figure)
