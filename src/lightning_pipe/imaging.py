@@ -15,13 +15,15 @@ LUMA = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 def linear_to_gray8(linear: np.ndarray) -> np.ndarray:
     """(..., H, W, 3) linear in [0, 1] -> (..., H, W) uint8 through luminance and gamma 2.2."""
     y = np.clip(np.asarray(linear, dtype=np.float32) @ LUMA, 0.0, 1.0)
-    return np.rint(255.0 * y**GAMMA).astype(np.uint8)
+    gray: np.ndarray = np.rint(255.0 * y**GAMMA).astype(np.uint8)
+    return gray
 
 
 def linear_to_rgb8(linear: np.ndarray) -> np.ndarray:
     """(..., H, W, 3) linear -> uint8 RGB with the same gamma (for figures)."""
     x = np.clip(np.asarray(linear, dtype=np.float32), 0.0, 1.0)
-    return np.rint(255.0 * x**GAMMA).astype(np.uint8)
+    rgb: np.ndarray = np.rint(255.0 * x**GAMMA).astype(np.uint8)
+    return rgb
 
 
 def mean_intensity(linear: np.ndarray) -> float:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
@@ -154,6 +154,12 @@ class Params:
         if value not in choices:
             raise ConfigError(self.key(name), f"must be one of {list(choices)}, got {value!r}")
         return str(value)
+
+    @overload
+    def string(self, name: str, default: str) -> str: ...
+
+    @overload
+    def string(self, name: str, default: None) -> str | None: ...
 
     def string(self, name: str, default: str | None) -> str | None:
         value = self.data.get(name, default)

@@ -36,7 +36,8 @@ def relight(ambient: np.ndarray, light: np.ndarray, colour: np.ndarray,
     else:
         shape = (-1, 1, 1, 1)
         out = ambient[..., None, :, :, :] + k.reshape(shape) * flash[..., None, :, :, :]
-    return np.clip(out, 0.0, 1.0) if clip else out
+    relit: np.ndarray = np.clip(out, 0.0, 1.0) if clip else out
+    return relit
 
 
 def decomposition_writer(path: str | Path, height: int, width: int,
@@ -104,7 +105,7 @@ class DecompositionTable:
             if row >= stop:
                 break
 
-    def iter_relit(self, levels: Sequence[float], batch_size: int = 8, start: int = 0,
+    def iter_relit(self, levels: Sequence[float] | np.ndarray, batch_size: int = 8, start: int = 0,
                    stop: int | None = None, right: bool = False
                    ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """Yield (frame_index (B,), images (B, K, H, W, 3)) clipped like the sensor."""

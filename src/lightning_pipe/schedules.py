@@ -57,7 +57,8 @@ class Schedule:
 
     @property
     def level(self) -> np.ndarray:
-        return self.levels[self.level_index]
+        level: np.ndarray = self.levels[self.level_index]
+        return level
 
     @property
     def metadata(self) -> dict[str, Any]:

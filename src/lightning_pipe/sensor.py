@@ -58,11 +58,13 @@ class SensorModel:
     def to_dn(self, linear: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
         """Digital numbers (uint16) of a linear image or mosaic, clipped like the ADC."""
         dn = np.rint(self.electrons(linear, rng) * (self.dn_range / self.full_well_e))
-        return np.clip(dn + self.black_level, 0, self.white_level).astype(np.uint16)
+        out: np.ndarray = np.clip(dn + self.black_level, 0, self.white_level).astype(np.uint16)
+        return out
 
     def dn_to_linear(self, dn: np.ndarray) -> np.ndarray:
         """Black-subtract and scale so that 1.0 is the white level (float32)."""
-        return ((np.asarray(dn, dtype=np.float32) - self.black_level) / self.dn_range).clip(0.0, 1.0)
+        linear: np.ndarray = (np.asarray(dn, dtype=np.float32) - self.black_level) / self.dn_range
+        return linear.clip(0.0, 1.0)
 
     def record(self, linear: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
         """Linear image as this sensor would record it: noise, quantisation and clipping."""
@@ -71,8 +73,8 @@ class SensorModel:
     def saturated(self, linear: np.ndarray) -> np.ndarray:
         """Mask of pixels at the clipping point (any channel)."""
         arr = np.asarray(linear)
-        mask = arr >= 1.0 - 0.5 / self.dn_range
-        return mask.any(axis=-1) if arr.ndim == 3 else mask
+        mask = np.asarray(arr >= 1.0 - 0.5 / self.dn_range)
+        return np.asarray(mask.any(axis=-1)) if arr.ndim == 3 else mask
 
 
 def mosaic(rgb: np.ndarray, cfa: str = "RGGB") -> np.ndarray:

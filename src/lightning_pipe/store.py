@@ -9,10 +9,12 @@ The layout of every table kind is documented in ``docs/formats.md``.
 
 from __future__ import annotations
 
+import contextlib
 import json
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import TracebackType
 from typing import Any
 
 import numpy as np
@@ -92,13 +94,14 @@ class TensorTableWriter:
         self.schema = pa.schema(fields, metadata={METADATA_KEY: json.dumps(meta).encode()})
         self.rows_per_group = rows_per_group
         self._buffer: list[dict[str, Any]] = []
-        self._ctx = None
+        self._ctx: contextlib.AbstractContextManager[Path] | None = None
         self._writer: pq.ParquetWriter | None = None
         self.rows_written = 0
 
     def __enter__(self) -> TensorTableWriter:
-        self._ctx = atomic_path(self.path)
-        tmp = self._ctx.__enter__()
+        ctx = atomic_path(self.path)
+        tmp = ctx.__enter__()
+        self._ctx = ctx
         self._writer = pq.ParquetWriter(tmp, self.schema, compression="zstd")
         return self
 
@@ -134,7 +137,8 @@ class TensorTableWriter:
         self.rows_written += len(self._buffer)
         self._buffer.clear()
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
         assert self._ctx is not None and self._writer is not None
         try:
             if exc_type is None:
@@ -171,7 +175,7 @@ class TensorTableReader:
         self.num_rows = self._file.metadata.num_rows
 
     def __len__(self) -> int:
-        return self.num_rows
+        return int(self.num_rows)
 
     def column(self, name: str) -> np.ndarray:
         """A whole scalar column (cheap: array columns are not read)."""
@@ -179,7 +183,8 @@ class TensorTableReader:
             raise ValueError(f"{name} is an array column; use iter_batches or take")
         if name not in self._file.schema_arrow.names:
             raise InputError(self.path, f"has no column '{name}'")
-        return self._file.read(columns=[name]).column(name).to_numpy()
+        values: np.ndarray = self._file.read(columns=[name]).column(name).to_numpy()
+        return values
 
     def _decode(self, name: str, values: pa.Array) -> np.ndarray:
         spec = self.arrays[name]
@@ -212,7 +217,8 @@ class TensorTableReader:
                 for name in names
             }
 
-    def take(self, rows: Sequence[int], names: Sequence[str]) -> dict[str, np.ndarray]:
+    def take(self, rows: Sequence[int] | np.ndarray, names: Sequence[str]
+             ) -> dict[str, np.ndarray]:
         """Random access to a few rows (reads only the row groups that hold them)."""
         rows = [int(r) for r in rows]
         if any(r < 0 or r >= self.num_rows for r in rows):

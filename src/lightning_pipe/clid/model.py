@@ -116,6 +116,7 @@ class _Block(nn.Sequential):
         for layer in self:
             if isinstance(layer, nn.Conv2d):
                 nn.init.kaiming_normal_(layer.weight, nonlinearity="relu")
+                assert layer.bias is not None
                 nn.init.zeros_(layer.bias)
 
 
@@ -190,6 +191,7 @@ class CLIDNet(nn.Module):
         self.context = nn.Conv2d(2 * deepest, deepest, 1) if config.global_context else None
         if self.context is not None:
             nn.init.kaiming_normal_(self.context.weight, nonlinearity="relu")
+            assert self.context.bias is not None
             nn.init.zeros_(self.context.bias)
         light_outputs = config.light_channels if config.head == "direct" else 1
         self.head = nn.Conv2d(config.channels(0), 3 + light_outputs, 1)
@@ -199,6 +201,7 @@ class CLIDNet(nn.Module):
             # ambient_ratio: rho = e^-2, share 0.21 at k = 0.5; saturated pixels 1.7x
             # brighter than recorded); direct head: small dark maps.
             bias = [-3.0] * (3 + light_outputs) if config.head == "direct" else [-2.0, -2.0, -2.0, 0.0]
+            assert self.head.bias is not None
             self.head.bias.copy_(torch.tensor(bias))
 
     @property

@@ -65,9 +65,9 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     if not usable:
         raise InputError(static_path, f"no transition of {transitions} is between captured levels")
     # Check every sequence before any output is written.
-    seq_tables = []
-    for name, capture, ref0, ref100 in sequences:
-        tables = (FrameTable(capture), FrameTable(ref0), FrameTable(ref100))
+    seq_tables: list[tuple[str, FrameTable, FrameTable, FrameTable]] = []
+    for name, *paths in sequences:
+        tables = (FrameTable(paths[0]), FrameTable(paths[1]), FrameTable(paths[2]))
         check_frames(tables[0], right=False)
         for table in tables:
             if len(table) == 0:

@@ -29,7 +29,8 @@ def demosaic(mosaic: np.ndarray, cfa: str) -> np.ndarray:
     if mosaic.ndim != 2:
         raise ValueError(f"a mosaic is 2-D, got shape {mosaic.shape}")
     code = getattr(cv2, _CV_BAYER_TO_RGB[cfa])
-    return cv2.cvtColor(np.ascontiguousarray(mosaic), code)
+    rgb: np.ndarray = cv2.cvtColor(np.ascontiguousarray(mosaic), code)
+    return rgb
 
 
 def to_rgb_samples(pixels: np.ndarray, encoding: Encoding) -> np.ndarray:

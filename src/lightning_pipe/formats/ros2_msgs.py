@@ -7,6 +7,8 @@ schemas, so any ROS 2 tool (Foxglove, ros2 bag, rosbags) decodes the files.
 
 from __future__ import annotations
 
+from typing import Any
+
 _SEPARATOR = "=" * 80
 
 _TIME = "int32 sec\nuint32 nanosec\n"
@@ -49,12 +51,12 @@ POSE_STAMPED = ("geometry_msgs/msg/PoseStamped", _with_dependencies(
 FLOAT32 = ("std_msgs/msg/Float32", _FLOAT32)
 
 
-def header(stamp_ns: int, frame_id: str) -> dict:
+def header(stamp_ns: int, frame_id: str) -> dict[str, Any]:
     """A std_msgs/Header for an integer nanosecond stamp."""
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
     return {"stamp": {"sec": sec, "nanosec": nanosec}, "frame_id": frame_id}
 
 
-def stamp_to_ns(stamp) -> int:
+def stamp_to_ns(stamp: Any) -> int:
     """Nanoseconds of a decoded builtin_interfaces/Time."""
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)

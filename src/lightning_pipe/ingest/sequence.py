@@ -173,7 +173,7 @@ class _Camera:
         elif spec != self.spec:
             raise InputError(source, f"{self.name} image at stamp {stamp} ns has encoding "
                                      f"{spec.name}, earlier frames {self.spec.name}")
-        elif size != self.size:
+        elif self.size is not None and size != self.size:
             raise InputError(source, f"{self.name} image at stamp {stamp} ns is "
                                      f"{size[1]}x{size[0]}, earlier frames "
                                      f"{self.size[1]}x{self.size[0]} (mismatched sizes)")
@@ -279,6 +279,7 @@ def plan_sequence(bag: BagReader, params: SequenceParams) -> SequencePlan:
     if stereo:
         if not right.stamps:
             raise InputError(source, f"right image topic '{topics.image_right}' holds no messages")
+        assert right.spec is not None and right.size is not None  # set with the first message
         if right.spec != left.spec or right.size != left.size:
             raise InputError(source, f"left and right images differ: left {left.spec.name} "
                                      f"{left.size[1]}x{left.size[0]}, right {right.spec.name} "

@@ -51,11 +51,11 @@ def optimal_schedule(unary: np.ndarray, pairwise: np.ndarray) -> tuple[np.ndarra
     current = int(prefix.argmin())
     energy = float(prefix[current])
     path = [current]
-    keep = path.append
+    keep_index = path.append
     for block_array in reversed(back_blocks):  # backtrack on Python lists, block by block
         for row in reversed(block_array.tolist()):
             current = row[current]
-            keep(current)
+            keep_index(current)
     return np.array(path[::-1], dtype=np.int64), energy
 
 
@@ -83,4 +83,5 @@ def brute_force_schedule(unary: np.ndarray, pairwise: np.ndarray) -> tuple[np.nd
         e = schedule_energy(np.array(combo), unary, pairwise)
         if e < best_energy:
             best, best_energy = np.array(combo), e
+    assert best is not None  # every schedule has a finite energy
     return best, float(best_energy)

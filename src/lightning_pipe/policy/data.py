@@ -225,5 +225,5 @@ class TupleTable:
         for batch in self.table.iter_batches(list(_BATCH_COLUMNS), batch_size):
             yield self._decode(batch)
 
-    def rows(self, rows: Sequence[int]) -> dict[str, np.ndarray]:
+    def rows(self, rows: Sequence[int] | np.ndarray) -> dict[str, np.ndarray]:
         return self._decode(self.table.take(rows, list(_BATCH_COLUMNS)))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -62,7 +63,7 @@ def plot_level_traces(output: str | Path, traces: Mapping[str, tuple[np.ndarray,
                             hspace=0.35, wspace=0.08)
     ax = fig.add_subplot(grid[-1, :])
     for name, (times, levels) in traces.items():
-        style = dict(STYLES.get(name, {"label": name}))
+        style: dict[str, Any] = dict(STYLES.get(name, {"label": name}))
         ax.step(np.asarray(times), 100.0 * np.asarray(levels), where="post", **style)
     letters = "abcdefghijklmnopqrstuvwxyz"
     for i, (time_s, image) in enumerate(insets):

@@ -39,6 +39,8 @@ class PolicyHead(nn.Module):
         self.mlp = nn.Sequential(*layers)
         # Fixed standardisation of the pooled features, set from the training data
         # (per-feature, not per-sample: a per-sample norm would erase overall brightness).
+        self.feature_mean: torch.Tensor
+        self.feature_scale: torch.Tensor
         self.register_buffer("feature_mean", torch.zeros(in_features))
         self.register_buffer("feature_scale", torch.ones(in_features))
 

@@ -17,7 +17,7 @@ import logging
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 from tqdm import tqdm
@@ -97,7 +97,7 @@ class TraceWriter:
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self._ctx = atomic_path(self.path)
-        self._file = None
+        self._file: TextIO | None = None
         self.rows = 0
 
     def __enter__(self) -> TraceWriter:

@@ -88,6 +88,7 @@ class WeightedCrossEntropy(nn.Module):
 
     def __init__(self, class_weight: torch.Tensor, label_smoothing: float = 0.0):
         super().__init__()
+        self.class_weight: torch.Tensor
         self.register_buffer("class_weight", class_weight)
         self.label_smoothing = label_smoothing
 

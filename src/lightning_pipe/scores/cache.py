@@ -208,7 +208,7 @@ def merge_chunks(chunks: Sequence[ScoreChunk], paths: Sequence[str | Path]) -> S
     """One cache from all chunks of a sequence; refuses gaps, overlaps, mixed settings."""
     if not chunks:
         raise ConfigError("inputs", "no chunks to merge")
-    identity = {k: chunks[0].meta.get(k) for k in IDENTITY_KEYS}
+    identity: dict[str, Any] = {k: chunks[0].meta.get(k) for k in IDENTITY_KEYS}
     for chunk, path in zip(chunks, paths, strict=True):
         for key in IDENTITY_KEYS:
             if chunk.meta.get(key) != identity[key]:
@@ -226,7 +226,8 @@ def merge_chunks(chunks: Sequence[ScoreChunk], paths: Sequence[str | Path]) -> S
         if (chunks[i].start, chunks[i].stop) != expected:
             raise InputError(paths[i], f"covers frames [{chunks[i].start}, {chunks[i].stop}), "
                                        f"chunk {position} of {count} must cover {list(expected)}")
-    d_parts, m_parts = [], []
+    d_parts: list[np.ndarray] = []
+    m_parts: list[np.ndarray] = []
     for position, i in enumerate(order):
         c = chunks[i]
         if position > 0 and not np.allclose(d_parts[-1][-1], c.D[0], atol=1e-6):

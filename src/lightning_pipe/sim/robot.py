@@ -47,8 +47,9 @@ def capture_dn(ambient: np.ndarray, light: np.ndarray, level: float, sensor: Sen
 
 def decode(dn: np.ndarray, sensor: SensorModel) -> np.ndarray:
     """Mosaic -> linear RGB exactly as ingest decodes a recorded frame."""
-    return decode_linear(dn, lookup(bayer_encoding(sensor.cfa, 16)), sensor.black_level,
-                         sensor.white_level)
+    encoding = lookup(bayer_encoding(sensor.cfa, 16))
+    assert encoding is not None  # every CFA has a 16-bit Bayer encoding
+    return decode_linear(dn, encoding, sensor.black_level, sensor.white_level)
 
 
 def noise_rng(noise_seed: int, frame_index: int, level: float, camera: int = 0

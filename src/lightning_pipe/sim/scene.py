@@ -23,6 +23,12 @@ import numpy as np
 from lightning_pipe.sim.colour import cct_to_rgb
 
 Vec3 = tuple[float, float, float]
+
+
+def _vec3(v: Sequence[float]) -> Vec3:
+    """A 3-vector as a tuple of floats (callers pass lists and int tuples too)."""
+    x, y, z = v
+    return (float(x), float(y), float(z))
 # In-plane axes of a quad whose normal is along axis a: (u_axis, v_axis).
 PLANE_AXES = {0: (1, 2), 1: (0, 2), 2: (0, 1)}
 
@@ -315,12 +321,12 @@ class SceneBuilder:
                                           tuple(zones), (0.0, 0.0, -1.0), 1.0,
                                           radius_m=size / 2))
 
-    def window_light(self, quad_centre: Vec3, normal: Vec3, area: float, nits: float,
-                     cct_k: float, zones: Sequence[str]) -> None:
+    def window_light(self, quad_centre: Sequence[float], normal: Sequence[float], area: float,
+                     nits: float, cct_k: float, zones: Sequence[str]) -> None:
         """The light an emissive window of ``area`` and radiance ``nits`` throws into the
         room: a Lambertian emitter, I(theta) = L * area * cos(theta), disk-regularised."""
-        self.lights.append(PointLight(tuple(quad_centre), nits * area, cct_k, tuple(zones),
-                                      tuple(normal), 1.0,
+        self.lights.append(PointLight(_vec3(quad_centre), nits * area, cct_k, tuple(zones),
+                                      _vec3(normal), 1.0,
                                       radius_m=float(np.sqrt(area / np.pi))))
 
     def build(self) -> Scene:

@@ -108,6 +108,7 @@ def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
         work.mkdir()
         noise_seed = seed if params["sensor_noise"] and source.kind == "decomposition" else None
         if params["backend"] == "orbslam3":
+            assert vocab is not None  # checked above for this backend
             status.update(_run_orbslam3(source, tmp, work, Path(vocab), params, baseline,
                                         noise_seed, timeout))
         else:

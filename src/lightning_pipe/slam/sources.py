@@ -121,7 +121,7 @@ class FrameSource:
             for i, frame in enumerate(idx):
                 images[i] = relight(ambient[i], light[i], table.light_colour,
                                     float(self.levels[row + i]))
-                if sensor is not None:
+                if sensor is not None and noise_seed is not None:
                     rng = np.random.default_rng([int(noise_seed), int(frame), int(right)])
                     images[i] = sensor.record(images[i], rng)
             row += len(idx)
@@ -172,13 +172,14 @@ def open_source(frames: str | Path | None = None, decomposition: str | Path | No
     else:
         if schedule is None:
             raise ValueError("a decomposition table needs a schedule")
-        table = DecompositionTable(decomposition)
-        meta = table.metadata
-        idx = table.table.column("frame_index")
-        levels = read_schedule_levels(schedule, idx, table.timestamps_ns)
-        source = FrameSource(table.path, "decomposition", idx, table.timestamps_ns, levels,
-                             table.height, table.width, _check_intrinsics(table.path, meta),
-                             _baseline(table.path, meta), table.stereo, Path(schedule), meta)
+        assert decomposition is not None
+        relit = DecompositionTable(decomposition)
+        meta = relit.metadata
+        idx = relit.table.column("frame_index")
+        levels = read_schedule_levels(schedule, idx, relit.timestamps_ns)
+        source = FrameSource(relit.path, "decomposition", idx, relit.timestamps_ns, levels,
+                             relit.height, relit.width, _check_intrinsics(relit.path, meta),
+                             _baseline(relit.path, meta), relit.stereo, Path(schedule), meta)
     source.check_timestamps()
     return source
 
