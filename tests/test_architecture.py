@@ -116,3 +116,14 @@ def test_the_allowed_stage_graph_has_no_cycle():
 def test_every_allowed_edge_is_still_used(edge):
     used = {_covered(s, t, {edge}) for _, s, t in _sideways()}
     assert edge in used, f"{edge} is no longer imported: remove it from the list and the docs"
+
+
+def test_docs_list_every_allowed_edge():
+    from pathlib import Path
+
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "architecture.md").read_text()
+    rows = [line.strip().split("|") for line in docs.splitlines() if line.strip().startswith("| ")]
+    for stage, target in ALLOWED:
+        short = f"`{target.removeprefix('lightning_pipe.')}`"
+        assert any(r[1].strip() == stage and short in r[2] for r in rows), \
+            f"{stage} -> {short} is not in the table of docs/architecture.md"
