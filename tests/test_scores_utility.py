@@ -7,6 +7,7 @@ import types
 
 import numpy as np
 import pytest
+from fixtures.scores import write_synthetic_decomposition
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -15,7 +16,6 @@ from lightning_pipe.capture import capture_linear as record_linear
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.relight import DecompositionTable
 from lightning_pipe.scores.capture import Capture, frame_captures
-from lightning_pipe.scores.synthetic import write_synthetic_decomposition
 from lightning_pipe.scores.utility import FeatureStabilityScorer, build_scorer, m_feat
 from lightning_pipe.sensor import SensorModel
 

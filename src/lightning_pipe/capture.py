@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from lightning_pipe.formats.demosaic import demosaic
 from lightning_pipe.imaging import linear_to_gray8
-from lightning_pipe.ingest.demosaic import demosaic  # ground floor after the move
 from lightning_pipe.sensor import SensorModel, mosaic
 
 log = logging.getLogger(__name__)

@@ -3,61 +3,62 @@
 
 rule oracle_calibration:
     input:
-        scores=[f"results/scores/{s}.npz" for s in TRAIN_SEQUENCES],
+        scores=[fill(PATHS.scores, seq=s) for s in TRAIN_SEQUENCES],
     output:
-        "results/oracle/calibration.json",
+        PATHS.calibration,
     params:
-        sequences=lambda wc, input: " ".join(
-            f"--sequence {shlex.quote(s + '=' + p)}"
-            for s, p in zip(TRAIN_SEQUENCES, input.scores)),
+        sequences=lambda wc, input: shell_words(
+            w for s, p in zip(TRAIN_SEQUENCES, input.scores, strict=True)
+            for w in ("--sequence", f"{s}={p}")),
         stage=as_json_arg(oracle_params()),
-        code=code_version("oracle", "schedules.py"),
+        code=code_version("oracle"),
     log:
         "logs/oracle/calibration.log",
     threads: 1
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe oracle-calibrate {params.sequences} --out {output} "
-        "--params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe oracle-calibrate {params.sequences} --out {output:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"
 
 
 rule oracle:
     input:
-        scores="results/scores/{seq}.npz",
-        decomposition="results/relit/{seq}.parquet",
+        scores=PATHS.scores,
+        decomposition=PATHS.relit,
         weights=oracle_weights_file(),
-        calibration="results/oracle/calibration.json",
+        calibration=rules.oracle_calibration.output,
     output:
-        "results/schedules/{seq}/oracle.parquet",
+        fill(PATHS.schedule, sched="oracle"),
     params:
         stage=as_json_arg(oracle_params()),
-        code=code_version("oracle", "schedules.py"),
+        code=code_version("oracle"),
     log:
         "logs/oracle/{seq}.log",
     threads: 1
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe oracle --scores {input.scores} --decomposition {input.decomposition} "
-        "--weights {input.weights} --calibration {input.calibration} --sequence {wildcards.seq} "
-        "--out {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe oracle --scores {input.scores:q} --decomposition {input.decomposition:q} "
+        "--weights {input.weights:q} --calibration {input.calibration:q} "
+        "--sequence {wildcards.seq:q} --out {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule energy_terms:
     input:
-        scores=expand("results/scores/{seq}.npz", seq=SEQUENCES),
-        oracle=expand("results/schedules/{seq}/oracle.parquet", seq=SEQUENCES),
-        calibration="results/oracle/calibration.json",
+        scores=expand(PATHS.scores, seq=SEQUENCES),
+        oracle=expand(fill(PATHS.schedule, sched="oracle"), seq=SEQUENCES),
+        calibration=rules.oracle_calibration.output,
     output:
-        multiext("results/eval/energy/energy_terms", ".csv", ".md", ".tex"),
+        multiext(PATHS.energy_terms, *TABLE_FORMATS),
     params:
-        sequences=lambda wc, input: " ".join(
-            f"--sequence {shlex.quote(s + '=' + a + ',' + b)}"
-            for s, a, b in zip(SEQUENCES, input.scores, input.oracle)),
-        roles=" ".join(shlex.quote(f"{s}={config['sequences'][s]['role']}") for s in SEQUENCES),
+        sequences=lambda wc, input: shell_words(
+            w for s, a, b in zip(SEQUENCES, input.scores, input.oracle, strict=True)
+            for w in ("--sequence", f"{s}={a},{b}")),
+        roles=shell_words(f"{s}={config['sequences'][s]['role']}" for s in SEQUENCES),
+        stem=PATHS.energy_terms,
         stage=as_json_arg(oracle_params()),
-        code=code_version("oracle", "schedules.py"),
+        code=code_version("oracle"),
     log:
         "logs/oracle/energy_terms.log",
     threads: 1
@@ -65,62 +66,62 @@ rule energy_terms:
         CONDA_ENV
     shell:
         "lightning-pipe energy-terms {params.sequences} --roles {params.roles} "
-        "--calibration {input.calibration} --out-stem results/eval/energy/energy_terms "
-        "--params {params.stage:q} "
-        "> {log} 2>&1"
+        "--calibration {input.calibration:q} --out-stem {params.stem:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"
 
 
 rule schedule_constant:
     input:
-        decomposition="results/relit/{seq}.parquet",
+        decomposition=PATHS.relit,
     output:
-        "results/schedules/{seq}/const{percent,\\d{3}}.parquet",
+        fill(PATHS.schedule, sched="const{percent,\\d{3}}"),
     params:
         stage=as_json_arg(oracle_params()),
-        code=code_version("oracle", "schedules.py"),
+        code=code_version("oracle"),
     log:
         "logs/schedules/{seq}/const{percent}.log",
     threads: 1
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe schedule-constant --decomposition {input.decomposition} "
-        "--name const{wildcards.percent} --out {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe schedule-constant --decomposition {input.decomposition:q} "
+        "--name const{wildcards.percent:q} --out {output:q} --params {params.stage:q} "
+        "> {log:q} 2>&1"
 
 
 rule schedule_feedback:
     input:
-        decomposition="results/relit/{seq}.parquet",
+        decomposition=PATHS.relit,
     output:
-        "results/schedules/{seq}/feedback.parquet",
+        fill(PATHS.schedule, sched="feedback"),
     params:
         stage=as_json_arg(oracle_params()),
-        code=code_version("oracle", "schedules.py"),
+        code=code_version("oracle"),
     log:
         "logs/schedules/{seq}/feedback.log",
     threads: 1
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe schedule-feedback --decomposition {input.decomposition} "
-        "--out {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe schedule-feedback --decomposition {input.decomposition:q} "
+        "--out {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule oracle_figure:
     input:
-        schedule="results/schedules/{seq}/oracle.parquet",
-        decomposition="results/relit/{seq}.parquet",
+        schedule=rules.oracle.output[0],
+        decomposition=PATHS.relit,
     output:
-        report("results/figures/oracle_{seq}.png", caption="../report/oracle.rst", category="Oracle"),
+        report(PATHS.oracle_figure, caption="../report/oracle.rst", category="Oracle"),
     params:
         stage=as_json_arg(oracle_params()),
-        code=code_version("oracle", "schedules.py"),
+        code=code_version("oracle"),
     log:
         "logs/figures/oracle_{seq}.log",
     threads: 1
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe schedule-figure --schedule {input.schedule} "
-        "--decomposition {input.decomposition} --out {output} --title {wildcards.seq} "
-        "--params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe schedule-figure --schedule {input.schedule:q} "
+        "--decomposition {input.decomposition:q} --out {output:q} --title {wildcards.seq:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"

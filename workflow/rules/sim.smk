@@ -3,13 +3,13 @@
 
 rule simulate_sequence:
     output:
-        "data/sequences/{seq}.mcap",
+        PATHS.capture_bag,
     params:
         scenario=lambda wc: seq_settings(wc.seq)["scenario"],
         seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
         level=lambda wc: seq_settings(wc.seq)["capture_level"],
         stage=as_json_arg(lambda wc: sim_params(wc.seq)),
-        code=code_version("sim", "formats"),
+        code=code_version("sim"),
     log:
         "logs/sim/{seq}/capture.log",
     benchmark:
@@ -18,19 +18,19 @@ rule simulate_sequence:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe simulate-sequence --scenario {params.scenario} --seed {params.seed} "
-        "--level {params.level} --out {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe simulate-sequence --scenario {params.scenario:q} --seed {params.seed:q} "
+        "--level {params.level:q} --out {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 use rule simulate_sequence as simulate_reference with:
     output:
-        "data/references/{seq}/{ref}.mcap",
+        PATHS.reference_bag,
     params:
         scenario=lambda wc: seq_settings(wc.seq)["scenario"],
         seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
         level=lambda wc: int(wc.ref[3:]) / 100,
         stage=as_json_arg(lambda wc: sim_params(wc.seq)),
-        code=code_version("sim", "formats"),
+        code=code_version("sim"),
     log:
         "logs/sim/{seq}/{ref}.log",
     benchmark:
@@ -39,9 +39,9 @@ use rule simulate_sequence as simulate_reference with:
 
 rule simulate_replay:
     input:
-        schedule="results/schedules/{seq}/{sched}.parquet",
+        schedule=PATHS.schedule,
     output:
-        "data/replay/{seq}/{sched,oracle|ilc}.mcap",
+        fill(PATHS.replay_bag, sched="{sched,oracle|ilc}"),
     params:
         scenario=lambda wc: seq_settings(wc.seq)["scenario"],
         seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
@@ -55,20 +55,20 @@ rule simulate_replay:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe simulate-sequence --scenario {params.scenario:q} --seed {params.seed} "
-        "--schedule {input.schedule} --out {output} --params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe simulate-sequence --scenario {params.scenario:q} --seed {params.seed:q} "
+        "--schedule {input.schedule:q} --out {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule simulate_static:
     output:
-        directory("data/static"),
+        directory(PATHS.static_sim),
     params:
         scenes=config["static"]["scenes"],
         width=config["static"]["width"],
         height=config["static"]["height"],
         seed=config["seed"],
         stage=as_json_arg({"levels": config["static"]["levels"]}),
-        code=code_version("sim", "formats"),
+        code=code_version("sim"),
     log:
         "logs/sim/static.log",
     benchmark:
@@ -77,19 +77,19 @@ rule simulate_static:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe simulate-static --out {output} --count {params.scenes} "
-        "--width {params.width} --height {params.height} --seed {params.seed} "
-        "--params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe simulate-static --out {output:q} --count {params.scenes:q} "
+        "--width {params.width:q} --height {params.height:q} --seed {params.seed:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"
 
 
 rule simulate_mit:
     output:
-        directory("data/mit"),
+        directory(PATHS.mit_sim),
     params:
         scenes=config["mit"]["scenes"],
         mip=config["mit"]["mip"],
         seed=config["seed"] + 1,
-        code=code_version("sim", "formats"),
+        code=code_version("sim"),
     log:
         "logs/sim/mit.log",
     benchmark:
@@ -98,5 +98,5 @@ rule simulate_mit:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe simulate-mit --out {output} --count {params.scenes} --mip {params.mip} "
-        "--seed {params.seed} > {log} 2>&1"
+        "lightning-pipe simulate-mit --out {output:q} --count {params.scenes:q} "
+        "--mip {params.mip:q} --seed {params.seed:q} > {log:q} 2>&1"

@@ -1,37 +1,42 @@
 # Optuna (TPE) tuning of the oracle weights on the training sequences only. Each tuning seed
-# is its own fresh, uniquely named study (workers of one seed share it, so trials run as
+# is its own fresh, uniquely named study (the workers of one seed share it, so trials run as
 # parallel jobs); the primary seed's best weights feed the oracle of every sequence, the
 # stability seeds are reported beside it. SLAM runs of a schedule that an earlier trial
-# already ran are reused from a cache keyed by the schedule's hash and the SLAM code version.
+# already ran are reused from a cache keyed by the schedule's hash and the code version.
+
+TUNING_CODE = code_version("tuning")
 
 
 rule tune_init:
     input:
         unpack(tuning_inputs),
     output:
-        "results/tuning/seed{s}/study.json",
+        study=PATHS.study,
     params:
+        storage=PATHS.study_storage,
         stage=lambda wc: as_json(tuning_params_for(int(wc.s))),
-        code=code_version("tuning"),
+        code=TUNING_CODE,
     log:
         "logs/tuning/seed{s}/init.log",
     threads: 1
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe tune-init --storage results/tuning/study.sqlite --out {output} "
-        "--params {params.stage:q} > {log} 2>&1"
+        "lightning-pipe tune-init --storage {params.storage:q} --out {output.study:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"
 
 
 rule tune_worker:
     input:
         unpack(tuning_inputs),
-        study="results/tuning/seed{s}/study.json",
-        calibration="results/oracle/calibration.json",
+        study=rules.tune_init.output.study,
+        calibration=PATHS.calibration,
     output:
-        "results/tuning/seed{s}/worker{w}.json",
+        PATHS.tuning_worker,
     params:
         sequences=tuning_sequence_args,
+        work_dir=PATHS.tuning_work_dir,
+        run_cache=f"{PATHS.tuning_run_cache}/{TUNING_CODE}",
         levels=as_json(LEVELS),
         power=as_json(config["power"]),
         stage=lambda wc: as_json(tuning_params_for(int(wc.s))),
@@ -48,65 +53,65 @@ rule tune_worker:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe tune-worker --study-file {input.study} --worker {wildcards.w} "
+        "lightning-pipe tune-worker --study-file {input.study:q} --worker {wildcards.w:q} "
         "{params.sequences} --levels {params.levels:q} --power {params.power:q} "
-        "--vocab {input.vocab} --work-dir results/tuning/seed{wildcards.s}/work{wildcards.w} "
-        "--calibration {input.calibration} --run-cache results/tuning/slam_cache/{params.code} "
+        "--vocab {input.vocab:q} --work-dir {params.work_dir:q} "
+        "--calibration {input.calibration:q} --run-cache {params.run_cache:q} "
         "--params {params.stage:q} --slam-params {params.slam:q} "
-        "--eval-params {params.evaluation:q} --out {output} > {log} 2>&1"
+        "--eval-params {params.evaluation:q} --out {output:q} > {log:q} 2>&1"
 
 
 rule tune_best:
     input:
-        study="results/tuning/seed{s}/study.json",
-        workers=expand("results/tuning/seed{{s}}/worker{w}.json",
-                       w=range(config["tuning"]["workers"])),
+        study=rules.tune_init.output.study,
+        workers=expand(PATHS.tuning_worker, w=range(config["tuning"]["workers"]),
+                       allow_missing=True),
     output:
-        "results/tuning/seed{s}/weights.yaml",
+        PATHS.tuned_weights,
     params:
-        code=code_version("tuning"),
+        code=TUNING_CODE,
     log:
         "logs/tuning/seed{s}/best.log",
     threads: 1
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe tune-best --study-file {input.study} --out {output} > {log} 2>&1"
+        "lightning-pipe tune-best --study-file {input.study:q} --out {output:q} > {log:q} 2>&1"
 
 
 rule tune_report:
     input:
-        best=expand("results/tuning/seed{s}/weights.yaml", s=TUNING_SEEDS),
-        calibration="results/oracle/calibration.json",
-        eval_scores=[f"results/scores/{s}.npz" for s in EVAL_SEQUENCES],
+        best=expand(PATHS.tuned_weights, s=TUNING_SEEDS),
+        calibration=PATHS.calibration,
+        eval_scores=[fill(PATHS.scores, seq=s) for s in EVAL_SEQUENCES],
     output:
-        tables=multiext("results/eval/tuning/tuning_seeds", ".csv", ".md", ".tex")
-        + multiext("results/eval/tuning/tuning_loso", ".csv", ".md", ".tex"),
-        figure=report("results/figures/tuning_convergence.png",
-                      caption="../report/tuning.rst", category="Oracle"),
+        tables=multiext(f"{PATHS.tuning_tables}_seeds", *TABLE_FORMATS)
+        + multiext(f"{PATHS.tuning_tables}_loso", *TABLE_FORMATS),
+        figure=report(PATHS.tuning_figure, caption="../report/tuning.rst", category="Oracle"),
     params:
-        eval_sequences=lambda wc, input: " ".join(
-            f"--eval-sequence {shlex.quote(s + '=' + p)}"
-            for s, p in zip(EVAL_SEQUENCES, input.eval_scores)),
+        eval_sequences=lambda wc, input: shell_words(
+            w for s, p in zip(EVAL_SEQUENCES, input.eval_scores, strict=True)
+            for w in ("--eval-sequence", f"{s}={p}")),
+        stem=PATHS.tuning_tables,
         levels=as_json(LEVELS),
         power=as_json(config["power"]),
         stage=as_json(tuning_params_for(config["tuning"]["seed"])),
-        code=code_version("tuning"),
+        code=TUNING_CODE,
     log:
         "logs/tuning/report.log",
     threads: 1
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe tune-report --best {input.best} {params.eval_sequences} "
+        "lightning-pipe tune-report --best {input.best:q} {params.eval_sequences} "
         "--levels {params.levels:q} --power {params.power:q} "
-        "--calibration {input.calibration} --params {params.stage:q} "
-        "--out-stem results/eval/tuning/tuning --figure {output.figure} > {log} 2>&1"
+        "--calibration {input.calibration:q} --params {params.stage:q} "
+        "--out-stem {params.stem:q} --figure {output.figure:q} > {log:q} 2>&1"
 
 
 rule fixed_weights:
     output:
-        "results/tuning/fixed_weights.yaml",
+        PATHS.fixed_weights,
     params:
         weights=lambda wc: as_json(config["oracle"]["weights"]),
     log:
@@ -115,4 +120,4 @@ rule fixed_weights:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe weights-file --weights {params.weights:q} --out {output} > {log} 2>&1"
+        "lightning-pipe weights-file --weights {params.weights:q} --out {output:q} > {log:q} 2>&1"

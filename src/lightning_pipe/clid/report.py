@@ -23,7 +23,7 @@ from lightning_pipe.clid.infer import (
 from lightning_pipe.clid.train import resolve_device
 from lightning_pipe.errors import InputError
 from lightning_pipe.frames import FrameTable
-from lightning_pipe.report.tables import write_table
+from lightning_pipe.tables import write_table
 
 log = logging.getLogger(__name__)
 
@@ -65,9 +65,9 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     if not usable:
         raise InputError(static_path, f"no transition of {transitions} is between captured levels")
     # Check every sequence before any output is written.
-    seq_tables = []
-    for name, capture, ref0, ref100 in sequences:
-        tables = (FrameTable(capture), FrameTable(ref0), FrameTable(ref100))
+    seq_tables: list[tuple[str, FrameTable, FrameTable, FrameTable]] = []
+    for name, *paths in sequences:
+        tables = (FrameTable(paths[0]), FrameTable(paths[1]), FrameTable(paths[2]))
         check_frames(tables[0], right=False)
         for table in tables:
             if len(table) == 0:

@@ -20,6 +20,7 @@ import numpy as np
 
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.formats import ros2_msgs
+from lightning_pipe.formats.demosaic import decode_linear
 from lightning_pipe.formats.encodings import ENCODINGS, Encoding, lookup
 from lightning_pipe.formats.rosbag import (
     SENSOR_METADATA_NAME,
@@ -30,15 +31,8 @@ from lightning_pipe.formats.rosbag import (
     image_pixels,
 )
 from lightning_pipe.frames import POSE_COLUMNS, frame_writer
-from lightning_pipe.ingest.demosaic import decode_linear
-from lightning_pipe.ingest.params import (
-    build_sensor,
-    file_fingerprint,
-    get_bool,
-    get_choice,
-    get_number,
-    sensor_overrides,
-)
+from lightning_pipe.ingest.params import build_sensor, file_fingerprint
+from lightning_pipe.params import get_bool, get_choice, get_number, sensor_overrides
 from lightning_pipe.sensor import SensorModel
 from lightning_pipe.trajectory import write_tum
 
@@ -179,7 +173,7 @@ class _Camera:
         elif spec != self.spec:
             raise InputError(source, f"{self.name} image at stamp {stamp} ns has encoding "
                                      f"{spec.name}, earlier frames {self.spec.name}")
-        elif size != self.size:
+        elif self.size is not None and size != self.size:
             raise InputError(source, f"{self.name} image at stamp {stamp} ns is "
                                      f"{size[1]}x{size[0]}, earlier frames "
                                      f"{self.size[1]}x{self.size[0]} (mismatched sizes)")
@@ -285,6 +279,7 @@ def plan_sequence(bag: BagReader, params: SequenceParams) -> SequencePlan:
     if stereo:
         if not right.stamps:
             raise InputError(source, f"right image topic '{topics.image_right}' holds no messages")
+        assert right.spec is not None and right.size is not None  # set with the first message
         if right.spec != left.spec or right.size != left.size:
             raise InputError(source, f"left and right images differ: left {left.spec.name} "
                                      f"{left.size[1]}x{left.size[0]}, right {right.spec.name} "

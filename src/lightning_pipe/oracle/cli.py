@@ -81,8 +81,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 
 
 def _params(text: str):
-    from lightning_pipe.params import parse_json_object
-    from lightning_pipe.scores.params import Params
+    from lightning_pipe.params import Params, parse_json_object
 
     params = Params(parse_json_object(text), "oracle")
     params.check_known(ORACLE_KEYS)
@@ -206,7 +205,7 @@ def run_energy_terms(args: argparse.Namespace) -> int:
 
     from lightning_pipe.oracle.energy import PowerModel
     from lightning_pipe.oracle.solve import read_calibration, term_swings
-    from lightning_pipe.report.tables import write_table
+    from lightning_pipe.tables import write_table
     from lightning_pipe.schedules import read_schedule
     from lightning_pipe.scores.cache import load_cache
 
@@ -250,8 +249,10 @@ def run_energy_terms(args: argparse.Namespace) -> int:
 
 
 def run_constant(args: argparse.Namespace) -> int:
+    from lightning_pipe.levels import constant_level
+    from lightning_pipe.oracle.baselines import constant_schedule
     from lightning_pipe.relight import DecompositionTable
-    from lightning_pipe.schedules import constant_level, constant_schedule, write_schedule
+    from lightning_pipe.schedules import write_schedule
 
     params = _params(args.params)
     levels = params.levels()
@@ -265,8 +266,9 @@ def run_constant(args: argparse.Namespace) -> int:
 
 
 def run_feedback_command(args: argparse.Namespace) -> int:
+    from lightning_pipe.oracle.baselines import FeedbackParams, feedback_schedule
     from lightning_pipe.relight import DecompositionTable
-    from lightning_pipe.schedules import FeedbackParams, feedback_schedule, write_schedule
+    from lightning_pipe.schedules import write_schedule
 
     params = _params(args.params)
     levels = params.levels()

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from lightning_pipe import capture
+from lightning_pipe.formats.demosaic import decode_linear
 from lightning_pipe.formats.encodings import bayer_encoding, lookup
 from lightning_pipe.formats.rosbag import PinholeCalibration
-from lightning_pipe.ingest.demosaic import decode_linear
 from lightning_pipe.sensor import SensorModel
 from lightning_pipe.sim.raycast import PinholeCamera
 from lightning_pipe.sim.render import (
@@ -48,8 +48,9 @@ def capture_dn(ambient: np.ndarray, light: np.ndarray, level: float, sensor: Sen
 
 def decode(dn: np.ndarray, sensor: SensorModel) -> np.ndarray:
     """Mosaic -> linear RGB exactly as ingest decodes a recorded frame."""
-    return decode_linear(dn, lookup(bayer_encoding(sensor.cfa, 16)), sensor.black_level,
-                         sensor.white_level)
+    encoding = lookup(bayer_encoding(sensor.cfa, 16))
+    assert encoding is not None  # every CFA has a 16-bit Bayer encoding
+    return decode_linear(dn, encoding, sensor.black_level, sensor.white_level)
 
 
 def noise_rng(noise_seed: int, frame_index: int, level: float, camera: int = 0

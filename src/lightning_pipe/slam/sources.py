@@ -184,13 +184,14 @@ def open_source(frames: str | Path | None = None, decomposition: str | Path | No
     else:
         if schedule is None:
             raise ValueError("a decomposition table needs a schedule")
-        table = DecompositionTable(decomposition)
-        meta = table.metadata
-        idx = table.table.column("frame_index")
-        levels = read_schedule_levels(schedule, idx, table.timestamps_ns)
-        source = FrameSource(table.path, "decomposition", idx, table.timestamps_ns, levels,
-                             table.height, table.width, _check_intrinsics(table.path, meta),
-                             _baseline(table.path, meta), table.stereo, Path(schedule), meta)
+        assert decomposition is not None
+        relit = DecompositionTable(decomposition)
+        meta = relit.metadata
+        idx = relit.table.column("frame_index")
+        levels = read_schedule_levels(schedule, idx, relit.timestamps_ns)
+        source = FrameSource(relit.path, "decomposition", idx, relit.timestamps_ns, levels,
+                             relit.height, relit.width, _check_intrinsics(relit.path, meta),
+                             _baseline(relit.path, meta), relit.stereo, Path(schedule), meta)
     source.check_timestamps()
     return source
 
