@@ -15,6 +15,10 @@ power:
 
 # Offline sequences. role: train (oracle tuning and policy training) or eval (held out).
 sequences:
+  # Training sequences (oracle-weight tuning, the energy calibration, policy tuples) come from
+  # three buildings; the evaluation sequences and the online runs from buildings that no
+  # training sequence, CLID scene or policy tuple comes from. `frames` covers each path up
+  # to its glass-fronted display (the glare stretch), where the sequence has one.
   darklab:
     source: sim
     scenario: darklab
@@ -25,7 +29,7 @@ sequences:
     source: sim
     scenario: corridor_window
     role: train
-    frames: 200
+    frames: 225
     seed: 12
   metal_door_entry:
     source: sim
@@ -37,13 +41,13 @@ sequences:
     source: sim
     scenario: office_loop
     role: eval
-    frames: 200
+    frames: 230
     seed: 14
   tunnel_in:
     source: sim
     scenario: tunnel_in
     role: eval
-    frames: 200
+    frames: 218
     seed: 15
 
 # Recording defaults for every sequence (a sequence entry may override any of them).
@@ -115,12 +119,16 @@ evaluation:
 
 # Optuna (TPE) tuning of the oracle weights on the training sequences.
 tuning:
-  trials: 12
+  trials: 16
   workers: 2
   seed: 0
-  startup_trials: 4
+  startup_trials: 6
   wrmse_cap: 5.0
   power_weight: 0.5
+  lost_weight: 2.0           # cost of a run that tracks no frame, beyond the WRMSE cap
+  slam_repeats: 3            # SLAM runs per training sequence and trial; the median counts
+  # The calibrated terms all live in [0, 1], so the weights' ranges can be alike (λ_M = 1).
+  space: {lambda_D: [0.01, 10.0], lambda_P: [0.01, 10.0], lambda_S: [0.01, 5.0]}
 
 # CLID relighting network (U-Net; A and S_F heads, learnable light colour C_F).
 clid:

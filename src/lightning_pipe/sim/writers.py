@@ -67,7 +67,7 @@ def write_sequence(path: str | Path, scenario: str, seed: int, level: float | Se
     sensor = settings.sensor
     with SequenceBagWriter(path, robot.calibration, sensor, topics=settings.topics,
                            stereo=settings.stereo) as bag:
-        label = f"{float(level):.2f}" if np.ndim(level) == 0 else "schedule"
+        label = "schedule" if isinstance(level, Sequence) else f"{float(level):.2f}"
         for i in tqdm(range(n), desc=f"simulate {scenario} @ {label}", unit="frame",
                       leave=False):
             level_i = float(per_frame[i])
