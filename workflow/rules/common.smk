@@ -374,8 +374,10 @@ def table_inputs(wildcards):
     if config["oracle"]["weights"] == "tuned":
         copied += [f"{PATHS.tuning_tables}_{t}{ext}" for t in ("seeds", "loso")
                    for ext in TABLE_FORMATS]
+    policy_evals = [fill(PATHS.policy_eval, seq=s) for s in SEQUENCES] \
+        if config["policy"]["enabled"] else []
     return {"evals": eval_files(), "include": copied, "extra": extra,
-            "weights": oracle_weights_file()}
+            "policy_evals": policy_evals, "weights": oracle_weights_file()}
 
 
 def figure_inputs():

@@ -24,7 +24,8 @@ rule tables:
         "lightning-pipe tables --eval-dir {params.eval_dir:q} --sequences {params.sequences:q} "
         "--roles {params.roles:q} --conditions {params.conditions:q} {params.ilc} "
         "--online-eval-dir {params.online_eval_dir:q} --online-runs {params.online:q} "
-        "--include {input.include:q} --out-dir {output:q} > {log:q} 2>&1"
+        "--include {input.include:q} --policy-evals {input.policy_evals:q} "
+        "--out-dir {output:q} > {log:q} 2>&1"
 
 
 rule figures:

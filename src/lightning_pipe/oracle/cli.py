@@ -205,9 +205,9 @@ def run_energy_terms(args: argparse.Namespace) -> int:
 
     from lightning_pipe.oracle.energy import PowerModel
     from lightning_pipe.oracle.solve import read_calibration, term_swings
-    from lightning_pipe.tables import write_table
     from lightning_pipe.schedules import read_schedule
     from lightning_pipe.scores.cache import load_cache
+    from lightning_pipe.tables import write_table
 
     params = _params(args.params)
     levels = params.levels()

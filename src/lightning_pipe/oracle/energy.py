@@ -107,11 +107,18 @@ def energy_terms(D: np.ndarray, M: np.ndarray, levels: np.ndarray, weights: Weig
 
 def schedule_energy_from_scores(scores: Mapping[str, np.ndarray], level_index: np.ndarray,
                                 levels: np.ndarray, weights: Weights | Mapping[str, Any],
-                                power: PowerModel | Mapping[str, Any] | None = None) -> float:
-    """E(k_1:T) of any schedule (oracle, policy, constant) under the oracle's energy."""
+                                power: PowerModel | Mapping[str, Any] | None = None,
+                                calibration: Any = None) -> float:
+    """E(k_1:T) of any schedule (oracle, policy, constant) under the oracle's energy.
+
+    ``calibration`` (an :class:`~lightning_pipe.oracle.solve.EnergyCalibration`) maps the
+    raw cache to the terms the oracle minimised; without it the raw terms are used.
+    """
     from lightning_pipe.oracle.dp import schedule_energy
 
     w = weights if isinstance(weights, Weights) else Weights.from_mapping(weights)
     p = power if isinstance(power, PowerModel) else PowerModel.from_mapping(power)
-    unary, pairwise = energy_terms(scores["D"], scores["M"], levels, w, p)
+    d, m = (scores["D"], scores["M"]) if calibration is None \
+        else calibration.penalties(scores["D"], scores["M"])
+    unary, pairwise = energy_terms(d, m, levels, w, p)
     return schedule_energy(level_index, unary, pairwise)

@@ -10,6 +10,7 @@ import numpy as np
 
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.oracle import PowerModel, Weights, schedule_energy_from_scores
+from lightning_pipe.oracle.solve import EnergyCalibration
 from lightning_pipe.policy.metrics import (
     agreement,
     energy_comparison,
@@ -66,6 +67,9 @@ def evaluate_policy(params: PolicyParams, policy_schedule: str | Path,
     cache = load_cache(scores_path, len(oracle), np.asarray(params.levels, np.float32))
     scores = {"D": cache.D, "M": cache.M}
     levels = np.asarray(params.levels, dtype=np.float32)
+    # The oracle minimised the calibrated terms; its schedule file carries the calibration.
+    stored = oracle.parameters.get("calibration")
+    calibration = EnergyCalibration.from_json(stored, str(oracle_schedule)) if stored else None
     power_json = power.to_json()
     report: dict[str, Any] = {
         "frames": len(policy),
@@ -73,8 +77,10 @@ def evaluate_policy(params: PolicyParams, policy_schedule: str | Path,
         "light": {"policy": light_use(policy.level_index, params.levels, power_json),
                   "oracle": light_use(oracle.level_index, params.levels, power_json)},
         "energy": energy_comparison(
-            schedule_energy_from_scores(scores, policy.level_index, levels, weights, power),
-            schedule_energy_from_scores(scores, oracle.level_index, levels, weights, power)),
+            schedule_energy_from_scores(scores, policy.level_index, levels, weights, power,
+                                        calibration),
+            schedule_energy_from_scores(scores, oracle.level_index, levels, weights, power,
+                                        calibration)),
         "weights": weights.to_json(), "power": power_json,
         "inputs": {"policy_schedule": str(policy_schedule), "oracle_schedule": str(oracle_schedule),
                    "scores": str(scores_path)},

@@ -11,7 +11,11 @@ from pathlib import Path
 def cmd_tables(args: argparse.Namespace) -> int:
     from lightning_pipe.atomic import atomic_path
     from lightning_pipe.errors import InputError
-    from lightning_pipe.report.slam_tables import write_online_table, write_slam_tables
+    from lightning_pipe.report.slam_tables import (
+        write_imitation_table,
+        write_online_table,
+        write_slam_tables,
+    )
 
     roles = json.loads(args.roles) if args.roles else {}
     with atomic_path(args.out_dir) as tmp:
@@ -21,6 +25,9 @@ def cmd_tables(args: argparse.Namespace) -> int:
                               args.with_ilc)
         if args.online_runs:
             write_online_table(args.online_eval_dir, tmp, args.online_runs)
+        evals = [p for p in args.policy_evals or [] if p]
+        if evals:
+            write_imitation_table(evals, roles, tmp)
         for extra in args.include or []:
             src = Path(extra)
             if not src.is_file():
@@ -40,5 +47,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--online-eval-dir", default="results/eval/online")
     p.add_argument("--online-runs", nargs="*", default=[], help="online runs (Table III rows)")
     p.add_argument("--include", nargs="*", help="finished tables to copy in (e.g. relighting)")
+    p.add_argument("--policy-evals", nargs="*", default=[],
+                   help="results/policy/eval/{seq}.json (ILC against the oracle, per sequence)")
     p.add_argument("--out-dir", required=True)
     p.set_defaults(func=cmd_tables)

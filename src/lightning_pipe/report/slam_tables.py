@@ -177,3 +177,34 @@ def write_online_table(eval_dir: str | Path, out_dir: str | Path, runs: Sequence
     return write_table(online_table(conds), Path(out_dir) / "online",
                        "Active illumination control with ILC, online in the virtual robot "
                        "(median [min–max] over repeats)")
+
+
+def imitation_table(evals: Sequence[str | Path], roles: Mapping[str, str]) -> pd.DataFrame:
+    """How well ILC imitates the oracle, per sequence (offline replay on relit frames)."""
+    import json
+
+    from lightning_pipe.errors import InputError
+
+    rows = []
+    for path in evals:
+        path = Path(path)
+        try:
+            report = json.loads(path.read_text())
+            agreement, light = report["agreement"], report["light"]
+            rows.append({"Sequence": path.stem, "Role": roles.get(path.stem, ""),
+                         "Accuracy": float(agreement["accuracy"]),
+                         "Mean |k − k*|": float(agreement["mean_abs_level_error"]),
+                         "ILC light μ (%)": float(light["policy"]["mean_light_percent"]),
+                         "Oracle light μ (%)": float(light["oracle"]["mean_light_percent"]),
+                         "Energy ratio": float(report["energy"]["ratio"])})
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise InputError(path, f"not a policy evaluation report ({exc})") from exc
+    return pd.DataFrame(rows)
+
+
+def write_imitation_table(evals: Sequence[str | Path], roles: Mapping[str, str],
+                          out_dir: str | Path) -> list[Path]:
+    return write_table(imitation_table(evals, roles), Path(out_dir) / "ilc_imitation",
+                       "ILC against the oracle, offline on every sequence: accuracy of the "
+                       "chosen level, mean level error (fraction of full light), light used, "
+                       "and energy ratio E(ILC)/E(oracle)")

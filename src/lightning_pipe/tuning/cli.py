@@ -108,8 +108,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     from lightning_pipe.errors import InputError
     from lightning_pipe.oracle.energy import PowerModel, Weights
     from lightning_pipe.oracle.solve import read_calibration, solve_sequence
-    from lightning_pipe.tables import write_table
     from lightning_pipe.scores.cache import load_cache
+    from lightning_pipe.tables import write_table
     from lightning_pipe.tuning.study import convergence, leave_one_out, tuning_params
 
     params = tuning_params(parse_json_object(args.params, "tuning"))
