@@ -95,7 +95,7 @@ def test_adding_a_sequence_plans_only_its_jobs(pipeline, tmp_path):
     assert dry.returncode == 0, dry.stderr[-2000:]
     jobs = _planned_jobs(dry)
     assert jobs, "adding a sequence must plan work"
-    shared = {"tables", "relight_eval", "all"}
+    shared = {"tables", "relight_eval", "all", "energy_terms", "tune_report"}  # summaries
     for rule, wildcards in jobs:
         if rule in shared:
             continue
