@@ -1,15 +1,18 @@
 # lightning-pipe: Lightning (adaptive illumination control for robot perception) as a DAG.
 # Stages: simulate -> ingest -> CLID relighting -> score caches -> oracle -> SLAM evaluation
 # -> ILC policy -> tables and figures. Each rule calls `lightning-pipe <stage> ...`.
-from snakemake.utils import min_version, validate
+from snakemake.utils import min_version
 
 min_version("9.0")
 
 
-configfile: "config.yaml"
+# A config file given with --configfile stands on its own: config.yaml is read only when
+# none is given (Snakemake would otherwise merge the two, key by key). The config is
+# validated against lightning_pipe/schemas/config.schema.yaml, and every default filled,
+# by check_config in common.smk.
+if not workflow.overwrite_configfiles:
 
-
-validate(config, "workflow/schemas/config.schema.yaml")
+    configfile: "config.yaml"
 
 
 include: "workflow/rules/common.smk"

@@ -1,5 +1,5 @@
 # lightning-pipe default configuration: the virtual robot's default scenario set.
-# Validated against workflow/schemas/config.schema.yaml (which also fills defaults).
+# Validated against src/lightning_pipe/schemas/config.schema.yaml (which holds every default).
 # Add a recorded sequence: put data/sequences/<name>.mcap in place and add an entry
 # under `sequences` with `source: recorded` (see README).
 

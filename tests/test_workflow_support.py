@@ -86,7 +86,9 @@ def test_default_config_passes_checks_and_schema():
 
     from snakemake.utils import validate
 
+    from lightning_pipe.params import schema_path
+
     root = Path(__file__).resolve().parents[1]
     config = yaml.safe_load((root / "config.yaml").read_text())
-    validate(config, str(root / "workflow/schemas/config.schema.yaml"))
+    validate(config, str(schema_path()))
     check_config(config)

@@ -1,11 +1,205 @@
-"""The ``--params`` argument of every stage: one JSON object (the stage's config block)."""
+"""Parameters: the config schema as the one source of defaults, and the one checker of them.
+
+The schema (``schemas/config.schema.yaml``, shipped inside the package) gives every config key
+its type and its default. It lives in the package, not only beside the Snakefile, because the
+stage commands need it too: a command run by hand (``lightning-pipe slam-run --params '{}'``)
+must fill the same defaults the workflow fills, and a pip-installed package has no
+``workflow/`` directory. The Snakefile validates the whole config against it at load, so a
+typo anywhere fails at ``snakemake -n``; each command validates its ``--params`` block against
+the block's sub-schema (``check_block``), so the same typo fails there too when the command is
+run by hand. Both name the key (``config key 'clid.pretrain.stpes': unknown key``).
+
+Defaults are filled from the schema in place (``default:`` of each property, recursively,
+including inside a filled default), and only then validated: a default that broke its own
+schema would fail here, in the tests, not in a run.
+"""
 
 from __future__ import annotations
 
+import copy
+import functools
 import json
+from collections.abc import Iterable, Mapping
+from importlib import resources
+from pathlib import Path
 from typing import Any
 
+import yaml
+
 from lightning_pipe.errors import ConfigError
+
+SCHEMA_RESOURCE = "schemas/config.schema.yaml"
+
+
+def schema_path() -> Path:
+    """The schema file on disk (the package is installed unzipped, or run from src/)."""
+    return Path(str(resources.files("lightning_pipe").joinpath(SCHEMA_RESOURCE)))
+
+
+@functools.cache
+def _schema() -> dict[str, Any]:
+    with resources.files("lightning_pipe").joinpath(SCHEMA_RESOURCE).open("r") as fh:
+        return yaml.safe_load(fh)
+
+
+def schema() -> dict[str, Any]:
+    """A copy of the whole config schema."""
+    return copy.deepcopy(_schema())
+
+
+def _resolve(node: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Follow ``$ref: "#/$defs/x"`` (the only kind the schema uses); siblings override."""
+    while "$ref" in node:
+        ref = node["$ref"]
+        if not ref.startswith("#/$defs/"):
+            raise ValueError(f"unsupported $ref {ref}")  # pragma: no cover - schema bug
+        target = _schema()["$defs"][ref[len("#/$defs/"):]]
+        node = {**target, **{k: v for k, v in node.items() if k != "$ref"}}
+    return node
+
+
+def subschema(block: str) -> dict[str, Any]:
+    """The schema of one config block by dotted path (``slam``, ``slam.orb``, ``power``)."""
+    node: Mapping[str, Any] = _schema()
+    for part in block.split("."):
+        props = _resolve(node).get("properties", {})
+        if part not in props:
+            raise KeyError(f"the config schema has no block {block!r}")
+        node = props[part]
+    return copy.deepcopy(dict(_resolve(node)))
+
+
+def _branch(node: Mapping[str, Any], value: Any) -> Mapping[str, Any] | None:
+    """The ``oneOf`` branch a value belongs to: by its ``name`` (matchers, scorers)."""
+    for option in node.get("oneOf", ()):
+        option = _resolve(option)
+        const = option.get("properties", {}).get("name", {}).get("const")
+        if isinstance(value, Mapping) and const is not None and value.get("name") == const:
+            return option
+    return None
+
+
+def fill_defaults(value: Any, node: Mapping[str, Any]) -> Any:
+    """``value`` with every missing key that has a schema default filled in (a new object)."""
+    node = _resolve(node)
+    if "oneOf" in node:
+        branch = _branch(node, value)
+        return fill_defaults(value, branch) if branch is not None else copy.deepcopy(value)
+    if not isinstance(value, Mapping):
+        return copy.deepcopy(value)
+    out = {k: copy.deepcopy(v) for k, v in value.items()}
+    props = node.get("properties", {})
+    for key, prop in props.items():
+        prop = _resolve(prop)
+        if key not in out and "default" in prop:
+            out[key] = copy.deepcopy(prop["default"])
+        if key in out:
+            out[key] = fill_defaults(out[key], prop)
+    extra = node.get("additionalProperties")
+    if isinstance(extra, Mapping):
+        for key in out:
+            if key not in props:
+                out[key] = fill_defaults(out[key], extra)
+    return out
+
+
+def defaults(block: str) -> Any:
+    """The default value of a config block, every nested default filled (``defaults('slam')``)."""
+    node = subschema(block)
+    if "default" not in node:
+        raise KeyError(f"config schema block {block!r} has no default")
+    return fill_defaults(node["default"], node)
+
+
+def _key(prefix: str, path: Iterable[Any]) -> str:
+    key = prefix
+    for part in path:
+        key = f"{key}[{part}]" if isinstance(part, int) else (f"{key}.{part}" if key else str(part))
+    return key or "config"
+
+
+NAME_RULE = "letters, digits, '_', '.' and '-', starting with a letter or digit, no '..'"
+
+
+def _error(error: Any, prefix: str) -> ConfigError:
+    """The most specific jsonschema error as a ConfigError naming the full key."""
+    import jsonschema
+
+    path = list(error.absolute_path)
+    if error.validator == "oneOf" and isinstance(error.instance, Mapping) \
+            and "name" in error.instance:
+        names = [_resolve(o).get("properties", {}).get("name", {}).get("const")
+                 for o in error.schema["oneOf"]]
+        if error.instance["name"] not in names:
+            return ConfigError(_key(prefix, [*path, "name"]),
+                               f"must be one of {[n for n in names if n]}, "
+                               f"got {error.instance['name']!r}")
+        branch = _branch(error.schema, error.instance)
+        if branch is not None:
+            sub = next(iter(_validator(branch).iter_errors(error.instance)), None)
+            if sub is not None:
+                return _error(sub, _key(prefix, path))
+    if "propertyNames" in error.absolute_schema_path and isinstance(error.instance, str):
+        # a bad key of a name-keyed block (sequences, online runs): name it under its block
+        return ConfigError(_key(prefix, [*path, error.instance]),
+                           f"bad name {error.instance!r}: use {NAME_RULE}")
+    best = jsonschema.exceptions.best_match([error]) if error.context else error
+    path = list(best.absolute_path)
+    if best.validator == "additionalProperties" and isinstance(best.instance, Mapping):
+        known = set(best.schema.get("properties", {}))
+        unknown = sorted(str(k) for k in best.instance if k not in known)
+        if unknown:
+            return ConfigError(_key(prefix, [*path, unknown[0]]),
+                               f"unknown key (known: {', '.join(sorted(known)) or 'none'})")
+    if best.validator in ("pattern", "not") and isinstance(best.instance, str):
+        return ConfigError(_key(prefix, path), f"bad name {best.instance!r}: use {NAME_RULE}")
+    return ConfigError(_key(prefix, path), best.message)
+
+
+def _validator(node: Mapping[str, Any]) -> Any:
+    import jsonschema
+
+    full = {**node, "$defs": _schema()["$defs"]}
+    return jsonschema.Draft202012Validator(full)
+
+
+def validate(value: Any, node: Mapping[str, Any], prefix: str = "") -> Any:
+    """Fill defaults, then validate; the first error (by path) as a ConfigError naming the key."""
+    filled = fill_defaults(value, node)
+    errors = sorted(_validator(node).iter_errors(filled),
+                    key=lambda e: [str(p) for p in e.absolute_path])
+    if errors:
+        raise _error(errors[0], prefix)
+    return filled
+
+
+def validate_config(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The whole config checked against the schema, with every default filled in."""
+    if not isinstance(config, Mapping):
+        raise ConfigError("config", f"must be a mapping, got {type(config).__name__}")
+    return validate(dict(config), _schema(), "")
+
+
+def check_block(block: str, raw: Mapping[str, Any] | None, *, prefix: str | None = None,
+                extra: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """One stage's ``--params`` block checked against its sub-schema, defaults filled.
+
+    ``extra`` adds top-level keys the workflow passes along with the block
+    (``{"levels": "levels", "seed": "seed", "power": "power"}``: key -> schema block), each
+    checked and defaulted by its own schema. Keys the block does not know are refused.
+    """
+    node = subschema(block)
+    if extra:
+        props = dict(node.get("properties", {}))
+        for key, source in extra.items():
+            props[key] = subschema(source)
+        node = {**node, "properties": props}
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        raise ConfigError(prefix if prefix is not None else block,
+                          f"must be a mapping, got {type(raw).__name__}")
+    return validate(dict(raw), node, block if prefix is None else prefix)
 
 
 def parse_json_object(text: str | None, key: str = "params") -> dict[str, Any]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import os
+import re
 import sys
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -74,8 +75,19 @@ def _require(cond: bool, key: str, problem: str) -> None:
         raise ConfigError(key, problem)
 
 
-def check_config(config: Mapping[str, Any]) -> None:
-    """Checks the JSON schema cannot express; each failure names the key."""
+def check_config(config: dict[str, Any]) -> None:
+    """Validate the config at load, fill every schema default in place, and check what the
+    schema cannot express; each failure names the key.
+
+    Runs when Snakemake parses the workflow, so ``snakemake -n`` refuses a typo, an unknown
+    scenario or a name that would become a bad path before any job starts.
+    """
+    from lightning_pipe.params import validate_config
+    from lightning_pipe.sim.scenarios import scenario_names
+
+    filled = validate_config(config)
+    config.clear()
+    config.update(filled)
     levels = [float(k) for k in config["levels"]]
     _require(levels == sorted(levels) and len(set(levels)) == len(levels), "levels",
              "must be strictly increasing")
@@ -86,13 +98,15 @@ def check_config(config: Mapping[str, Any]) -> None:
     roles = {s: e["role"] for s, e in sequences.items()}
     _require("train" in roles.values(), "sequences",
              "needs at least one sequence with role: train (oracle tuning, policy training)")
+    known = scenario_names()
     for seq, entry in sequences.items():
-        _require(all(c.isalnum() or c in "_-" for c in seq), f"sequences.{seq}",
-                 "names may hold letters, digits, '_' and '-' only")
+        check_name(seq, f"sequences.{seq}")
         settings = sequence_settings(config, seq)
         if entry["source"] == "sim":
             _require("scenario" in entry, f"sequences.{seq}.scenario",
                      "a simulated sequence needs a scenario name")
+            _require(entry["scenario"] in known, f"sequences.{seq}.scenario",
+                     f"unknown scenario {entry['scenario']!r} (known: {', '.join(known)})")
         else:
             _require("path" in entry, f"sequences.{seq}.path",
                      "a recorded sequence needs the path of its MCAP bag")
@@ -100,6 +114,25 @@ def check_config(config: Mapping[str, Any]) -> None:
             level_tag("ref", k)
         _require(0.0 < settings["capture_level"] <= 1.0, f"sequences.{seq}.capture_level",
                  "the capture level must be in (0, 1]: CLID decomposes a lit frame")
+    for run, entry in config["policy"]["online"]["runs"].items():
+        check_name(run, f"policy.online.runs.{run}")
+        check_name(entry["scenario"], f"policy.online.runs.{run}.scenario")
+        _require(entry["scenario"] in known, f"policy.online.runs.{run}.scenario",
+                 f"unknown scenario {entry['scenario']!r} (known: {', '.join(known)})")
+
+
+# One pattern for every name that becomes a path component or a wildcard value (sequences,
+# online runs, scenarios, reference tags): no separators, no shell characters, no '..'.
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def check_name(name: Any, key: str) -> str:
+    """``name`` if it is safe as a file name and a shell word; ConfigError naming ``key``."""
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name) or ".." in name \
+            or len(name) > 64:
+        raise ConfigError(key, f"bad name {name!r}: use letters, digits, '_', '.' and '-', "
+                               "starting with a letter or digit, no '..'")
+    return name
 
 
 def sequences_with_role(config: Mapping[str, Any], role: str) -> list[str]:

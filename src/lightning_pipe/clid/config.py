@@ -13,69 +13,17 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.params import defaults as schema_defaults
 from lightning_pipe.params import parse_json_object
 
 PREFIX = "clid"
 HEADS = ("ambient_ratio", "ratio", "direct")
 
-# Loss weights: total = rec·L_rec + amb·L_amb + amb_log·L_amb_log
-#               + aux·(zero·L_zero + cons·L_cons).
-_PRETRAIN_WEIGHTS = {"rec": 1.0, "amb": 1.0, "amb_log": 1.0, "aux": 1.0, "zero": 0.0, "cons": 0.1}
-_FINETUNE_WEIGHTS = {"rec": 1.0, "amb": 1.0, "amb_log": 1.0, "aux": 1.0, "zero": 0.5, "cons": 0.1}
-
-DEFAULTS: dict[str, Any] = {
-    "seed": 0,
-    "device": "cpu",
-    "model": {
-        "depth": 3,            # number of 2x downsamplings (input padded to scale·2**depth)
-        "base_channels": 16,   # width of the first level; doubles per level
-        "max_channels": 256,
-        "head": "ambient_ratio",  # A/(S_F·C_F) per pixel (see model.py); "ratio": ambient
-                                  # share of the capture; "direct": softplus maps
-        "scale": 2,            # the U-Net runs at 1/scale resolution; its share maps are upsampled
-        "global_context": True,  # fuse the image-wide mean of the bottleneck into the decoder
-        "light_channels": 3,   # S_F channels: 3 = RGB light map (default), 1 = the paper's S_F
-        "norm": "batch",       # BatchNorm after every conv ("none": plain convs)
-        "saturation_ramp": 4,  # px: the extra light of clipped pixels ramps in from the border
-    },
-    "loss": {
-        "linear": 1.0,         # L1 weight on linear values
-        "gamma": 1.0,          # L1 weight on gamma-encoded values (what 8-bit consumers see)
-    },
-    "pretrain": {
-        "steps": 250,
-        "batch_size": 4,
-        "lr": 1.0e-3,          # (config.yaml trains the default model with 2e-3, batch 8)
-        "crop": [120, 160],    # training crop height, width
-        "targets": 4,          # target levels per sample (0 and 1 always, the rest uniform)
-        "sensor_noise": True,  # pass synthesised inputs through the sensor's noise model
-        "ambient_gain": [0.25, 2.0],  # log-uniform random gain of the ambient part
-        "light_gain": [0.5, 2.0],     # log-uniform random gain of the light's part
-        "weights": _PRETRAIN_WEIGHTS,
-    },
-    "finetune": {
-        "steps": 300,
-        "batch_size": 4,
-        "lr": 1.0e-3,
-        "crop": [120, 160],
-        "heldout_fraction": 0.2,
-        "split_seed": 0,
-        "ambient_gain": [0.5, 2.0],
-        "light_gain": [0.7, 1.4],
-        "weights": _FINETUNE_WEIGHTS,
-    },
-    "relight": {
-        "batch_size": 8,
-        "right": True,         # also decompose the right camera of stereo recordings
-    },
-    "eval": {
-        "transitions": [[0.25, 0.5], [0.5, 1.0], [1.0, 0.5], [0.75, 0.25], [0.5, 0.0],
-                        [1.0, 0.0]],
-        "orb_features": 2000,
-        "batch_size": 8,
-        "figure_steps": 11,    # relit panels 0 %..100 %
-    },
-}
+# Every default lives in the config schema (lightning_pipe/schemas/config.schema.yaml, block
+# ``clid``, with the comments on each key); loss weights: total = rec·L_rec + amb·L_amb
+# + amb_log·L_amb_log + aux·(zero·L_zero + cons·L_cons).
+DEFAULTS: dict[str, Any] = schema_defaults("clid")
+_MODEL = DEFAULTS["model"]
 
 
 def _check(value: Any, default: Any, key: str) -> Any:
@@ -135,15 +83,15 @@ def _levels_pair_list(value: list, key: str) -> list[tuple[float, float]]:
 class ModelConfig:
     """What fixes the architecture: a checkpoint is only loadable into the same config."""
 
-    depth: int = 3
-    base_channels: int = 16
-    max_channels: int = 256
-    head: str = "ambient_ratio"
-    scale: int = 2
-    global_context: bool = True
-    light_channels: int = 3
-    norm: str = "batch"
-    saturation_ramp: int = 4
+    depth: int = _MODEL["depth"]
+    base_channels: int = _MODEL["base_channels"]
+    max_channels: int = _MODEL["max_channels"]
+    head: str = _MODEL["head"]
+    scale: int = _MODEL["scale"]
+    global_context: bool = _MODEL["global_context"]
+    light_channels: int = _MODEL["light_channels"]
+    norm: str = _MODEL["norm"]
+    saturation_ramp: int = _MODEL["saturation_ramp"]
 
     def __post_init__(self) -> None:
         if not 1 <= self.depth <= 6:

@@ -24,18 +24,15 @@ from lightning_pipe import __version__
 from lightning_pipe.atomic import write_text_atomic
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.evaluation.metrics import (
-    DEFAULT_POWER,
     label_tracked_poses,
     light_and_power,
     score_trajectory,
 )
+from lightning_pipe.params import defaults as schema_defaults
 from lightning_pipe.trajectory import read_tum
 
-EVAL_DEFAULTS: dict[str, Any] = {
-    "min_run": 10,            # frames of consecutive OK that count as sustained tracking
-    "max_time_diff_s": 0.01,  # association tolerance (evo's default)
-    "power": dict(DEFAULT_POWER),
-}
+# Every default comes from the config schema (evaluation block, power model).
+EVAL_DEFAULTS: dict[str, Any] = {**schema_defaults("evaluation"), "power": schema_defaults("power")}
 METRICS = ("C", "ATE", "WRMSE", "length_ratio")
 
 
@@ -49,7 +46,7 @@ def eval_params(raw: Mapping[str, Any] | None, prefix: str = "evaluation.") -> d
             if not isinstance(value, Mapping):
                 raise ConfigError(f"{prefix}power", "must be a mapping with slope, intercept")
             for k, v in value.items():
-                if k not in DEFAULT_POWER:
+                if k not in EVAL_DEFAULTS["power"]:
                     raise ConfigError(f"{prefix}power.{k}", "unknown key (slope, intercept)")
                 if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                     raise ConfigError(f"{prefix}power.{k}", f"must be a number, got {v!r}")

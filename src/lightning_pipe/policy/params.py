@@ -12,12 +12,15 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.params import defaults as schema_defaults
 
 PREFIX = "policy"
 # Keys of the config block that belong to the workflow, not to the commands: type-checked
 # here so the whole block can be passed as --params, otherwise ignored.
 WORKFLOW_KEYS = {"enabled": bool, "online": dict}
-DEFAULT_LEVELS = tuple(round(0.1 * i, 1) for i in range(11))
+# Every default comes from the config schema (block ``policy``; levels and seed top-level).
+_D: dict[str, Any] = schema_defaults("policy")
+DEFAULT_LEVELS = tuple(schema_defaults("levels"))
 CLASS_WEIGHTINGS = ("inverse_frequency", "none")
 
 
@@ -25,30 +28,30 @@ CLASS_WEIGHTINGS = ("inverse_frequency", "none")
 class PolicyParams:
     """What the policy stage needs; defaults fit 1 Hz control of 10 Hz data on 2 CPU cores."""
 
-    levels: tuple[float, ...] = DEFAULT_LEVELS
-    seed: int = 0
+    levels: tuple[float, ...] = tuple(schema_defaults("levels"))
+    seed: int = schema_defaults("seed")
     # Data: (I_t at k*_{t-Δ}, k*_{t-Δ}) -> k*_t for every Δ in strides.
-    strides: tuple[int, ...] = (8, 9, 10, 11, 12)
-    input_width: int = 80
-    input_height: int = 60
-    sensor_noise: bool = True
+    strides: tuple[int, ...] = tuple(_D["strides"])
+    input_width: int = _D["input_width"]
+    input_height: int = _D["input_height"]
+    sensor_noise: bool = _D["sensor_noise"]
     # Model.
-    hidden: tuple[int, ...] = (128,)
-    dropout: float = 0.1
-    finetune_encoder: bool = False
+    hidden: tuple[int, ...] = tuple(_D["hidden"])
+    dropout: float = _D["dropout"]
+    finetune_encoder: bool = _D["finetune_encoder"]
     # Training.
-    epochs: int = 60
-    batch_size: int = 64
-    learning_rate: float = 1e-3
-    encoder_learning_rate: float = 1e-4
-    weight_decay: float = 1e-4
-    class_weighting: str = "inverse_frequency"
-    label_smoothing: float = 0.0
-    validation_fraction: float = 0.0
-    # Deployment / rollouts.
-    decision_interval: int = 10
-    actuation_delay: int = 1
-    initial_level: float = 0.5
+    epochs: int = _D["epochs"]
+    batch_size: int = _D["batch_size"]
+    learning_rate: float = _D["learning_rate"]
+    encoder_learning_rate: float = _D["encoder_learning_rate"]
+    weight_decay: float = _D["weight_decay"]
+    class_weighting: str = _D["class_weighting"]
+    label_smoothing: float = _D["label_smoothing"]
+    validation_fraction: float = _D["validation_fraction"]
+    # Deployment / rollouts (decision_interval: set by the workflow from the online rates).
+    decision_interval: int = _D["decision_interval"]
+    actuation_delay: int = _D["actuation_delay"]
+    initial_level: float = _D["initial_level"]
 
     @property
     def num_levels(self) -> int:

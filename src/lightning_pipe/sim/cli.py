@@ -9,6 +9,9 @@ PARAMS_HELP = "the simulator's parameters as a JSON object (see the stage's READ
 
 
 def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
+    from lightning_pipe.params import defaults
+
+    st, mt = defaults("static"), defaults("mit")  # the config schema holds the defaults
     seq = subparsers.add_parser(
         "simulate-sequence", parents=[common],
         help="render a scenario's path at a fixed light level into a ROS 2 MCAP bag")
@@ -25,9 +28,12 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
         "simulate-static", parents=[common],
         help="static scenes: DNG stills per level + EXR ground truth + manifest.json")
     static.add_argument("--out", required=True, help="output folder, e.g. data/static")
-    static.add_argument("--count", type=int, default=160, help="number of scenes (default 160)")
-    static.add_argument("--width", type=int, default=160, help="image width (even; default 160)")
-    static.add_argument("--height", type=int, default=120, help="image height (even; default 120)")
+    static.add_argument("--count", type=int, default=st["scenes"],
+                        help=f"number of scenes (default {st['scenes']})")
+    static.add_argument("--width", type=int, default=st["width"],
+                        help=f"image width (even; default {st['width']})")
+    static.add_argument("--height", type=int, default=st["height"],
+                        help=f"image height (even; default {st['height']})")
     static.add_argument("--seed", type=int, default=0)
     static.add_argument("--params", default="{}", help=PARAMS_HELP)
     static.set_defaults(func=_run_static)
@@ -36,8 +42,9 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
         "simulate-mit", parents=[common],
         help="MIT Multi-Illumination layout pairs (dir_0 ambient, dir_2 ambient + light)")
     mit.add_argument("--out", required=True, help="output folder, e.g. data/mit")
-    mit.add_argument("--count", type=int, default=100, help="number of scenes (default 100)")
-    mit.add_argument("--mip", type=int, default=5,
+    mit.add_argument("--count", type=int, default=mt["scenes"],
+                     help=f"number of scenes (default {mt['scenes']})")
+    mit.add_argument("--mip", type=int, default=mt["mip"],
                      help="mip level in the file names; sets the size to the dataset's "
                           "(4000 // 2^mip) x (6000 // 2^mip) unless --width/--height are given")
     mit.add_argument("--width", type=int, help="image width (default: the mip level's)")

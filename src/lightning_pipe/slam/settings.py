@@ -10,7 +10,6 @@ written although no viewer runs (some code paths read them unconditionally).
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -18,49 +17,17 @@ from typing import Any
 
 from lightning_pipe.atomic import write_text_atomic
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.params import check_block
+from lightning_pipe.params import defaults as schema_defaults
 
 MODES = ("mono", "stereo")
 BACKENDS = ("orbslam3", "external")
 
-DEFAULTS: dict[str, Any] = {
-    "backend": "orbslam3",
-    "mode": "mono",
-    "repeats": 3,
-    "seed": 0,
-    # Wall-clock time per frame fed to the tracker; null = 30 ms mono, 0 (as fast as it
-    # goes) stereo. Unpaced monocular tracking outruns the mapping thread.
-    "pace_ms": None,
-    "timeout_s": None,         # null: 60 s + 0.5 s per frame (catches hangs, not slow runs)
-    "sensor_noise": False,     # record relit frames through the sensor model (seeded)
-    # FAST thresholds below ORB-SLAM3's usual 20/7: on the simulator's 320x240 low-texture
-    # rooms 20/7 never initialised monocular tracking (office_loop, 50 % light), 8/4 did.
-    "orb": {"n_features": 1000, "scale_factor": 1.2, "n_levels": 8,
-            "ini_th_fast": 8, "min_th_fast": 4},
-    "stereo_th_depth": 40.0,   # close/far point threshold, in baselines
-    "fps": None,               # null: from the median frame interval
-    "external": {
-        "command": None,       # e.g. "python main.py --dataset {images} --config config/base.yaml --calib {calib} --no-viz"
-        "cwd": None,
-        "trajectory": None,    # e.g. "logs/{name}.txt" (relative to cwd) or with {out}
-        "timestamps": "index_fps",   # "index_fps": t = frame position / fps; "seconds"
-        "fps": 30.0,
-        "env": {},
-    },
-}
-
-
-def _merge(base: Mapping[str, Any], over: Mapping[str, Any], prefix: str) -> dict[str, Any]:
-    out = copy.deepcopy(dict(base))
-    for key, value in over.items():
-        if key not in base:
-            raise ConfigError(f"{prefix}{key}", f"unknown key (known: {', '.join(base)})")
-        if isinstance(base[key], Mapping) and key != "env":
-            if not isinstance(value, Mapping):
-                raise ConfigError(f"{prefix}{key}", "must be a mapping")
-            out[key] = _merge(base[key], value, f"{prefix}{key}.")
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
+# The stage's own keys of the ``slam`` block; every default comes from the config schema
+# (lightning_pipe/schemas/config.schema.yaml), the workflow-only keys are left out.
+WORKFLOW_KEYS = ("sweep_repeats", "vocabulary", "vocabulary_path")
+DEFAULTS: dict[str, Any] = {k: v for k, v in schema_defaults("slam").items()
+                            if k not in WORKFLOW_KEYS}
 
 
 def _number(params: Mapping[str, Any], key: str, name: str, lo: float, hi: float = math.inf,
@@ -76,7 +43,13 @@ def _number(params: Mapping[str, Any], key: str, name: str, lo: float, hi: float
 
 def slam_params(raw: Mapping[str, Any] | None, prefix: str = "slam.") -> dict[str, Any]:
     """The SLAM stage's params merged over the defaults and checked (ConfigError by key)."""
-    params = _merge(DEFAULTS, raw or {}, prefix)
+    raw = dict(raw or {})
+    for key in WORKFLOW_KEYS:
+        if key in raw:
+            raise ConfigError(f"{prefix}{key}", "a workflow key, not a parameter of the command")
+    params = check_block("slam", raw, prefix=prefix.rstrip("."))
+    for key in WORKFLOW_KEYS:
+        params.pop(key, None)
     if params["backend"] not in BACKENDS:
         raise ConfigError(f"{prefix}backend", f"must be one of {BACKENDS}")
     if params["mode"] not in MODES:

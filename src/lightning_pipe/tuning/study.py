@@ -25,22 +25,11 @@ from typing import Any
 import numpy as np
 
 from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.params import defaults as schema_defaults
 
 log = logging.getLogger(__name__)
 
-DEFAULTS: dict[str, Any] = {
-    "trials": 12,            # trials in all (shared by the workers)
-    "workers": 2,            # parallel jobs sharing the study
-    "seed": 0,
-    "startup_trials": 4,     # random trials before TPE starts modelling
-    "wrmse_cap": 5.0,        # the cost of a failed or unusable run (metres)
-    "power_weight": 0.5,     # objective weight of mean normalised power
-    "space": {               # log-uniform bounds of the searched weights (λ_M = 1)
-        "lambda_D": [0.1, 200.0],
-        "lambda_P": [0.01, 5.0],
-        "lambda_S": [0.01, 5.0],
-    },
-}
+DEFAULTS: dict[str, Any] = schema_defaults("tuning")  # the config schema holds every default
 
 
 def tuning_params(raw: Mapping[str, Any] | None, prefix: str = "tuning.") -> dict[str, Any]:

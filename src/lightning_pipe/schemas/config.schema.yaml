@@ -1,0 +1,499 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+# The one source of truth of lightning-pipe's configuration: every key, its type and its
+# default. The workflow validates config.yaml against this file (filling the defaults), and
+# every stage command checks its --params block against its sub-schema here
+# (lightning_pipe.params), so no default is written twice and every typo fails at load,
+# naming the key. Every object is closed (additionalProperties: false).
+description: lightning-pipe configuration (config.yaml)
+type: object
+additionalProperties: false
+required: [sequences]
+properties:
+  seed:
+    type: integer
+    minimum: 0
+    default: 0
+    description: master seed; every stage derives its seeds from it
+  levels: {$ref: "#/$defs/levels"}
+  power: {$ref: "#/$defs/power"}
+  sequences:
+    type: object
+    minProperties: 1
+    description: offline sequences by name (the name becomes a path component)
+    propertyNames: {$ref: "#/$defs/name"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [source, role]
+      properties:
+        source: {enum: [sim, recorded]}
+        scenario: {$ref: "#/$defs/name"}
+        role: {enum: [train, eval]}
+        frames: {type: integer, minimum: 2}
+        seed: {type: integer, minimum: 0}
+        path: {type: string, minLength: 1, description: MCAP bag of a recorded sequence}
+        reference_paths:
+          type: object
+          propertyNames: {pattern: "^ref[0-9]{3}$"}
+          additionalProperties: {type: string, minLength: 1}
+          description: "recorded reference bags by name, e.g. {ref000: data/.../dark.mcap}"
+        capture_level: {type: number, exclusiveMinimum: 0, maximum: 1}
+        references: {type: array, items: {type: number, minimum: 0, maximum: 1}}
+        stereo: {type: boolean}
+        association_tolerance_ms: {type: number, exclusiveMinimum: 0}
+        topics: {$ref: "#/$defs/topics"}
+        sensor: {$ref: "#/$defs/sensor"}
+        intrinsics: {$ref: "#/$defs/intrinsics"}
+        intrinsics_right: {$ref: "#/$defs/intrinsics"}
+  recording:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: recording defaults of every sequence (a sequence entry may override any)
+    properties:
+      capture_level: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
+      references:
+        type: array
+        items: {type: number, minimum: 0, maximum: 1}
+        default: [0.0, 1.0]
+      stereo: {type: boolean, default: false}
+      association_tolerance_ms: {type: number, exclusiveMinimum: 0, default: 5.0}
+      topics: {$ref: "#/$defs/topics", default: {}}
+      sensor: {$ref: "#/$defs/sensor", default: {}}
+  sim:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: the virtual robot's camera (simulated sequences)
+    properties:
+      width: {type: integer, minimum: 32, multipleOf: 2, default: 320}
+      height: {type: integer, minimum: 32, multipleOf: 2, default: 240}
+      focal_px: {type: number, exclusiveMinimum: 0, default: 240.0}
+      baseline_m: {type: number, exclusiveMinimum: 0, default: 0.12}
+      noise: {type: boolean, default: true}
+  static:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: static scenes (CLID fine-tuning and the fidelity table)
+    properties:
+      source: {type: string, minLength: 1, default: sim, description: "sim, or a directory in the data/static layout"}
+      scenes: {type: integer, minimum: 4, default: 200}
+      levels:
+        type: array
+        items: {type: number, minimum: 0, maximum: 1}
+        minItems: 2
+        default: [0.0, 0.25, 0.5, 0.75, 1.0]
+      width: {type: integer, minimum: 16, multipleOf: 2, default: 160}
+      height: {type: integer, minimum: 16, multipleOf: 2, default: 120}
+  mit:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: MIT-layout pre-training pairs
+    properties:
+      source: {type: string, minLength: 1, default: sim, description: "sim, or the root of the MIT Multi-Illumination dataset"}
+      scenes: {type: integer, minimum: 1, default: 400}
+      mip: {type: integer, minimum: 0, maximum: 5, default: 5}
+      width: {type: integer, minimum: 16, default: 160}
+      height: {type: integer, minimum: 16, default: 120}
+  scores:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: image utility D[t, k] and matching score M[t, k, l] caches
+    properties:
+      chunks: {type: integer, minimum: 1, default: 2, description: jobs per sequence}
+      batch_frames: {type: integer, minimum: 1, default: 4}
+      scorer:
+        default: {name: stability}
+        oneOf:
+          - type: object
+            additionalProperties: false
+            required: [name]
+            properties:
+              name: {const: stability}
+              cell: {type: integer, minimum: 4, default: 16}
+              border: {type: integer, minimum: 16, default: 16}
+              fast_threshold: {type: integer, minimum: 1, maximum: 254, default: 12}
+              per_cell: {type: integer, minimum: 1, default: 2}
+              radius: {type: number, exclusiveMinimum: 0, default: 1.5}
+              ratio: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.8}
+          - type: object
+            additionalProperties: false
+            required: [name]
+            properties:
+              name: {const: maps}
+              entry_point: {type: [string, "null"], default: null}
+              options: {type: object, default: {}, description: passed to the entry point as is}
+          - type: object
+            additionalProperties: false
+            required: [name]
+            properties:
+              name: {const: r2d2}
+              repo: {type: [string, "null"], default: null}
+              weights: {type: [string, "null"], default: null}
+              device: {type: string, default: cpu}
+      matcher:
+        default: {name: orb}
+        oneOf:
+          - type: object
+            additionalProperties: false
+            required: [name]
+            properties:
+              name: {const: orb}
+              nfeatures: {type: integer, minimum: 8, default: 500}
+              nlevels: {type: integer, minimum: 1, maximum: 16, default: 8}
+              scale_factor: {type: number, exclusiveMinimum: 1, default: 1.2}
+              fast_threshold: {type: integer, minimum: 1, maximum: 254, default: 12}
+              patch_size: {type: integer, minimum: 7, maximum: 63, default: 31}
+              max_distance: {type: number, minimum: 0, maximum: 256, default: 64}
+              ratio: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.9}
+              geometry: {enum: [fundamental, essential], default: fundamental}
+              ransac_threshold: {type: number, exclusiveMinimum: 0, default: 1.0}
+              confidence: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.99}
+              max_matches: {type: integer, minimum: 1, description: "default: nfeatures"}
+          - type: object
+            additionalProperties: false
+            required: [name]
+            properties:
+              name: {const: mast3r}
+              model: {type: string, default: naver/MASt3R_ViTLarge_BaseDecoder_512_catmlpdpt_metric}
+              size: {type: integer, minimum: 64, default: 512}
+              subsample: {type: integer, minimum: 1, default: 8}
+              device: {type: string, default: cuda}
+  oracle:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      weights:
+        default: tuned
+        description: '"tuned" (Optuna) or {lambda_D, lambda_P, lambda_M, lambda_S}'
+        oneOf:
+          - const: tuned
+          - type: object
+            additionalProperties: false
+            required: [lambda_D, lambda_P, lambda_M, lambda_S]
+            properties:
+              lambda_D: {type: number, minimum: 0}
+              lambda_P: {type: number, minimum: 0}
+              lambda_M: {type: number, minimum: 0}
+              lambda_S: {type: number, minimum: 0}
+      feedback:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: the brightness-feedback baseline (a PI controller on mean brightness)
+        properties:
+          target: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.45}
+          kp: {type: number, minimum: 0, default: 0.5}
+          ki: {type: number, minimum: 0, default: 1.0}
+          period_frames: {type: integer, minimum: 1, default: 10}
+          initial_level: {type: number, minimum: 0, maximum: 1, default: 0.5}
+          deadband: {type: number, minimum: 0, maximum: 1, default: 0.0}
+      figure:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties: {insets: {type: integer, minimum: 1, maximum: 12, default: 5}}
+  slam:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      backend: {enum: [orbslam3, external], default: orbslam3}
+      mode: {enum: [mono, stereo], default: mono, description: stereo needs recording.stereo}
+      repeats: {type: integer, minimum: 1, maximum: 100, default: 3, description: runs of each headline condition}
+      sweep_repeats: {type: integer, minimum: 1, default: 1, description: runs of each other constant level}
+      seed: {type: integer, minimum: 0, maximum: 2147483647, default: 0}
+      pace_ms:
+        type: [number, "null"]
+        minimum: 0
+        maximum: 10000
+        default: null
+        description: "wall-clock time per frame fed to the tracker; null: 30 ms mono, 0 stereo"
+      timeout_s:
+        type: [number, "null"]
+        minimum: 0.1
+        maximum: 86400
+        default: null
+        description: "null: 60 s + 0.5 s per frame (catches hangs, not slow runs)"
+      sensor_noise: {type: boolean, default: false, description: record relit frames through the sensor model}
+      orb:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: >-
+          FAST thresholds below ORB-SLAM3's usual 20/7: on the simulator's 320x240 rooms 20/7
+          never initialised monocular tracking, 8/4 did. At 96x72 n_levels 8 crashes
+          ORB-SLAM3 on the first frame: use 3 or 4 there.
+        properties:
+          n_features: {type: integer, minimum: 50, maximum: 20000, default: 1000}
+          scale_factor: {type: number, minimum: 1.01, maximum: 4.0, default: 1.2}
+          n_levels: {type: integer, minimum: 1, maximum: 16, default: 8}
+          ini_th_fast: {type: integer, minimum: 1, maximum: 255, default: 8}
+          min_th_fast: {type: integer, minimum: 1, maximum: 255, default: 4}
+      stereo_th_depth: {type: number, minimum: 1, maximum: 1000, default: 40.0}
+      fps: {type: [integer, "null"], minimum: 1, maximum: 1000, default: null, description: "null: from the median frame interval"}
+      external:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: a MASt3R-SLAM-style external tracker (image folder + calib -> TUM)
+        properties:
+          command: {type: [string, "null"], default: null}
+          cwd: {type: [string, "null"], default: null}
+          trajectory: {type: [string, "null"], default: null}
+          timestamps: {enum: [index_fps, seconds], default: index_fps}
+          fps: {type: number, minimum: 0.001, maximum: 10000, default: 30.0}
+          env: {type: object, additionalProperties: {type: string}, default: {}}
+      vocabulary:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: DBoW2 vocabulary trained from the training sequences' frames
+        properties:
+          branching: {type: integer, minimum: 2, maximum: 20, default: 10}
+          depth: {type: integer, minimum: 1, maximum: 10, default: 5}
+          iterations: {type: integer, minimum: 1, maximum: 1000, default: 10}
+          seed: {type: integer, minimum: 0, maximum: 2147483647, default: 0}
+          features_per_frame: {type: integer, minimum: 50, maximum: 20000, default: 1000}
+          frame_stride: {type: integer, minimum: 1, maximum: 100000, default: 2}
+          max_frames: {type: [integer, "null"], minimum: 1, maximum: 10000000, default: null}
+      vocabulary_path: {type: string, minLength: 1, description: official ORBvoc.txt instead of training one}
+  evaluation:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      min_run: {type: integer, minimum: 1, maximum: 10000, default: 10, description: OK frames in a row that count as sustained tracking}
+      max_time_diff_s: {type: number, exclusiveMinimum: 0, maximum: 10, default: 0.01}
+  tuning:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: Optuna (TPE) tuning of the oracle weights on the training sequences
+    properties:
+      trials: {type: integer, minimum: 1, default: 12, description: trials in all (shared by the workers)}
+      workers: {type: integer, minimum: 1, default: 2}
+      seed: {type: integer, minimum: 0, default: 0}
+      startup_trials: {type: integer, minimum: 0, default: 4, description: random trials before TPE}
+      wrmse_cap: {type: number, minimum: 0, default: 5.0, description: cost of a failed run (metres)}
+      power_weight: {type: number, minimum: 0, default: 0.5}
+      space:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: log-uniform bounds of the searched weights (lambda_M = 1)
+        properties:
+          lambda_D: {$ref: "#/$defs/bounds", default: [0.1, 200.0]}
+          lambda_P: {$ref: "#/$defs/bounds", default: [0.01, 5.0]}
+          lambda_S: {$ref: "#/$defs/bounds", default: [0.01, 5.0]}
+  clid:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: CLID relighting network (U-Net; A and S_F heads, learnable light colour C_F)
+    properties:
+      seed: {type: integer, minimum: 0, default: 0, description: "set by the workflow from the master seed"}
+      device: {type: string, pattern: "^(cpu|cuda(:[0-9]+)?)$", default: cpu}
+      model:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          depth: {type: integer, minimum: 1, maximum: 6, default: 3, description: 2x downsamplings}
+          base_channels: {type: integer, minimum: 1, default: 16}
+          max_channels: {type: integer, minimum: 1, default: 256}
+          head: {enum: [ambient_ratio, ratio, direct], default: ambient_ratio}
+          scale: {enum: [1, 2, 4], default: 2, description: the U-Net runs at 1/scale resolution}
+          global_context: {type: boolean, default: true}
+          light_channels: {enum: [1, 3], default: 3}
+          norm: {enum: [none, batch], default: batch}
+          saturation_ramp: {type: integer, minimum: 0, maximum: 16, default: 4}
+      loss:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          linear: {type: number, minimum: 0, default: 1.0}
+          gamma: {type: number, minimum: 0, default: 1.0}
+      pretrain:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          steps: {type: integer, minimum: 0, default: 800}
+          batch_size: {type: integer, minimum: 1, default: 8}
+          lr: {type: number, exclusiveMinimum: 0, default: 2.0e-3}
+          crop: {$ref: "#/$defs/crop", default: [120, 160]}
+          targets: {type: integer, minimum: 2, default: 4}
+          sensor_noise: {type: boolean, default: true}
+          ambient_gain: {$ref: "#/$defs/gain", default: [0.25, 2.0]}
+          light_gain: {$ref: "#/$defs/gain", default: [0.5, 2.0]}
+          weights: {$ref: "#/$defs/clid_weights", default: {zero: 0.0}}
+      finetune:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          steps: {type: integer, minimum: 0, default: 1200}
+          batch_size: {type: integer, minimum: 1, default: 8}
+          lr: {type: number, exclusiveMinimum: 0, default: 2.0e-3}
+          crop: {$ref: "#/$defs/crop", default: [120, 160]}
+          heldout_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.25}
+          split_seed: {type: integer, minimum: 0, default: 0}
+          ambient_gain: {$ref: "#/$defs/gain", default: [0.5, 2.0]}
+          light_gain: {$ref: "#/$defs/gain", default: [0.7, 1.4]}
+          weights: {$ref: "#/$defs/clid_weights", default: {}}
+      relight:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          batch_size: {type: integer, minimum: 1, default: 8}
+          right: {type: boolean, default: true, description: also decompose the right camera}
+      eval:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          transitions:
+            type: array
+            minItems: 1
+            items:
+              type: array
+              minItems: 2
+              maxItems: 2
+              items: {type: number, minimum: 0, maximum: 1}
+            default: [[0.25, 0.5], [0.5, 1.0], [1.0, 0.5], [0.75, 0.25], [0.5, 0.0], [1.0, 0.0]]
+          orb_features: {type: integer, minimum: 1, default: 2000}
+          batch_size: {type: integer, minimum: 1, default: 8}
+          figure_steps: {type: integer, minimum: 2, default: 11}
+  policy:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: ILC policy (behaviour cloning of the oracle) and its online runs
+    properties:
+      enabled: {type: boolean, default: true}
+      strides: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 1}, default: [8, 9, 10, 11, 12]}
+      input_width: {type: integer, minimum: 8, maximum: 1024, default: 80}
+      input_height: {type: integer, minimum: 8, maximum: 1024, default: 60}
+      sensor_noise: {type: boolean, default: true}
+      hidden: {type: array, uniqueItems: true, items: {type: integer, minimum: 1}, default: [128]}
+      dropout: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.1}
+      finetune_encoder: {type: boolean, default: false}
+      epochs: {type: integer, minimum: 1, default: 60}
+      batch_size: {type: integer, minimum: 1, default: 64}
+      learning_rate: {type: number, exclusiveMinimum: 0, maximum: 10, default: 1.0e-3}
+      encoder_learning_rate: {type: number, exclusiveMinimum: 0, maximum: 10, default: 1.0e-4}
+      weight_decay: {type: number, minimum: 0, maximum: 1, default: 1.0e-4}
+      class_weighting: {enum: [inverse_frequency, none], default: inverse_frequency}
+      label_smoothing: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.0}
+      validation_fraction: {type: number, minimum: 0, maximum: 0.9, default: 0.0}
+      decision_interval: {type: integer, minimum: 1, default: 10, description: "frames per decision; set by the workflow from online.frame_rate_hz / control_hz"}
+      actuation_delay: {type: integer, minimum: 1, default: 1}
+      initial_level: {type: number, minimum: 0, maximum: 1, default: 0.5}
+      online:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          frame_rate_hz: {type: number, exclusiveMinimum: 0, default: 10}
+          control_hz: {type: number, exclusiveMinimum: 0, default: 1}
+          runs:
+            type: object
+            default: {}
+            description: online runs in the virtual robot by name (the name becomes a path component)
+            propertyNames: {$ref: "#/$defs/name"}
+            additionalProperties:
+              type: object
+              additionalProperties: false
+              required: [scenario]
+              properties:
+                scenario: {$ref: "#/$defs/name"}
+                seed: {type: integer, minimum: 0, default: 0}
+                frames: {type: integer, minimum: 2}
+$defs:
+  name:
+    type: string
+    pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+    not: {pattern: "\\.\\."}
+    maxLength: 64
+    description: a name that becomes a file or directory name (no spaces, no shell characters, no '..')
+  levels:
+    type: array
+    items: {type: number, minimum: 0, maximum: 1}
+    minItems: 2
+    default: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
+    description: candidate light levels K (strictly increasing, whole percents)
+  power:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "power model P(k) = slope * k + intercept watts (the paper's LED)"
+    properties:
+      slope: {type: number, minimum: 0, default: 21.3636}
+      intercept: {type: number, minimum: 0, default: 9.5455}
+  bounds:
+    type: array
+    minItems: 2
+    maxItems: 2
+    items: {type: number, exclusiveMinimum: 0}
+  crop:
+    type: array
+    minItems: 2
+    maxItems: 2
+    items: {type: integer, minimum: 8}
+    description: training crop height, width
+  gain:
+    type: array
+    minItems: 2
+    maxItems: 2
+    items: {type: number, exclusiveMinimum: 0}
+    description: log-uniform random gain [low, high]
+  clid_weights:
+    type: object
+    additionalProperties: false
+    description: "loss = rec·L_rec + amb·L_amb + amb_log·L_amb_log + aux·(zero·L_zero + cons·L_cons)"
+    properties:
+      rec: {type: number, minimum: 0, default: 1.0}
+      amb: {type: number, minimum: 0, default: 1.0}
+      amb_log: {type: number, minimum: 0, default: 1.0}
+      aux: {type: number, minimum: 0, default: 1.0}
+      zero: {type: number, minimum: 0, default: 0.5}
+      cons: {type: number, minimum: 0, default: 0.1}
+  topics:
+    type: object
+    additionalProperties: false
+    properties:
+      image: {type: string, default: /cam0/image_raw}
+      image_right: {type: string, default: /cam1/image_raw}
+      camera_info: {type: string, default: /cam0/camera_info}
+      camera_info_right: {type: string, default: /cam1/camera_info}
+      pose: {type: string, default: /ground_truth/pose}
+      level: {type: string, default: /light/level}
+  sensor:
+    type: object
+    additionalProperties: false
+    properties:
+      black_level: {type: integer, minimum: 0}
+      white_level: {type: integer, minimum: 1}
+      bit_depth: {type: integer, minimum: 8, maximum: 16}
+      cfa: {enum: [RGGB, BGGR, GBRG, GRBG]}
+      full_well_e: {type: number, exclusiveMinimum: 0}
+      read_noise_e: {type: number, minimum: 0}
+  intrinsics:
+    type: object
+    additionalProperties: false
+    required: [fx, fy, cx, cy]
+    description: pinhole intrinsics of a camera, used when the bag has no CameraInfo
+    properties:
+      fx: {type: number, exclusiveMinimum: 0}
+      fy: {type: number, exclusiveMinimum: 0}
+      cx: {type: number, exclusiveMinimum: 0}
+      cy: {type: number, exclusiveMinimum: 0}
+      distortion_model: {enum: [plumb_bob, rational_polynomial, equidistant], default: plumb_bob}
+      distortion: {type: array, items: {type: number}, maxItems: 14, default: []}

@@ -1,0 +1,186 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The config schema is the one source of defaults, and every bad config fails at load,
+naming the key: at ``check_config`` and at ``snakemake -n`` (issue 13, "late config errors",
+"shell injection", "path traversal"; issue 10, "the schema alone holds every default")."""
+
+from __future__ import annotations
+
+import copy
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from lightning_pipe.errors import ConfigError
+from lightning_pipe.params import check_block, defaults, schema, validate_config
+from lightning_pipe.workflow_support import check_config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _config(name: str = "config.yaml") -> dict:
+    return yaml.safe_load((ROOT / name).read_text())
+
+
+def _walk_objects(node, path="$"):
+    if isinstance(node, dict):
+        if node.get("type") == "object" or "properties" in node:
+            yield path, node
+        for key, value in node.items():
+            yield from _walk_objects(value, f"{path}.{key}")
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            yield from _walk_objects(value, f"{path}[{i}]")
+
+
+def test_every_schema_block_is_closed():
+    """additionalProperties: false (or a schema for named entries) on every object."""
+    for path, node in _walk_objects(schema()):
+        if path.endswith(".options") or path.endswith(".env"):
+            continue  # free-form by design: passed on as is
+        assert "additionalProperties" in node, f"{path} is open"
+
+
+def test_every_leaf_has_a_default_unless_required_or_per_entry():
+    """Block properties carry a default (keys of named entries and optional overrides excepted)."""
+    exempt = ("sequences", "$defs.sensor", "$defs.intrinsics", "runs", "weights.oneOf",
+              "vocabulary_path", "max_matches")
+    for path, node in _walk_objects(schema()):
+        for key, prop in node.get("properties", {}).items():
+            if any(e in f"{path}.{key}" for e in exempt):
+                continue
+            if key in node.get("required", []) or key == "name":
+                continue
+            assert "default" in prop or "$ref" in prop, f"{path}.{key} has no default"
+
+
+@pytest.mark.parametrize("name", ["config.yaml", "config/test.yaml"])
+def test_shipped_configs_pass(name):
+    config = _config(name)
+    check_config(config)
+    assert config["slam"]["orb"]["n_features"] > 0  # filled from the schema
+
+
+def test_code_takes_its_defaults_from_the_schema():
+    from lightning_pipe.clid.config import DEFAULTS as CLID
+    from lightning_pipe.evaluation.aggregate import EVAL_DEFAULTS
+    from lightning_pipe.policy.params import PolicyParams
+    from lightning_pipe.slam.settings import DEFAULTS as SLAM
+    from lightning_pipe.tuning.study import DEFAULTS as TUNING
+
+    assert defaults("clid") == CLID
+    assert defaults("tuning") == TUNING
+    assert EVAL_DEFAULTS["power"] == defaults("power")
+    assert SLAM["orb"] == defaults("slam")["orb"]
+    assert PolicyParams().epochs == defaults("policy")["epochs"]
+    cfg = _config()
+    # config.yaml and the schema agree on the static scene count (was 48 / 200 / 160)
+    assert cfg["static"]["scenes"] == defaults("static")["scenes"]
+
+
+BAD = [
+    # (mutation, key named in the error)
+    (lambda c: c["sequences"]["darklab"].update(scenario="$(touch /tmp/x)office_loop"),
+     "sequences.darklab.scenario"),
+    (lambda c: c["sequences"]["darklab"].update(scenario="nowhere"), "sequences.darklab.scenario"),
+    (lambda c: c["policy"]["online"]["runs"].update({"../../evil": {"scenario": "darklab"}}),
+     "policy.online.runs.../../evil"),
+    (lambda c: c["policy"]["online"]["runs"]["dark_hall"].update(scenario="../x"),
+     "policy.online.runs.dark_hall.scenario"),
+    (lambda c: c["sequences"].update({"a b": {"source": "sim", "role": "train",
+                                              "scenario": "darklab"}}), "sequences.a b"),
+    (lambda c: c["sequences"]["darklab"].update(reference_paths={"../r": "x.mcap"}),
+     "sequences.darklab.reference_paths.../r"),
+    (lambda c: c["clid"]["pretrain"].update(stpes=3), "clid.pretrain.stpes"),
+    (lambda c: c["clid"]["model"].update(deph=3), "clid.model.deph"),
+    (lambda c: c["slam"].update(repeat=3), "slam.repeat"),
+    (lambda c: c["slam"]["vocabulary"].update(brancing=3), "slam.vocabulary.brancing"),
+    (lambda c: c["tuning"].update(trails=3), "tuning.trails"),
+    (lambda c: c["policy"].update(epoch=3), "policy.epoch"),
+    (lambda c: c["policy"]["online"].update(control=3), "policy.online.control"),
+    (lambda c: c["scores"]["matcher"].update(nfeaturs=3), "scores.matcher.nfeaturs"),
+    (lambda c: c["scores"]["matcher"].update(name="sift"), "scores.matcher.name"),
+    (lambda c: c["scores"]["scorer"].update(cel=3), "scores.scorer.cel"),
+    (lambda c: c["oracle"]["feedback"].update(kpp=3), "oracle.feedback.kpp"),
+    (lambda c: c.update(sequences={}), "sequences"),
+    (lambda c: [e.update(role="eval") for e in c["sequences"].values()], "sequences"),
+    (lambda c: c["sequences"]["darklab"].update(intrinsics={"fx": 1, "fy": 1, "cx": 1}),
+     "sequences.darklab.intrinsics"),
+]
+
+
+@pytest.mark.parametrize("mutate,key", BAD)
+def test_bad_configs_fail_at_load_naming_the_key(mutate, key):
+    config = copy.deepcopy(_config())
+    mutate(config)
+    with pytest.raises(ConfigError) as info:
+        check_config(config)
+    assert info.value.key == key, str(info.value)
+
+
+def test_check_block_fills_and_refuses():
+    assert check_block("slam.orb", {"n_levels": 4})["n_features"] == defaults("slam")["orb"][
+        "n_features"]
+    with pytest.raises(ConfigError, match="slam.orb.nlevels"):
+        check_block("slam.orb", {"nlevels": 4})
+    with pytest.raises(ConfigError, match="'evaluation.levels"):
+        check_block("evaluation", {"levels": [0.5]}, extra={"levels": "levels"})
+
+
+def test_validate_config_does_not_touch_its_input():
+    config = _config("config/test.yaml")
+    before = copy.deepcopy(config)
+    validate_config(config)
+    assert config == before
+
+
+def _snakemake(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    exe = shutil.which("snakemake", path=os.path.dirname(sys.executable)) or "snakemake"
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    return subprocess.run([exe, "-n", "--snakefile", str(ROOT / "Snakefile"), *args], cwd=cwd,
+                          env=env, capture_output=True, text=True, timeout=120)
+
+
+def _jobs(out: str) -> int:
+    for line in out.splitlines():
+        if line.startswith("total"):
+            return int(line.split()[1])
+    raise AssertionError(out[-2000:])
+
+
+def test_configfile_stands_on_its_own(tmp_path):
+    """--configfile X gives the DAG of X alone, whatever config.yaml holds."""
+    alone = _snakemake("--configfile", "config/test.yaml")
+    assert alone.returncode == 0, alone.stderr[-2000:]
+    # the same config with no config.yaml beside it: the same DAG
+    work = tmp_path / "w"
+    (work / "config").mkdir(parents=True)
+    shutil.copy(ROOT / "config/test.yaml", work / "config/test.yaml")
+    shutil.copytree(ROOT / "workflow", work / "workflow")
+    shutil.copy(ROOT / "Snakefile", work / "Snakefile")
+    apart = subprocess.run(
+        [shutil.which("snakemake", path=os.path.dirname(sys.executable)) or "snakemake", "-n",
+         "--configfile", "config/test.yaml"], cwd=work, capture_output=True, text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT / "src")}, timeout=120)
+    assert apart.returncode == 0, apart.stderr[-2000:]
+    assert _jobs(alone.stdout) == _jobs(apart.stdout)
+    assert _jobs(alone.stdout) < _jobs(_snakemake().stdout)
+
+
+@pytest.mark.parametrize("mutate,key", [BAD[0], BAD[2], BAD[6], BAD[13], BAD[17]])
+def test_snakemake_dry_run_refuses_bad_configs(tmp_path, mutate, key):
+    config = _config("config/test.yaml")
+    # the test config's names, for the mutations written against config.yaml
+    config["sequences"]["darklab"] = config["sequences"].pop("tiny_train")
+    config["scores"].setdefault("scorer", {"name": "stability"})
+    config["policy"]["online"]["runs"]["dark_hall"] = {"scenario": "dark_hall"}
+    mutate(config)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(config))
+    result = _snakemake("--configfile", str(path))
+    assert result.returncode != 0
+    assert f"config key '{key}'" in result.stdout + result.stderr
