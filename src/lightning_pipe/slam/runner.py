@@ -27,7 +27,7 @@ import numpy as np
 from lightning_pipe import __version__
 from lightning_pipe.atomic import atomic_path
 from lightning_pipe.errors import ConfigError, InputError
-from lightning_pipe.slam.process import log_tail, run_with_timeout
+from lightning_pipe.slam.process import clean_stale_temporaries, log_tail, run_with_timeout
 from lightning_pipe.slam.settings import pace_seconds, write_orbslam3_settings
 from lightning_pipe.slam.sources import FrameSource
 from lightning_pipe.slam.vocabulary import check_vocabulary_file
@@ -102,6 +102,7 @@ def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
         "package_version": __version__,
     }
     started = time.perf_counter()
+    clean_stale_temporaries(out_dir)  # left by runs killed outright (SIGKILL, OOM)
     with atomic_path(out_dir) as tmp:
         tmp.mkdir(parents=True)
         work = tmp / WORK_DIR
