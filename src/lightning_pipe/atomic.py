@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 
@@ -41,6 +41,36 @@ def _remove(path: Path) -> None:
         shutil.rmtree(path, ignore_errors=True)
     elif path.exists() or path.is_symlink():
         path.unlink()
+
+
+def _same(a: Path, b: Path) -> bool:
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def refuse_overwriting_inputs(inputs: Iterable[str | Path], outputs: Iterable[str | Path],
+                              file_outputs: bool = True) -> None:
+    """InputError when an output is one of the inputs, or two outputs are one file, or (for
+    ``file_outputs``) an output is an existing directory, which ``atomic_path`` would replace.
+
+    ``--out X --bag X`` would replace the recording with its own frame table; checked by
+    resolved path and by inode (hard links, symlinks), before anything is read.
+    """
+    from lightning_pipe.errors import InputError
+
+    ins = [Path(p) for p in inputs]
+    outs = [Path(p) for p in outputs]
+    for i, out in enumerate(outs):
+        if file_outputs and out.is_dir() and not out.is_symlink():
+            raise InputError(out, "is a directory; the output is a file")
+        for src in ins:
+            if out.resolve() == src.resolve() or _same(out, src):
+                raise InputError(out, f"output is the input {src}; choose another --out")
+        for other in outs[:i]:
+            if out.resolve() == other.resolve() or _same(out, other):
+                raise InputError(out, f"given twice as an output (also {other})")
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:

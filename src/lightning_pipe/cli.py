@@ -11,7 +11,9 @@ import argparse
 import importlib
 import logging
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Sequence
 
@@ -89,19 +91,59 @@ def _configure(args: argparse.Namespace) -> None:
         torch.set_num_threads(threads)
 
 
+def _os_error_line(exc: OSError) -> str:
+    """``<file>: <problem>`` of an OSError (the file is the one the system call named)."""
+    problem = exc.strerror or str(exc)
+    name = exc.filename if exc.filename is not None else None
+    if name is None:
+        return problem
+    if exc.filename2 is not None:
+        return f"{os.fsdecode(name)} -> {os.fsdecode(exc.filename2)}: {problem}"
+    return f"{os.fsdecode(name)}: {problem}"
+
+
+def _terminated(signum: int, frame: object) -> None:
+    """SIGTERM raises where the command is, so that its temporary outputs are removed."""
+    from lightning_pipe.slam.process import Terminated
+
+    raise Terminated(f"signal {signum}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command. Every failure the user can act on is one line on stderr and exit 2:
+    ``lightning-pipe <stage>: error: <file or key>: <problem>``; nothing is half-written
+    (outputs are moved into place only when whole, see ``atomic.py``)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     _configure(args)
     started = time.perf_counter()
+    previous = signal.signal(signal.SIGTERM, _terminated) \
+        if threading.current_thread() is threading.main_thread() else None
     try:
         result = args.func(args)
     except LightningError as exc:
-        log.error("%s", exc)
-        print(f"lightning-pipe {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return _fail(args.command, str(exc))
+    except OSError as exc:  # unwritable directory, a file where a directory should be, ...
+        return _fail(args.command, _os_error_line(exc))
+    except MemoryError:
+        return _fail(args.command, "out of memory")
+    except KeyboardInterrupt:
+        return _fail(args.command, "interrupted", code=130)
+    except BaseException as exc:
+        if type(exc).__name__ == "Terminated":
+            return _fail(args.command, "terminated (SIGTERM)", code=143)
+        raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     log.debug("%s finished in %.1f s", args.command, time.perf_counter() - started)
     return int(result or 0)
+
+
+def _fail(command: str, message: str, code: int = 2) -> int:
+    log.error("%s", message)
+    print(f"lightning-pipe {command}: error: {message}", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
 
 from lightning_pipe.atomic import atomic_path
 from lightning_pipe.errors import InputError
+
+log = logging.getLogger(__name__)
 
 
 def write_tum(path: str | Path, timestamps_s: np.ndarray, poses: np.ndarray) -> None:
@@ -21,12 +24,20 @@ def write_tum(path: str | Path, timestamps_s: np.ndarray, poses: np.ndarray) -> 
         np.savetxt(tmp, np.column_stack([timestamps_s, poses]), fmt="%.9f")
 
 
-def read_tum(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a TUM file; returns (N,) seconds and (N, 7) poses. Empty files give N = 0."""
+def read_tum(path: str | Path, ordered: bool = False,
+             what: str = "trajectory") -> tuple[np.ndarray, np.ndarray]:
+    """Read a TUM file; returns (N,) seconds and (N, 7) poses. Empty files give N = 0.
+
+    ``ordered``: the stamps must increase. A stamp equal to the one before is a duplicate
+    (real recordings have them: TUM fr2/desk's ground truth holds one, and evo accepts it):
+    the first pose is kept and one warning names the dropped lines and their count. A stamp
+    below the one before is an error naming its line.
+    """
     path = Path(path)
     if not path.is_file():
-        raise InputError(path, "trajectory file does not exist")
+        raise InputError(path, f"{what} file does not exist")
     rows = []
+    lines = []
     for number, line in enumerate(path.read_text().splitlines(), start=1):
         line = line.strip()
         if not line or line.startswith("#"):
@@ -39,7 +50,30 @@ def read_tum(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
             rows.append([float(p) for p in parts])
         except ValueError as exc:
             raise InputError(path, f"line {number}: not a number ({exc})") from exc
+        lines.append(number)
     data = np.asarray(rows, dtype=np.float64).reshape(-1, 8)
     if not np.all(np.isfinite(data)):
-        raise InputError(path, "trajectory holds NaN or infinite values")
+        bad = lines[int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])]
+        raise InputError(path, f"line {bad}: NaN or infinite value")
+    if ordered and len(data) > 1:
+        data = _drop_duplicate_stamps(path, data, lines, what)
     return data[:, 0], data[:, 1:]
+
+
+def _drop_duplicate_stamps(path: Path, data: np.ndarray, lines: list[int],
+                           what: str) -> np.ndarray:
+    t = data[:, 0]
+    step = np.diff(t)
+    back = np.flatnonzero(step < 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise InputError(path, f"line {lines[i]}: {what} timestamp {t[i]:.9f} is before "
+                               f"{t[i - 1]:.9f} on line {lines[i - 1]} (stamps must increase)")
+    duplicate = np.concatenate([[False], step == 0])
+    if duplicate.any():
+        dropped = [lines[i] for i in np.flatnonzero(duplicate)]
+        shown = ", ".join(str(n) for n in dropped[:10]) + (" ..." if len(dropped) > 10 else "")
+        log.warning("%s: %d duplicate %s timestamp(s) on line(s) %s; kept the first pose of "
+                    "each", path, len(dropped), what, shown)
+        data = data[~duplicate]
+    return data

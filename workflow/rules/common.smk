@@ -77,6 +77,8 @@ def ingest_params(seq, rec):
     }
     if s.get("sensor"):
         params["sensor"] = s["sensor"]
+    if s.get("intrinsics"):
+        params["intrinsics"] = s["intrinsics"]
     if rec == "capture":
         params["capture_level"] = s["capture_level"]
     return params

@@ -89,11 +89,9 @@ def read_states(path: str | Path) -> tuple[np.ndarray, list[str]]:
 
 
 def read_gt(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    t, poses = read_tum(path)
+    t, poses = read_tum(path, ordered=True, what="ground-truth")  # duplicates: first kept
     if len(t) < 2:
         raise InputError(path, f"ground truth needs at least 2 poses, has {len(t)}")
-    if np.any(np.diff(t) <= 0):
-        raise InputError(path, "ground-truth timestamps are not strictly increasing")
     return t, poses[:, :3]
 
 

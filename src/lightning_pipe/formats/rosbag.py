@@ -399,8 +399,9 @@ def image_pixels(message: Any, spec: Encoding) -> np.ndarray:
     buf = data if isinstance(data, bytes | bytearray | memoryview) else bytes(data)
     if step < row_bytes:
         raise ValueError(f"step {step} is smaller than width·{spec.bytes_per_pixel} = {row_bytes}")
-    if len(buf) < step * height:
-        raise ValueError(f"image data holds {len(buf)} bytes, need step·height = {step * height}")
+    if len(buf) != step * height:  # shorter: truncated; longer: a wrong size or step
+        raise ValueError(f"image data holds {len(buf)} bytes, expected step·height = "
+                         f"{step}·{height} = {step * height}")
     rows = np.frombuffer(buf, dtype=np.uint8, count=step * height).reshape(height, step)
     dtype = spec.dtype.newbyteorder(">" if message.is_bigendian else "<")
     samples = np.ascontiguousarray(rows[:, :row_bytes]).view(dtype)

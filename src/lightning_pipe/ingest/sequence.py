@@ -9,6 +9,7 @@ so memory is bounded by one row group whatever the sequence length.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -18,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from lightning_pipe.atomic import atomic_path, refuse_overwriting_inputs
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.formats import ros2_msgs
 from lightning_pipe.formats.encodings import ENCODINGS, Encoding, lookup
@@ -50,7 +52,9 @@ POSE_TYPE = ros2_msgs.POSE_STAMPED[0]
 LEVEL_TYPES = ("std_msgs/msg/Float32", "std_msgs/msg/Float64")
 
 SEQUENCE_PARAMS = {"topics", "stereo", "sensor", "capture_level", "association_tolerance_ms",
-                   "pose_association", "interpolation_max_gap_ms", "chunk_frames"}
+                   "pose_association", "interpolation_max_gap_ms", "chunk_frames", "intrinsics"}
+# Relative difference of config intrinsics and the bag's CameraInfo above which we warn.
+INTRINSICS_RTOL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,9 @@ class SequenceParams:
     pose_association: str = "nearest"   # or "interpolate"
     max_gap_ns: int = 250_000_000       # interpolate only between poses this close
     chunk_frames: int = 16              # rows per Parquet row group = memory bound
+    # The camera's pinhole intrinsics from config (fx, fy, cx, cy, distortion, baseline_m):
+    # used when the bag has no CameraInfo (EuRoC/TUM conversions often have none).
+    intrinsics: Mapping[str, Any] | None = None
 
     @classmethod
     def from_json(cls, params: Mapping[str, Any]) -> SequenceParams:
@@ -83,7 +90,17 @@ class SequenceParams:
             max_gap_ns=int(round(get_number(params, "interpolation_max_gap_ms", 250.0,
                                             minimum=0.0, strict_min=True) * 1e6)),
             chunk_frames=get_number(params, "chunk_frames", 16, minimum=1, integer=True),
+            intrinsics=_intrinsics(params.get("intrinsics")),
         )
+
+
+def _intrinsics(raw: Any) -> Mapping[str, Any] | None:
+    """The ``intrinsics`` entry checked against the config schema's ``$defs/intrinsics``."""
+    if raw is None:
+        return None
+    from lightning_pipe.params import validate
+
+    return validate(raw, {"$ref": "#/$defs/intrinsics"}, "intrinsics")
 
 
 # ----------------------------------------------------------------- pure association
@@ -183,6 +200,11 @@ class _Camera:
             raise InputError(source, f"{self.name} image at stamp {stamp} ns is "
                                      f"{size[1]}x{size[0]}, earlier frames "
                                      f"{self.size[1]}x{self.size[0]} (mismatched sizes)")
+        expected = int(msg.step) * int(msg.height)
+        if len(msg.data) != expected:
+            raise InputError(source, f"{self.name} image at stamp {stamp} ns holds "
+                                     f"{len(msg.data)} bytes of data, expected step·height = "
+                                     f"{int(msg.step)}·{int(msg.height)} = {expected}")
         if self.stamps and stamp <= self.stamps[-1]:
             raise InputError(source, f"{self.name} image stamps do not increase "
                                      f"({self.stamps[-1]} then {stamp} ns)")
@@ -208,6 +230,7 @@ class SequencePlan:
     frames_total: int
     frames_dropped_unposed: int
     frames_dropped_unpaired: int
+    intrinsics_from: str = "camera_info"   # or "config" (the bag has no CameraInfo)
 
 
 def _recorded_sensor(bag: BagReader) -> dict[str, Any]:
@@ -236,10 +259,19 @@ def plan_sequence(bag: BagReader, params: SequenceParams) -> SequencePlan:
     if params.stereo and not stereo:
         log.info("%s: no right image topic %s; ingesting the left camera only",
                  source, topics.image_right)
+    given = params.intrinsics
     if stereo:
         bag.require_topic(topics.image_right, IMAGE_TYPE, "right image")
-        bag.require_topic(topics.camera_info_right, CAMERA_INFO_TYPE, "right camera_info")
-    bag.require_topic(topics.camera_info, CAMERA_INFO_TYPE, "camera_info")
+        if given is None or topics.camera_info_right in bag.topics \
+                or given.get("baseline_m") is None:
+            bag.require_topic(topics.camera_info_right, CAMERA_INFO_TYPE, "right camera_info")
+    if given is None or topics.camera_info in bag.topics:
+        try:
+            bag.require_topic(topics.camera_info, CAMERA_INFO_TYPE, "camera_info")
+        except InputError as exc:
+            raise InputError(source, f"{exc.problem}; without CameraInfo, give the camera's "
+                                     "intrinsics (fx, fy, cx, cy) in the sequence's config "
+                                     "entry 'intrinsics'") from exc
     bag.require_topic(topics.pose, POSE_TYPE, "ground-truth pose")
     have_levels = topics.level in bag.topics
     if have_levels and bag.topics[topics.level].schema not in LEVEL_TYPES:
@@ -293,7 +325,7 @@ def plan_sequence(bag: BagReader, params: SequenceParams) -> SequencePlan:
 
     calibration = _calibration(source, infos.get(topics.camera_info),
                                infos.get(topics.camera_info_right) if stereo else None,
-                               height, width, topics)
+                               height, width, topics, given, stereo)
 
     stamps = np.asarray(left.stamps, dtype=np.int64)
     frames_total = len(stamps)
@@ -362,11 +394,49 @@ def plan_sequence(bag: BagReader, params: SequenceParams) -> SequencePlan:
         levels=levels.astype(np.float32), capture_level=float(capture_level),
         levels_from=levels_from, frames_total=frames_total,
         frames_dropped_unposed=dropped_unposed, frames_dropped_unpaired=dropped_unpaired,
+        intrinsics_from="camera_info" if infos.get(topics.camera_info) is not None else "config",
     )
 
 
+def _given_calibration(source: Path, given: Mapping[str, Any], right_info: Any, height: int,
+                       width: int, stereo: bool) -> PinholeCalibration:
+    """The config's intrinsics (the bag has no CameraInfo); the baseline from the bag's right
+    CameraInfo when there is one, else from ``intrinsics.baseline_m``."""
+    baseline = 0.0
+    if stereo:
+        if right_info is not None and float(right_info.p[0]) > 0:
+            baseline = -float(right_info.p[3]) / float(right_info.p[0])
+        elif given.get("baseline_m") is not None:
+            baseline = float(given["baseline_m"])
+        else:
+            raise InputError(source, "stereo without right CameraInfo needs intrinsics.baseline_m")
+    if given.get("distortion") and any(float(d) != 0.0 for d in given["distortion"]):
+        log.warning("%s: intrinsics.distortion is recorded in the frame table but not applied: "
+                    "the pipeline expects rectified (undistorted) images", source)
+    log.info("%s: no CameraInfo; using the intrinsics from config (fx %g, fy %g, cx %g, cy %g)",
+             source, given["fx"], given["fy"], given["cx"], given["cy"])
+    return PinholeCalibration(width, height, float(given["fx"]), float(given["fy"]),
+                              float(given["cx"]), float(given["cy"]), baseline)
+
+
+def _warn_if_disagree(source: Path, given: Mapping[str, Any] | None,
+                      calibration: PinholeCalibration) -> None:
+    if given is None:
+        return
+    differ = [f"{k} {given[k]:g} (config) vs {getattr(calibration, k):g} (CameraInfo)"
+              for k in ("fx", "fy", "cx", "cy")
+              if abs(float(given[k]) - getattr(calibration, k))
+              > INTRINSICS_RTOL * max(abs(getattr(calibration, k)), 1.0)]
+    if differ:
+        log.warning("%s: the config's intrinsics disagree with the bag's CameraInfo (%s); "
+                    "using the CameraInfo", source, "; ".join(differ))
+
+
 def _calibration(source: Path, info: Any, right_info: Any, height: int, width: int,
-                 topics: Topics) -> PinholeCalibration:
+                 topics: Topics, given: Mapping[str, Any] | None = None,
+                 stereo: bool = False) -> PinholeCalibration:
+    if info is None and given is not None:
+        return _given_calibration(source, given, right_info, height, width, stereo)
     if info is None:
         raise InputError(source, f"camera_info topic '{topics.camera_info}' holds no messages")
     for name, msg in (("camera_info", info), ("right camera_info", right_info)):
@@ -382,6 +452,7 @@ def _calibration(source: Path, info: Any, right_info: Any, height: int, width: i
     if right_info is not None and calibration.baseline_m <= 0:
         raise InputError(source, f"right CameraInfo P[3] = {right_info.p[3]} gives baseline "
                                  f"{calibration.baseline_m} m; expected P[3] = -fx·baseline < 0")
+    _warn_if_disagree(source, given, calibration)
     return PinholeCalibration(width, height, calibration.fx, calibration.fy, calibration.cx,
                               calibration.cy, calibration.baseline_m)
 
@@ -425,11 +496,13 @@ def ingest_sequence(bag_path: str | Path, out_path: str | Path, gt_tum: str | Pa
     """Write the frame table (and optionally the TUM ground truth) of one bag."""
     from tqdm import tqdm
 
+    refuse_overwriting_inputs([bag_path], [p for p in (out_path, gt_tum) if p is not None])
     bag = BagReader(bag_path)
     plan = plan_sequence(bag, params)
     source = file_fingerprint(bag.path)
     metadata = {
         "intrinsics": plan.calibration.intrinsics,
+        "intrinsics_from": plan.intrinsics_from,
         "baseline_m": plan.calibration.baseline_m,
         "sensor": plan.sensor.to_json(),
         "encoding": plan.encoding.name,
@@ -443,6 +516,9 @@ def ingest_sequence(bag_path: str | Path, out_path: str | Path, gt_tum: str | Pa
         "frames_dropped_unposed": plan.frames_dropped_unposed,
         "frames_dropped_unpaired": plan.frames_dropped_unpaired,
     }
+    if plan.intrinsics_from == "config" and params.intrinsics is not None:
+        metadata["distortion"] = {"model": params.intrinsics["distortion_model"],
+                                  "coefficients": list(params.intrinsics["distortion"])}
     sensor, spec = plan.sensor, plan.encoding
 
     def decode(msg: Any) -> np.ndarray:
@@ -457,18 +533,31 @@ def ingest_sequence(bag_path: str | Path, out_path: str | Path, gt_tum: str | Pa
     image_topics = [topics.image] + ([topics.image_right] if plan.stereo else [])
     frames = assemble_frames(bag.messages(image_topics), plan.stamps_ns, topics.image,
                              topics.image_right if plan.stereo else None, decode, bag.path)
-    with frame_writer(out_path, plan.height, plan.width, metadata, stereo=plan.stereo,
-                      rows_per_group=params.chunk_frames) as writer:
-        for index, left, right in tqdm(frames, total=len(plan.stamps_ns), desc="ingest",
-                                       unit="frame", leave=False):
-            row = {"frame_index": index, "timestamp_ns": int(plan.stamps_ns[index]),
-                   "level": float(plan.levels[index]), "image": left,
-                   **{c: float(v) for c, v in zip(POSE_COLUMNS, plan.poses[index], strict=True)}}
-            if plan.stereo:
-                row["image_right"] = right
-            writer.append(**row)
-    if gt_tum is not None:
-        write_tum(gt_tum, plan.stamps_ns / 1e9, plan.poses)
+    # All outputs or none: the TUM file is written (beside its target) before the frame
+    # table, and published after it; if publishing it fails, the table is taken back.
+    with contextlib.ExitStack() as stack:
+        if gt_tum is not None:
+            tum_tmp = stack.enter_context(atomic_path(gt_tum))
+            write_tum(tum_tmp, plan.stamps_ns / 1e9, plan.poses)
+        published = False
+        try:
+            with frame_writer(out_path, plan.height, plan.width, metadata, stereo=plan.stereo,
+                              rows_per_group=params.chunk_frames) as writer:
+                for index, left, right in tqdm(frames, total=len(plan.stamps_ns),
+                                               desc="ingest", unit="frame", leave=False):
+                    row = {"frame_index": index, "timestamp_ns": int(plan.stamps_ns[index]),
+                           "level": float(plan.levels[index]), "image": left,
+                           **{c: float(v) for c, v in zip(POSE_COLUMNS, plan.poses[index],
+                                                          strict=True)}}
+                    if plan.stereo:
+                        row["image_right"] = right
+                    writer.append(**row)
+            published = True
+            stack.close()  # publish the TUM file now, while a failure can still roll back
+        except BaseException:
+            if published:
+                Path(out_path).unlink(missing_ok=True)
+            raise
     log.info("%s: %d frames (%s, %dx%d, %s) -> %s", bag.path, len(plan.stamps_ns),
              "stereo" if plan.stereo else "mono", plan.width, plan.height, spec.name, out_path)
     return plan

@@ -44,7 +44,6 @@ properties:
         topics: {$ref: "#/$defs/topics"}
         sensor: {$ref: "#/$defs/sensor"}
         intrinsics: {$ref: "#/$defs/intrinsics"}
-        intrinsics_right: {$ref: "#/$defs/intrinsics"}
   recording:
     type: object
     additionalProperties: false
@@ -497,3 +496,4 @@ $defs:
       cy: {type: number, exclusiveMinimum: 0}
       distortion_model: {enum: [plumb_bob, rational_polynomial, equidistant], default: plumb_bob}
       distortion: {type: array, items: {type: number}, maxItems: 14, default: []}
+      baseline_m: {type: number, exclusiveMinimum: 0, description: "stereo without a right CameraInfo: the baseline"}
