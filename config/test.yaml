@@ -6,7 +6,7 @@ sequences:
     source: sim
     scenario: darklab
     role: train
-    frames: 24
+    frames: 48             # monocular ORB-SLAM3 initialises only after ~26 frames here
     seed: 1
   tiny_eval:
     source: sim
@@ -14,7 +14,9 @@ sequences:
     role: eval
     frames: 24
     seed: 2
-sim: {width: 96, height: 72, focal_px: 72.0}
+# 160x120: the smallest size at which the tiny sequences track (measured 2026-12-16, see
+# tests/test_e2e.py); at 96x72 no ORB-SLAM3 setting tried initialised within 24-100 frames.
+sim: {width: 160, height: 120, focal_px: 120.0}
 static: {scenes: 6, width: 32, height: 24}
 mit: {scenes: 4, mip: 5}
 scores:
@@ -28,6 +30,9 @@ slam:
   repeats: 1
   sweep_repeats: 1
   timeout_s: 60
+  # Small frames: 4 pyramid levels (8 crashes ORB-SLAM3 at 96x72), more and weaker FAST
+  # corners; with the defaults (1000 features, FAST 8/4) nothing initialised at 160x120.
+  orb: {n_levels: 4, n_features: 2000, ini_th_fast: 4, min_th_fast: 2}
   vocabulary: {branching: 4, depth: 2, frame_stride: 4}
 tuning: {trials: 2, workers: 1, startup_trials: 2}
 clid:

@@ -77,6 +77,28 @@ def test_every_table_and_figure_is_built(pipeline):
     assert (workdir / "data/sequences/tiny_train.mcap").read_bytes()[:5] == b"\x89MCAP"
 
 
+def test_slam_tracks_on_the_tiny_config(pipeline):
+    """At least one tiny schedule tracked: C > 0 with a finite WRMSE (guards the SLAM path).
+
+    Measured for the settings in config/test.yaml (2026-12-16, not under the heavy lock):
+    tiny_train at 160x120, 48 frames, orb n_levels 4 / 2000 features / FAST 4-2 gave
+    C 0.45-0.89 (WRMSE 0.56-2.7 m) in 3 of 3 runs of the capture and C > 0 in 2 of 3 runs
+    of ref100; at 96x72 (24, 48 or 100 frames, n_levels 3, 4 or 8) no run initialised.
+    """
+    import json
+    import math
+
+    workdir, _ = pipeline
+    tracked = []
+    for path in sorted((workdir / "results/eval").rglob("*.json")):
+        data = json.loads(path.read_text())
+        for run in data.get("runs", []) if isinstance(data, dict) else []:
+            c, w = run.get("C"), run.get("WRMSE")
+            if c and c > 0 and w is not None and math.isfinite(w):
+                tracked.append((path.relative_to(workdir), c, w))
+    assert tracked, "no tiny schedule tracked: every SLAM-derived number is C 0 / WRMSE inf"
+
+
 def test_second_run_has_nothing_to_do(pipeline):
     workdir, config = pipeline
     dry = _snakemake(workdir, config, "-n", "--cores", "2")
