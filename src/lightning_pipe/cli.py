@@ -115,7 +115,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     (outputs are moved into place only when whole, see ``atomic.py``)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    _configure(args)
+    try:
+        _configure(args)
+    except OSError as exc:  # e.g. --log under a file
+        print(f"lightning-pipe {args.command}: error: {_os_error_line(exc)}", file=sys.stderr)
+        return 2
     started = time.perf_counter()
     previous = signal.signal(signal.SIGTERM, _terminated) \
         if threading.current_thread() is threading.main_thread() else None
