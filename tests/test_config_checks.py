@@ -122,6 +122,22 @@ def test_bad_configs_fail_at_load_naming_the_key(mutate, key):
     assert info.value.key == key, str(info.value)
 
 
+def test_recorded_sequence_with_intrinsics_passes():
+    """The example of docs/bring_your_own_recording.md."""
+    config = _config()
+    config["sequences"]["euroc_mh01"] = {
+        "source": "recorded", "path": "data/sequences/euroc_mh01.mcap", "role": "eval",
+        "capture_level": 0.5, "references": [],
+        "topics": {"image": "/cam0/image_raw", "pose": "/leica/pose"},
+        "sensor": {"black_level": 16, "white_level": 255},
+        "intrinsics": {"fx": 458.654, "fy": 457.296, "cx": 367.215, "cy": 248.375,
+                       "distortion_model": "plumb_bob", "distortion": [-0.28, 0.07, 0.0, 0.0]}}
+    check_config(config)
+    config["sequences"]["euroc_mh01"]["intrinsic"] = {}
+    with pytest.raises(ConfigError, match="'sequences.euroc_mh01.intrinsic': unknown key"):
+        check_config(config)
+
+
 def test_check_block_fills_and_refuses():
     assert check_block("slam.orb", {"n_levels": 4})["n_features"] == defaults("slam")["orb"][
         "n_features"]
