@@ -122,7 +122,8 @@ def test_eval_refuses_bad_inputs_before_writing(data, tmp_path):
     out = tmp_path / "tables"
     spec = f"s={seq['capture']},{d / 'static.parquet'},{seq['ref100']}"  # a static table as ref
     code = main(["relight-eval", "--model", str(tmp_path / "m.pt"), "--static",
-                 str(d / "static.parquet"), "--sequences", spec, "--out-dir", str(out)])
+                 str(d / "static.parquet"), "--sequences", spec, "--out-dir", str(out),
+                 "--params", '{"model": {"depth": 1, "base_channels": 2}}'])
     assert code == 2 and not out.exists()
     code = main(["relight-eval", "--model", str(tmp_path / "m.pt"), "--static",
                  str(d / "static.parquet"), "--out-dir", str(out), "--params",

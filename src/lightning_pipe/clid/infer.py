@@ -17,6 +17,7 @@ import torch
 from tqdm import tqdm
 
 from lightning_pipe.clid.checkpoint import file_sha256, load_model
+from lightning_pipe.clid.config import model_config
 from lightning_pipe.clid.model import CLIDNet
 from lightning_pipe.clid.train import resolve_device
 from lightning_pipe.errors import InputError
@@ -100,7 +101,8 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
                      cfg: Mapping[str, Any]) -> dict[str, Any]:
     """Decompose every frame of a frame table into a decomposition table at ``out_path``."""
     device = resolve_device(cfg["device"])
-    model, meta = load_model(model_path, device=device)
+    # the params say which architecture the workflow trained: refuse any other
+    model, meta = load_model(model_path, expected=model_config(cfg), device=device)
     frames = FrameTable(frames_path)
     right = bool(cfg["relight"]["right"]) and frames.stereo
     check_frames(frames, right)

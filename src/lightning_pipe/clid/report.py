@@ -13,6 +13,7 @@ import pandas as pd
 from lightning_pipe.atomic import write_text_atomic
 from lightning_pipe.clid import evaluate as ev
 from lightning_pipe.clid.checkpoint import load_model
+from lightning_pipe.clid.config import model_config
 from lightning_pipe.clid.data import load_static
 from lightning_pipe.clid.infer import (
     check_frames,
@@ -54,7 +55,8 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     """Write relighting.{csv,md,tex}, relighting_pairs.csv, relighting_sequences.* and the figure."""
     ecfg = cfg["eval"]
     device = resolve_device(cfg["device"])
-    model, meta = load_model(model_path, device=device)
+    # the params say which architecture the workflow trained: refuse any other
+    model, meta = load_model(model_path, expected=model_config(cfg), device=device)
     colour = model.light_colour.detach().cpu().numpy()
     scenes = load_static(static_path)
     held = heldout_scenes(meta, scenes.names, model_path)
