@@ -190,7 +190,7 @@ properties:
           ki: {type: number, minimum: 0, default: 1.0}
           period_frames: {type: integer, minimum: 1, default: 10}
           initial_level: {type: number, minimum: 0, maximum: 1, default: 0.5}
-          deadband: {type: number, minimum: 0, maximum: 1, default: 0.0}
+          deadband: {type: number, minimum: 0, maximum: 1, default: 0.02}
       figure:
         type: object
         default: {}
