@@ -14,7 +14,9 @@ from lightning_pipe.import_graph import PACKAGE_ROOT, imported_modules, module_n
 
 STAGES = ("ingest", "sim", "clid", "scores", "oracle", "policy", "slam", "evaluation", "tuning",
           "report")
-ROOF = {"lightning_pipe.cli"}
+# The roof: the command line and the workflow's glue (workflow_support checks scenario names
+# at config load, so it reads the simulator's registry).
+ROOF = {"lightning_pipe.cli", "lightning_pipe.workflow_support"}
 
 # (importing stage, imported module or package): why the data flows that way.
 ALLOWED = {

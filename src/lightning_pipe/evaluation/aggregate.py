@@ -31,14 +31,12 @@ from lightning_pipe.evaluation.metrics import (
     score_trajectory,
     sustained_stretches,
 )
-from lightning_pipe.power import DEFAULT_POWER, PowerModel
+from lightning_pipe.params import defaults as schema_defaults
+from lightning_pipe.power import PowerModel
 from lightning_pipe.trajectory import read_tum
 
-EVAL_DEFAULTS: dict[str, Any] = {
-    "min_run": 10,            # frames of consecutive OK that count as sustained tracking
-    "max_time_diff_s": 0.01,  # association tolerance (evo's default)
-    "power": dict(DEFAULT_POWER),
-}
+# Every default comes from the config schema (evaluation block, power model).
+EVAL_DEFAULTS: dict[str, Any] = {**schema_defaults("evaluation"), "power": schema_defaults("power")}
 METRICS = ("C", "ATE", "WRMSE", "length_ratio", "tracked_fraction", "ATE_per_map", "C_per_map")
 
 
@@ -88,11 +86,9 @@ def read_states(path: str | Path) -> tuple[np.ndarray, list[str]]:
 
 
 def read_gt(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    t, poses = read_tum(path)
+    t, poses = read_tum(path, ordered=True, what="ground-truth")  # duplicates: first kept
     if len(t) < 2:
         raise InputError(path, f"ground truth needs at least 2 poses, has {len(t)}")
-    if np.any(np.diff(t) <= 0):
-        raise InputError(path, "ground-truth timestamps are not strictly increasing")
     return t, poses[:, :3]
 
 
