@@ -96,3 +96,14 @@ def import_closure(roots: Iterable[str], root: Path = PACKAGE_ROOT) -> list[Path
             seen[name] = path
             todo.extend(imported_modules(path, root))
     return sorted(set(seen.values()))
+
+
+def package_data(files: Iterable[Path]) -> list[Path]:
+    """Non-Python files that sit beside the ``__init__.py`` files among ``files`` (a schema,
+    a table of constants): code reads them, so they belong to the code's version."""
+    out: set[Path] = set()
+    for f in files:
+        if f.name == "__init__.py":
+            out.update(p for p in f.parent.iterdir()
+                       if p.is_file() and p.suffix not in (".py", ".pyc") and p.name != "py.typed")
+    return sorted(out)

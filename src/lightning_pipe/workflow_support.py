@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from lightning_pipe.errors import ConfigError
-from lightning_pipe.import_graph import PACKAGE, import_closure
+from lightning_pipe.import_graph import PACKAGE, import_closure, package_data
 from lightning_pipe.levels import level_tag
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
@@ -37,9 +37,11 @@ def code_version(*stages: str) -> str:
 
     ``stages`` are names relative to the package: a stage (``'oracle'``: all of its
     modules) or a module (``'schedules'``). The closure follows every ``lightning_pipe``
-    import transitively, in functions too; the dispatcher's own file is added.
+    import transitively, in functions too; the data files beside its packages'
+    ``__init__.py`` and the dispatcher's own file are added.
     """
     files = import_closure([_module(s) for s in stages], PACKAGE_ROOT)
+    files += package_data(files)
     dispatcher = PACKAGE_ROOT / DISPATCHER
     if dispatcher.is_file() and dispatcher not in files:
         files.append(dispatcher)
