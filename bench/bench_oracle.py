@@ -1,10 +1,18 @@
-"""Benchmark: the oracle's DP on T = 10^6 frames, K = 11 levels, against a per-step Python loop.
+"""Benchmark: the oracle's DP on T = 10^6 frames, K = 11 levels, against a copy of its input.
+
+The floor of the DP is reading the T·K² pairwise costs once, so the compiled kernel is timed
+against copying its own input (unary + pairwise, float32) in the same run: ``np.copy``
+(allocates, so it pays the page faults of fresh memory, like any consumer of a new array) and
+``np.copyto`` into a buffer touched beforehand (pure memory bandwidth, the stricter floor).
+Each is the best of ``--repeats`` runs; the kernel's one-time compile (or cache load) is
+timed apart. The goal is kernel / copy ≤ 2. The numpy fallback is timed once beside it.
 
 The Python loop (the textbook recurrence written with plain loops over k and l) is timed on
 a prefix of ``--loop-frames`` frames and extrapolated linearly to T (its cost per step is
 constant); both solvers are checked to agree on that prefix.
 
-    OMP_NUM_THREADS=1 .venv/bin/python bench/bench_oracle.py [--frames 1000000] [--out FILE]
+    OMP_NUM_THREADS=1 .venv/bin/python bench/bench_oracle.py [--frames 1000000] [--repeats 3]
+        [--out FILE]
 """
 
 from __future__ import annotations
@@ -20,7 +28,11 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from lightning_pipe.oracle.dp import optimal_schedule, schedule_energy  # noqa: E402
+from lightning_pipe.oracle.dp import (  # noqa: E402
+    kernel_available,
+    optimal_schedule,
+    schedule_energy,
+)
 
 
 def indexed_loop_schedule(unary: np.ndarray, pairwise: np.ndarray) -> tuple[list[int], float]:
@@ -82,6 +94,7 @@ def main() -> None:
     ap.add_argument("--levels", type=int, default=11)
     ap.add_argument("--loop-frames", type=int, default=20_000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=3, help="best of N for the kernel and copies")
     ap.add_argument("--out", help="also write the results as JSON here")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
@@ -89,14 +102,53 @@ def main() -> None:
     unary = rng.random((t_len, k), dtype=np.float32)
     pairwise = rng.random((t_len - 1, k, k), dtype=np.float32)
 
+    result: dict = {"frames": t_len, "levels": k,
+                    "inputs_MB": round((unary.nbytes + pairwise.nbytes) / 2**20),
+                    "kernel_available": kernel_available()}
+
+    def best_of(fn) -> tuple[float, float]:
+        walls, cpus = [], []
+        for _ in range(args.repeats):
+            wall, cpu = time.perf_counter(), time.process_time()
+            fn()
+            walls.append(time.perf_counter() - wall)
+            cpus.append(time.process_time() - cpu)
+        return min(walls), min(cpus)
+
+    # the copy floor: allocate-and-copy, and copy into buffers already touched
+    copy_wall, _ = best_of(lambda: (unary.copy(), pairwise.copy()))
+    dst = [np.ones_like(unary), np.ones_like(pairwise)]
+    copyto_wall, _ = best_of(lambda: (np.copyto(dst[0], unary), np.copyto(dst[1], pairwise)))
+    dst.clear()
+    result["copy_wall_s"] = round(copy_wall, 4)
+    result["copyto_wall_s"] = round(copyto_wall, 4)
+
+    if kernel_available():
+        tiny = (unary[:3], pairwise[:2])
+        wall = time.perf_counter()
+        optimal_schedule(*tiny, backend="numba")  # compile, or load numba's on-disk cache
+        result["kernel_first_call_s"] = round(time.perf_counter() - wall, 3)
+        out: list = []
+        dp_wall, dp_cpu = best_of(lambda: out.append(optimal_schedule(unary, pairwise,
+                                                                       backend="numba")))
+        indices, energy = out[-1]
+        assert abs(schedule_energy(indices, unary, pairwise) - energy) < 1e-6 * max(1.0, abs(energy))
+        result.update({"dp_wall_s": round(dp_wall, 4), "dp_cpu_s": round(dp_cpu, 4),
+                       "dp_cpu_us_per_step": round(1e6 * dp_cpu / (t_len - 1), 4),
+                       "dp_over_copy": round(dp_wall / copy_wall, 2),
+                       "dp_over_copyto": round(dp_wall / copyto_wall, 2)})
     wall, cpu = time.perf_counter(), time.process_time()
-    indices, energy = optimal_schedule(unary, pairwise)
-    dp_wall, dp_cpu = time.perf_counter() - wall, time.process_time() - cpu
-    assert abs(schedule_energy(indices, unary, pairwise) - energy) < 1e-6 * max(1.0, abs(energy))
-    result = {"frames": t_len, "levels": k,
-              "inputs_MB": round((unary.nbytes + pairwise.nbytes) / 2**20),
-              "dp_wall_s": round(dp_wall, 3), "dp_cpu_s": round(dp_cpu, 3),
-              "dp_cpu_us_per_step": round(1e6 * dp_cpu / (t_len - 1), 3)}
+    np_indices, np_energy = optimal_schedule(unary, pairwise, backend="numpy")
+    np_wall, np_cpu = time.perf_counter() - wall, time.process_time() - cpu
+    result["numpy_fallback"] = {"wall_s": round(np_wall, 3), "cpu_s": round(np_cpu, 3),
+                                "over_copy": round(np_wall / copy_wall, 1)}
+    if kernel_available():
+        result["numpy_fallback"]["same_schedule_and_energy_as_kernel"] = bool(
+            np.array_equal(np_indices, indices) and np_energy == energy)
+        result["numpy_fallback"]["kernel_speedup"] = round(np_wall / dp_wall, 1)
+    else:
+        dp_cpu = np_cpu
+    del np_indices
     n = min(args.loop_frames, t_len)
     sub_indices, sub_energy = optimal_schedule(unary[:n], pairwise[:n - 1])
     for name, loop, frames in (("list_loop", python_loop_schedule, n),

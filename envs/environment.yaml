@@ -9,6 +9,8 @@ dependencies:
   - pip
   - pip:
       - numpy==2.4.6
+      - numba==0.68.1
+      - llvmlite==0.50.0
       - scipy==1.17.1
       - pandas==3.1.2
       - pyarrow==26.0.1

@@ -21,7 +21,12 @@ from lightning_pipe.oracle import (
     schedule_energy,
     schedule_energy_from_scores,
 )
-from lightning_pipe.oracle.dp import brute_force_schedule
+from lightning_pipe.oracle.dp import (
+    _chain_kernel_py,
+    _optimal_schedule_numpy,
+    brute_force_schedule,
+    kernel_available,
+)
 
 costs = st.floats(-10, 10, allow_nan=False, width=32)
 
@@ -35,11 +40,16 @@ def chains(draw, max_t=5, max_k=4, min_t=1):
     return unary, pairwise
 
 
+needs_numba = pytest.mark.skipif(not kernel_available(), reason="numba not importable")
+BACKENDS = ["numpy", pytest.param("numba", marks=needs_numba)]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 @settings(max_examples=200, deadline=None)
-@given(chains())
-def test_dp_equals_brute_force(chain):
+@given(chain=chains())
+def test_dp_equals_brute_force(chain, backend):
     unary, pairwise = chain
-    indices, energy = optimal_schedule(unary, pairwise)
+    indices, energy = optimal_schedule(unary, pairwise, backend=backend)
     best, best_energy = brute_force_schedule(unary, pairwise)
     assert energy == pytest.approx(best_energy, abs=1e-9)
     assert schedule_energy(indices, unary, pairwise) == pytest.approx(energy, abs=1e-9)
@@ -72,6 +82,53 @@ def test_dp_is_never_worse_than_random_schedules(chain, seed):
         assert energy <= schedule_energy(other, unary, pairwise) + 1e-9
 
 
+@needs_numba
+@settings(max_examples=150, deadline=None)
+@given(chain=chains(max_t=80, max_k=11), dtype=st.sampled_from([np.float32, np.float64]))
+def test_kernel_equals_numpy_path_bit_for_bit(chain, dtype):
+    # same arithmetic in the same order: the schedule and the energy are identical, ties too
+    unary, pairwise = (a.astype(dtype) for a in chain)
+    k_indices, k_energy = optimal_schedule(unary, pairwise, backend="numba")
+    n_indices, n_energy = optimal_schedule(unary, pairwise, backend="numpy")
+    assert k_indices.dtype == n_indices.dtype == np.int64
+    assert k_indices.tolist() == n_indices.tolist() and k_energy == n_energy
+
+
+@needs_numba
+def test_kernel_equals_numpy_on_a_long_chain_with_ties():
+    # quantised costs make many exact ties; longer than one numpy block (4096 steps)
+    rng = np.random.default_rng(3)
+    unary = rng.integers(0, 4, (10_000, 11)).astype(np.float32) / 4
+    pairwise = rng.integers(0, 4, (9_999, 11, 11)).astype(np.float32) / 4
+    k_indices, k_energy = optimal_schedule(unary, pairwise, backend="numba")
+    n_indices, n_energy = _optimal_schedule_numpy(unary, pairwise)
+    assert np.array_equal(k_indices, n_indices) and k_energy == n_energy
+    assert optimal_schedule(unary, pairwise)[1] == k_energy  # "auto" agrees as well
+
+
+def test_kernel_source_runs_as_plain_python():
+    # the numba source is ordinary Python: it gives the numpy answer without numba too
+    rng = np.random.default_rng(1)
+    unary, pairwise = rng.random((30, 5)), rng.random((29, 5, 5))
+    back, path = np.empty((29, 5), np.int8), np.empty(30, np.int64)
+    energy = _chain_kernel_py(unary, pairwise, back, path)
+    ref_indices, ref_energy = _optimal_schedule_numpy(unary, pairwise)
+    assert path.tolist() == ref_indices.tolist() and energy == ref_energy
+
+
+def test_auto_falls_back_to_numpy_without_numba(monkeypatch):
+    import lightning_pipe.oracle.dp as dp
+
+    monkeypatch.setattr(dp, "_compiled_kernel", lambda: None)
+    monkeypatch.setattr(dp, "_KERNEL_MIN_STEPS", 0)
+    unary, pairwise = np.zeros((4, 3)), np.zeros((3, 3, 3))
+    assert optimal_schedule(unary, pairwise)[0].tolist() == [0, 0, 0, 0]
+    with pytest.raises(RuntimeError, match="numba"):
+        optimal_schedule(unary, pairwise, backend="numba")
+    with pytest.raises(ValueError, match="backend"):
+        optimal_schedule(unary, pairwise, backend="cuda")
+
+
 def test_float32_inputs_accumulate_in_float64():
     rng = np.random.default_rng(0)
     unary = rng.random((5000, 11)).astype(np.float32)
@@ -81,11 +138,13 @@ def test_float32_inputs_accumulate_in_float64():
     assert np.array_equal(i32, i64) and e32 == e64
 
 
-def test_single_frame_and_ties():
-    indices, energy = optimal_schedule(np.array([[3.0, 1.0, 2.0]]), np.zeros((0, 3, 3)))
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_single_frame_and_ties(backend):
+    indices, energy = optimal_schedule(np.array([[3.0, 1.0, 2.0]]), np.zeros((0, 3, 3)),
+                                       backend=backend)
     assert indices.tolist() == [1] and energy == 1.0
     # all schedules equal: ties go to the lowest level (least light)
-    indices, energy = optimal_schedule(np.zeros((4, 3)), np.zeros((3, 3, 3)))
+    indices, energy = optimal_schedule(np.zeros((4, 3)), np.zeros((3, 3, 3)), backend=backend)
     assert indices.tolist() == [0, 0, 0, 0] and energy == 0.0
 
 

@@ -6,13 +6,32 @@ Forward pass ``F_t(k) = U_t(k) + min_l [F_t−1(l) + V_t−1(l, k)]`` with back-
 backtracking: O(T·K²) time, one K-vector of state plus T×K back-pointers (int8 for K ≤ 127),
 float64 accumulation whatever the input dtype (float32 inputs are never copied whole).
 Ties go to the lowest level index (the cheapest light), so results are deterministic.
+
+Two implementations of the same arithmetic, bit for bit (each candidate is
+``F_t(l) + (float64(V_t(l, k)) + float64(U_t+1(k)))``, the first minimum wins):
+
+- a compiled kernel (numba, when importable) that streams the pairwise costs once from
+  the caller's array, in place: the floor of this problem is reading T·K² numbers, and a
+  compiled loop reaches it, where numpy pays a Python round trip per step;
+- a pure-numpy fallback that folds U into V a block of steps at a time (one float64 block
+  of ``_BLOCK``·K² costs alive) and runs three small numpy calls per step.
+
+``backend="auto"`` takes the kernel for long chains only: below ``_KERNEL_MIN_STEPS`` the
+numpy path finishes in milliseconds, less than importing numba costs a fresh process.
 """
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+from typing import Any, Literal
+
 import numpy as np
 
 _BLOCK = 4096  # steps whose float64 costs are materialised at once (4096·K²·8 bytes)
+_KERNEL_MIN_STEPS = 20_000  # "auto" uses the compiled kernel from this many steps on
+
+Backend = Literal["auto", "numba", "numpy"]
 
 
 def _check(unary: np.ndarray, pairwise: np.ndarray) -> tuple[int, int]:
@@ -25,10 +44,97 @@ def _check(unary: np.ndarray, pairwise: np.ndarray) -> tuple[int, int]:
     return t, k
 
 
-def optimal_schedule(unary: np.ndarray, pairwise: np.ndarray) -> tuple[np.ndarray, float]:
-    """(indices (T,) int64, minimum energy) of the chain energy; exact."""
+def _chain_kernel_py(unary: Any, pairwise: Any, back: Any, path: Any) -> float:
+    """Forward min-sum pass and backtracking, written for numba (also runs as Python).
+
+    For each next level k the minimum over l is a scalar running min and argmin with
+    selects instead of branches (random costs make branches unpredictable); the K chains of
+    one step are independent, so the CPU overlaps them. ``l`` ascends and only a strictly
+    smaller candidate replaces the best, which keeps the lowest index on ties exactly like
+    ``np.argmin``. Measured against a loop over l outside k with a branch: 3× faster.
+    """
+    t_len, k_len = unary.shape
+    prefix = np.empty(k_len, np.float64)
+    new = np.empty(k_len, np.float64)
+    for j in range(k_len):
+        prefix[j] = np.float64(unary[0, j])
+    for t in range(t_len - 1):
+        for j in range(k_len):
+            uj = np.float64(unary[t + 1, j])
+            best = prefix[0] + (np.float64(pairwise[t, 0, j]) + uj)
+            arg = 0
+            for l_ in range(1, k_len):
+                c = prefix[l_] + (np.float64(pairwise[t, l_, j]) + uj)
+                arg = l_ if c < best else arg
+                best = c if c < best else best
+            new[j] = best
+            back[t, j] = arg
+        prefix, new = new, prefix
+    current = 0
+    for j in range(1, k_len):
+        if prefix[j] < prefix[current]:
+            current = j
+    energy = prefix[current]
+    path[t_len - 1] = current
+    for t in range(t_len - 2, -1, -1):
+        current = back[t, current]
+        path[t] = current
+    return energy
+
+
+@functools.cache
+def _compiled_kernel() -> Callable[..., float] | None:
+    """The numba-compiled kernel, or None where numba is not importable (then numpy runs).
+
+    ``cache=True`` keeps the machine code on disk, so only the first process pays the
+    compile (about a second); later ones load it in milliseconds.
+    """
+    try:
+        import numba
+    except ImportError:
+        return None
+    return numba.njit(cache=True, nogil=True)(_chain_kernel_py)
+
+
+def kernel_available() -> bool:
+    """Whether the compiled kernel can run here (numba importable)."""
+    return _compiled_kernel() is not None
+
+
+def optimal_schedule(unary: np.ndarray, pairwise: np.ndarray, *,
+                     backend: Backend = "auto") -> tuple[np.ndarray, float]:
+    """(indices (T,) int64, minimum energy) of the chain energy; exact.
+
+    ``backend``: "numba" (the compiled kernel; an error if numba is missing), "numpy",
+    or "auto" (the kernel for chains of ``_KERNEL_MIN_STEPS`` steps or more when numba is
+    importable, else numpy). All give the same schedule and energy, bit for bit.
+    """
     unary = np.asarray(unary)
     pairwise = np.asarray(pairwise)
+    t_len, k = _check(unary, pairwise)
+    if backend not in ("auto", "numba", "numpy"):
+        raise ValueError(f"backend must be auto, numba or numpy, got {backend!r}")
+    if backend == "numpy" or (backend == "auto" and t_len - 1 < _KERNEL_MIN_STEPS):
+        return _optimal_schedule_numpy(unary, pairwise)
+    kernel = _compiled_kernel()
+    if kernel is None:
+        if backend == "numba":
+            raise RuntimeError("backend='numba' needs the numba package (pip install numba)")
+        return _optimal_schedule_numpy(unary, pairwise)
+    # The kernel reads float32/float64 in place; anything else (ints, bools) is cast once.
+    if unary.dtype not in (np.float32, np.float64):
+        unary = unary.astype(np.float64)
+    if pairwise.dtype not in (np.float32, np.float64):
+        pairwise = pairwise.astype(np.float64)
+    back = np.empty((max(t_len - 1, 0), k), dtype=np.int8 if k <= 127 else np.int32)
+    path = np.empty(t_len, dtype=np.int64)
+    energy = kernel(unary, pairwise, back, path)
+    return path, float(energy)
+
+
+def _optimal_schedule_numpy(unary: np.ndarray,
+                            pairwise: np.ndarray) -> tuple[np.ndarray, float]:
+    """The pure-numpy solver (the fallback, and the reference the kernel is tested against)."""
     t_len, k = _check(unary, pairwise)
     columns = np.arange(k)
     prefix = unary[0].astype(np.float64)
