@@ -1,4 +1,5 @@
-"""``tables``: assemble every table of the paper into one directory (``results/tables``)."""
+"""``tables``: assemble every table of the paper into one directory (``results/tables``);
+``budget``: the time budget by stage from Snakemake's benchmark files."""
 
 from __future__ import annotations
 
@@ -29,6 +30,16 @@ def cmd_tables(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_budget(args: argparse.Namespace) -> int:
+    import logging
+
+    from lightning_pipe.report.budget import write_budget
+
+    paths = write_budget(args.benchmarks, args.out, depth=args.depth)
+    logging.getLogger("lightning_pipe").info("time budget: %s", ", ".join(map(str, paths)))
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     p = subparsers.add_parser("tables", parents=[common],
                               help="assemble the paper's tables (csv, md, tex) in one directory")
@@ -42,3 +53,13 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--include", nargs="*", help="finished tables to copy in (e.g. relighting)")
     p.add_argument("--out-dir", required=True)
     p.set_defaults(func=cmd_tables)
+
+    b = subparsers.add_parser("budget", parents=[common],
+                              help="sum Snakemake benchmark files into a time budget by stage")
+    b.add_argument("--benchmarks", default="benchmarks",
+                   help="folder of benchmark TSVs (benchmarks/<stage>/...)")
+    b.add_argument("--out", required=True,
+                   help="output stem: writes STEM.csv, STEM.md and STEM.tex")
+    b.add_argument("--depth", type=int, default=1, choices=range(1, 6), metavar="N",
+                   help="group by the first N folders below --benchmarks (default 1: stage)")
+    b.set_defaults(func=cmd_budget)
