@@ -1,11 +1,23 @@
-"""Benchmark the SLAM stage on the synthetic corridor: vocabulary training, seconds per run
-(monocular paced, stereo), and how many runs fit on this machine at once before the tracker
-falls behind its pace.
+"""Benchmark: seconds per ORB-SLAM3 run and its trajectory ratio C, before and after, side by side.
 
-    .venv/bin/python bench/bench_slam.py --frames 200 --parallel 1 2 3 --out benchmarks/slam
+Every run is ``lightning-pipe slam-run --frames TABLE ...`` in a subprocess, exactly as the
+pipeline's ``slam_real`` rule runs it, on simulated sequences ingested into frame tables
+(``bench/slam_inputs.py`` makes them, once). Settings:
 
-Writes ``<out>/bench_slam.json`` and prints one line per measurement. Uses the CLI
-(``lightning-pipe slam-run``) in concurrent subprocesses, exactly as the pipeline would.
+- ``before``: the code of ``--before-rev`` (default: the commit this work started from,
+  extracted with ``git archive``) at today's pacing (30 ms per frame, mono);
+- ``pace<N>``: this tree's code at N ms per frame (``slam.pace_ms``);
+- ``parallel<P>``: the ``--after`` pacing with P runs started together (seconds per run =
+  batch wall / P: what the pipeline gains by giving SLAM more slots on 2 cores).
+
+Each setting runs every sequence ``--repeats`` times; it prints seconds per run (the
+subprocess's wall clock: what a Snakemake job costs), where the child's time went (interpreter
+start, imports, vocabulary load, tracking loop, exit; this tree's code only) and C per
+sequence (mean ± sd over repeats), then one line per setting with C's change from
+``before`` in units of before's repeat spread. Run it under the heavy lock:
+
+    nice -n 10 flock /tmp/heavy.lock .venv/bin/python bench/bench_slam.py --work /tmp/lp-bench \\
+        --paces 30 20 15 10 --after 15 --parallel 2 3 --repeats 3 --out /tmp/lp-bench/slam.json
 """
 
 from __future__ import annotations
@@ -13,118 +25,166 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
+import tarfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from lightning_pipe.evaluation.aggregate import eval_params, score_run
-from lightning_pipe.imaging import linear_to_gray8
-from lightning_pipe.relight import decomposition_writer
-from lightning_pipe.schedules import constant_schedule, write_schedule
-from lightning_pipe.slam.settings import DEFAULTS
-from lightning_pipe.slam.synthetic import Corridor, pose_to_tum
-from lightning_pipe.slam.vocabulary import descriptors_of_frames, train_vocabulary
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "bench"))
+
+from slam_inputs import sequence, vocabulary  # noqa: E402
+
+from lightning_pipe.evaluation.aggregate import eval_params, score_run  # noqa: E402
 
 
-def make_inputs(out: Path, n: int) -> tuple[Path, Path, Path, list[np.ndarray]]:
-    corridor = Corridor()
-    stamps = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * 100_000_000
-    meta = {"intrinsics": corridor.intrinsics, "baseline_m": corridor.baseline_m,
-            "light_colour": [1.0, 1.0, 1.0]}
-    dec = out / "corridor.parquet"
-    gray = []
-    rights = corridor.frames(n, right=True)
-    with decomposition_writer(dec, corridor.height, corridor.width, meta, stereo=True) as w:
-        for i, (_, ambient, light) in enumerate(corridor.frames(n)):
-            _, ar, lr = next(rights)
-            w.append(frame_index=i, timestamp_ns=stamps[i], ambient=ambient, light=light,
-                     ambient_right=ar, light_right=lr)
-            gray.append(linear_to_gray8(np.clip(ambient + 0.5 * light, 0, 1)))
-    sched = write_schedule(out / "const050.parquet", constant_schedule(
-        0.5, np.round(np.arange(11) * 0.1, 1), np.arange(n), stamps))
-    gt = out / "gt.tum"
-    gt.write_text("".join(f"{t * 1e-9:.9f} " + " ".join(f"{v:.9f}" for v in pose_to_tum(p))
-                          + "\n" for t, p in zip(stamps, corridor.poses(n), strict=True)))
-    return dec, sched, gt, gray
+def before_tree(rev: str, work: Path) -> Path:
+    """``src/`` of an older commit, extracted once (its code is what 'before' runs)."""
+    dest = work / f"src_{rev}"
+    if not (dest / "src").is_dir():
+        dest.mkdir(parents=True, exist_ok=True)
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src"],
+                                 capture_output=True, check=True).stdout
+        tar_path = dest / "src.tar"
+        tar_path.write_bytes(archive)
+        with tarfile.open(tar_path) as tar:
+            tar.extractall(dest, filter="data")
+        tar_path.unlink()
+    return dest / "src"
 
 
-def run_batch(out: Path, tag: str, count: int, mode: str, dec: Path, sched: Path,
-              vocab: Path, gt: Path) -> list[dict]:
-    """``count`` runs started together; returns their status + metrics."""
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    procs, dirs = [], []
-    for r in range(count):
-        d = out / "runs" / f"{tag}_{mode}_p{count}_r{r}"
-        if d.exists():
-            import shutil
+def start_run(src: Path, table: str, vocab: Path, out: Path, repeat: int,
+              params: dict) -> tuple[subprocess.Popen, float]:
+    if out.exists():
+        shutil.rmtree(out)
+    env = {**os.environ, "PYTHONPATH": str(src), "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lightning_pipe.cli", "slam-run", "--frames", table,
+         "--vocab", str(vocab), "--out", str(out), "--repeat", str(repeat),
+         "--params", json.dumps(params)],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return proc, time.perf_counter()
 
-            shutil.rmtree(d)
-        dirs.append(d)
-        procs.append(subprocess.Popen(
-            [sys.executable, "-m", "lightning_pipe.cli", "slam-run", "--decomposition",
-             str(dec), "--schedule", str(sched), "--vocab", str(vocab), "--out", str(d),
-             "--repeat", str(r), "--params", json.dumps({"mode": mode})],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-    for p in procs:
-        p.wait()
-    results = []
-    for d in dirs:
-        status = json.loads((d / "status.json").read_text())
-        metrics = score_run(d, gt, eval_params({}))
-        results.append({"ok": status["ok"], "total_s": status["total_s"],
-                        "wall_s": status["wall_s"], "render_s": status["render_s"],
-                        "frames_ok": status["frames_ok"], **status.get("timing", {}),
-                        "C": metrics["C"], "ATE": metrics["ATE"], "WRMSE": metrics["WRMSE"]})
-    return results
+
+def finish_run(proc: subprocess.Popen, began: float, out: Path, gt: str) -> dict:
+    proc.wait()
+    wall = time.perf_counter() - began
+    status = json.loads((out / "status.json").read_text())
+    metrics = score_run(out, gt, eval_params({}))
+    return {"run_s": round(wall, 3), "ok": status["ok"], "slam_wall_s": status.get("wall_s"),
+            "render_s": status.get("render_s"), "frames_ok": status.get("frames_ok"),
+            "phases_s": status.get("phases_s", {}),
+            "vocab_load_s": (status.get("timing") or {}).get("vocab_load_s"),
+            "loop_s": (status.get("timing") or {}).get("loop_s"),
+            "track_ms_mean": (status.get("timing") or {}).get("track_ms_mean"),
+            "C": metrics["C"], "ATE": metrics["ATE"]}
+
+
+def run_setting(name: str, src: Path, seqs: list[dict], vocab: Path, work: Path,
+                repeats: int, params: dict, parallel: int = 1) -> dict:
+    """Every sequence × repeat, ``parallel`` at a time; returns runs and the batch walls."""
+    jobs = [(s, r) for r in range(repeats) for s in seqs]
+    runs: list[dict] = []
+    walls = []
+    for lo in range(0, len(jobs), parallel):
+        batch = jobs[lo:lo + parallel]
+        began = time.perf_counter()
+        started = []
+        for s, r in batch:
+            out = work / "runs" / name / f"{Path(s['table']).stem}_r{r}"
+            started.append((s, r, out, *start_run(src, s["table"], vocab, out, r, params)))
+        for s, r, out, proc, t0 in started:
+            res = finish_run(proc, t0, out, s["gt"])
+            runs.append({"sequence": s["scenario"], "repeat": r, **res})
+        walls.append(time.perf_counter() - began)
+    return {"setting": name, "params": params, "parallel": parallel, "runs": runs,
+            "seconds_per_run": round(float(sum(walls)) / len(jobs), 3),
+            "batch_walls_s": [round(w, 2) for w in walls]}
+
+
+def _ms(values: list[float]) -> str:
+    arr = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
+    if not len(arr):
+        return "   n/a     "
+    return f"{arr.mean():.3f}±{arr.std(ddof=1) if len(arr) > 1 else 0.0:.3f}"
+
+
+def summarise(result: dict, seq_names: list[str], before: dict | None) -> dict:
+    runs = result["runs"]
+    per_seq = {s: [r["C"] for r in runs if r["sequence"] == s] for s in seq_names}
+    phases = {}
+    for key in ("start", "imports", "vocab_load", "setup_other", "loop", "exit"):
+        vals = [r["phases_s"].get(key) for r in runs if r["phases_s"]]
+        if vals:
+            phases[key] = round(float(np.mean(vals)), 3)
+    wrapper = [r["run_s"] - (r["slam_wall_s"] or 0) for r in runs]
+    out = {"setting": result["setting"], "seconds_per_run": result["seconds_per_run"],
+           "run_s": _ms([r["run_s"] for r in runs]),
+           "cli_outside_child_s": round(float(np.mean(wrapper)), 3), "child_phases_s": phases,
+           "C_by_sequence": {s: _ms(v) for s, v in per_seq.items()},
+           "C_mean": round(float(np.mean([r["C"] for r in runs])), 4),
+           "runs_ok": sum(r["ok"] for r in runs), "runs": len(runs)}
+    if before is not None:
+        # change of each sequence's mean C, in units of before's repeat sd of that sequence
+        deltas = {}
+        for s in seq_names:
+            b = np.asarray([r["C"] for r in before["runs"] if r["sequence"] == s])
+            a = np.asarray(per_seq[s])
+            sd = float(b.std(ddof=1)) if len(b) > 1 else float("nan")
+            deltas[s] = round(float((a.mean() - b.mean()) / sd), 2) if sd > 0 else None
+        out["dC_in_before_sd"] = deltas
+        out["speedup_vs_before"] = round(before["seconds_per_run"] / result["seconds_per_run"], 2)
+    return out
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=200)
-    parser.add_argument("--parallel", type=int, nargs="+", default=[1, 2, 3])
-    parser.add_argument("--modes", nargs="+", default=["mono", "stereo"])
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/slam"))
-    parser.add_argument("--vocab", type=Path, help="reuse a vocabulary instead of training")
-    args = parser.parse_args()
-    args.out.mkdir(parents=True, exist_ok=True)
-    report: dict = {"frames": args.frames, "cpus": os.cpu_count()}
-    began = time.perf_counter()
-    dec, sched, gt, gray = make_inputs(args.out, args.frames)
-    report["make_inputs_s"] = round(time.perf_counter() - began, 2)
-    vocab = args.vocab
-    if vocab is None:
-        began = time.perf_counter()
-        docs = descriptors_of_frames(gray, fast_threshold=DEFAULTS["orb"]["ini_th_fast"])
-        extract_s = time.perf_counter() - began
-        began = time.perf_counter()
-        v = train_vocabulary(docs, 10, 5, seed=0)
-        report["vocab"] = {"k": 10, "L": 5, "frames": len(gray),
-                           "descriptors": int(sum(len(d) for d in docs)), "words": v.num_words,
-                           "extract_s": round(extract_s, 2),
-                           "train_s": round(time.perf_counter() - began, 2)}
-        vocab = args.out / "vocab.txt"
-        v.write(vocab)
-        report["vocab"]["bytes"] = vocab.stat().st_size
-        print("vocabulary:", report["vocab"], flush=True)
-    report["batches"] = []
-    for mode in args.modes:
-        for count in args.parallel:
-            began = time.perf_counter()
-            results = run_batch(args.out, "b", count, mode, dec, sched, vocab, gt)
-            batch = {"mode": mode, "parallel": count,
-                     "batch_wall_s": round(time.perf_counter() - began, 2), "runs": results}
-            report["batches"].append(batch)
-            cs = [r["C"] for r in results]
-            print(f"{mode:6s} x{count}: batch {batch['batch_wall_s']:6.1f} s | per run "
-                  f"{np.mean([r['total_s'] for r in results]):5.1f} s | track ms mean "
-                  f"{np.mean([r.get('track_ms_mean', np.nan) for r in results]):5.1f} p95 "
-                  f"{np.mean([r.get('track_ms_p95', np.nan) for r in results]):5.1f} | "
-                  f"slower-than-pace frames {[r.get('frames_slower_than_pace') for r in results]}"
-                  f" | C {[round(c, 3) for c in cs]}", flush=True)
-    (args.out / "bench_slam.json").write_text(json.dumps(report, indent=2))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--work", type=Path, default=Path("/tmp/lp-bench"))
+    ap.add_argument("--scenarios", nargs="+", default=["darklab", "office_loop",
+                                                        "corridor_window"])
+    ap.add_argument("--frames", type=int, default=200)
+    ap.add_argument("--level", type=float, default=0.5)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--before-rev", default="f26bbed", help="commit whose code 'before' runs")
+    ap.add_argument("--paces", type=float, nargs="*", default=[30.0, 15.0],
+                    help="ms per frame, this tree's code")
+    ap.add_argument("--after", type=float, default=15.0, help="the pace of the parallel runs")
+    ap.add_argument("--parallel", type=int, nargs="*", default=[2])
+    ap.add_argument("--out", type=Path, help="also write everything as JSON here")
+    args = ap.parse_args()
+    args.work.mkdir(parents=True, exist_ok=True)
+    seqs = [sequence(args.work, s, args.frames, args.level) for s in args.scenarios]
+    vocab = vocabulary(args.work, [s["table"] for s in seqs])
+    names = [s["scenario"] for s in seqs]
+    results = [run_setting("before", before_tree(args.before_rev, args.work), seqs, vocab,
+                           args.work, args.repeats, {})]
+    here = ROOT / "src"
+    for pace in args.paces:
+        results.append(run_setting(f"pace{pace:g}", here, seqs, vocab, args.work, args.repeats,
+                                   {"pace_ms": pace}))
+    for p in args.parallel:
+        results.append(run_setting(f"pace{args.after:g}_parallel{p}", here, seqs, vocab,
+                                   args.work, args.repeats, {"pace_ms": args.after}, parallel=p))
+    summaries = [summarise(r, names, results[0] if i else None) for i, r in enumerate(results)]
+    print(f"{args.frames} frames/run, {len(names)} sequences x {args.repeats} repeats, "
+          f"{os.cpu_count()} CPUs; C as mean±sd over repeats")
+    print(f"{'setting':22s} {'s/run':>6s} {'speedup':>7s} {'C mean':>7s}  "
+          + "  ".join(f"{n:>16s}" for n in names) + "  dC/sd(before)")
+    for s in summaries:
+        print(f"{s['setting']:22s} {s['seconds_per_run']:6.2f} "
+              f"{s.get('speedup_vs_before', 1.0):7.2f} {s['C_mean']:7.3f}  "
+              + "  ".join(f"{s['C_by_sequence'][n]:>16s}" for n in names)
+              + f"  {s.get('dC_in_before_sd', '')}")
+    print("where the time goes (mean s per run; 'outside' = CLI process around the child):")
+    for s in summaries:
+        print(f"  {s['setting']:22s} outside {s['cli_outside_child_s']:.2f}  "
+              + "  ".join(f"{k} {v:.2f}" for k, v in s["child_phases_s"].items()))
+    if args.out:
+        args.out.write_text(json.dumps({"summaries": summaries, "results": results}, indent=2))
 
 
 if __name__ == "__main__":

@@ -122,6 +122,26 @@ def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
     return status
 
 
+def worker_phases(timing: Mapping[str, Any], spawned: float, ended: float) -> dict[str, float]:
+    """Where the child's wall time went, from its phase stamps (all ``time.time()``).
+
+    ``start``: spawn → worker module running (interpreter + package import); ``imports``:
+    numpy, pyorbslam3; ``vocab_load``: building the system (vocabulary parse + threads);
+    ``loop``: the paced tracking loop; ``exit``: last frame → process gone (summary, exit).
+    """
+    stamps = ("t_start", "t_imported", "t_loop_end", "t_done")
+    if not all(k in timing for k in stamps):
+        return {}
+    load = float(timing.get("vocab_load_s", 0.0))
+    loop = float(timing.get("loop_s", 0.0))
+    return {"start": round(timing["t_start"] - spawned, 3),
+            "imports": round(timing["t_imported"] - timing["t_start"], 3),
+            "vocab_load": round(load, 3),
+            "setup_other": round(timing["t_loop_end"] - timing["t_imported"] - load - loop, 3),
+            "loop": round(loop, 3),
+            "exit": round(ended - timing["t_loop_end"], 3)}
+
+
 def _render(source: FrameSource, work: Path, stereo: bool, noise_seed: int | None
             ) -> tuple[Path, Path | None, float]:
     began = time.perf_counter()
@@ -152,8 +172,10 @@ def _run_orbslam3(source: FrameSource, run_dir: Path, work: Path, vocab: Path,
     job_path = work / "job.json"
     job_path.write_text(json.dumps(job))
     logfile = run_dir / "backend.log"
+    spawned = time.time()
     outcome = run_with_timeout([*WORKER_ARGV, str(job_path)], logfile, timeout,
                                env={"OMP_NUM_THREADS": "1"})
+    ended = time.time()
     fed = _complete_lines(states, STATES_HEADER)
     _complete_lines(trajectory)
     finished = done.exists() and outcome.ok
@@ -170,6 +192,7 @@ def _run_orbslam3(source: FrameSource, run_dir: Path, work: Path, vocab: Path,
     }
     if done.exists():
         result["timing"] = json.loads(done.read_text())
+        result["phases_s"] = worker_phases(result["timing"], spawned, ended)
     if not finished:
         result["log_tail"] = log_tail(logfile)
     return result

@@ -8,25 +8,56 @@ everything up to the last frame. Monocular tracking is paced: each frame takes a
 
 After the last frame the process ends with ``os._exit`` without ``shutdown()``: the per-frame
 results are complete by then, and ORB-SLAM3's shutdown has aborted and hung here.
+
+The summary carries wall-clock stamps (``time.time()``) of the worker's phases (module start,
+imports done, system built, loop done) so the runner can split a run's time into interpreter
+start, imports, vocabulary load, tracking loop and exit. Quaternions are computed here in
+numpy: importing scipy's Rotation costs the child about 0.7 s per run, and did so in the
+middle of the paced loop (at the first tracked frame).
 """
 
 from __future__ import annotations
 
-import json
-import os
-import sys
 import time
-from pathlib import Path
 
-import numpy as np
+_T_START = time.time()  # before the heavy imports: the interpreter start is what precedes it
+
+import json  # noqa: E402
+import os  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 STATES_HEADER = "frame_index,timestamp_s,state,tracked_points\n"
 
 
-def _tum_line(t: float, pose_wc: np.ndarray) -> str:
-    from scipy.spatial.transform import Rotation
+def rotation_to_quaternion(r: np.ndarray) -> np.ndarray:
+    """(x, y, z, w) unit quaternion of a 3×3 rotation matrix, w ≥ 0 (Shepperd's method:
+    divide by the largest of the four squared components, so it is stable everywhere)."""
+    m = np.asarray(r, dtype=np.float64)
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    squares = np.array([1 + 2 * m[0, 0] - trace, 1 + 2 * m[1, 1] - trace,
+                        1 + 2 * m[2, 2] - trace, 1 + trace])  # 4x², 4y², 4z², 4w²
+    i = int(np.argmax(squares))
+    q = np.empty(4)
+    s = np.sqrt(max(squares[i], 0.0))
+    q[i] = 0.5 * s
+    s = 0.5 / s
+    if i == 3:
+        q[0], q[1], q[2] = (m[2, 1] - m[1, 2]) * s, (m[0, 2] - m[2, 0]) * s, (m[1, 0] - m[0, 1]) * s
+    elif i == 0:
+        q[1], q[2], q[3] = (m[0, 1] + m[1, 0]) * s, (m[0, 2] + m[2, 0]) * s, (m[2, 1] - m[1, 2]) * s
+    elif i == 1:
+        q[0], q[2], q[3] = (m[0, 1] + m[1, 0]) * s, (m[1, 2] + m[2, 1]) * s, (m[0, 2] - m[2, 0]) * s
+    else:
+        q[0], q[1], q[3] = (m[0, 2] + m[2, 0]) * s, (m[1, 2] + m[2, 1]) * s, (m[1, 0] - m[0, 1]) * s
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
 
-    q = Rotation.from_matrix(np.asarray(pose_wc, dtype=np.float64)[:3, :3]).as_quat()
+
+def _tum_line(t: float, pose_wc: np.ndarray) -> str:
+    q = rotation_to_quaternion(np.asarray(pose_wc, dtype=np.float64)[:3, :3])
     x, y, z = np.asarray(pose_wc, dtype=np.float64)[:3, 3]
     return (f"{t:.9f} {x:.9f} {y:.9f} {z:.9f} "
             f"{q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}\n")
@@ -36,6 +67,7 @@ def run(job: dict) -> tuple[dict, object]:
     """Track every frame; returns the timing summary and the (still running) system."""
     import pyorbslam3 as pos
 
+    imported = time.time()
     left = np.load(job["left"], mmap_mode="r")
     right = np.load(job["right"], mmap_mode="r") if job.get("right") else None
     stamps = np.load(job["timestamps"])
@@ -68,10 +100,11 @@ def run(job: dict) -> tuple[dict, object]:
                 time.sleep(pace - took)
         loop_s = time.perf_counter() - loop_start
     summary = {"frames_fed": int(len(stamps)), "vocab_load_s": round(load_s, 3),
-            "loop_s": round(loop_s, 3), "track_ms_mean": round(float(track_ms.mean()), 2),
-            "track_ms_p95": round(float(np.percentile(track_ms, 95)), 2),
-            "track_ms_max": round(float(track_ms.max()), 2),
-            "frames_slower_than_pace": int((track_ms > 1000.0 * pace).sum()) if pace else None}
+               "t_start": _T_START, "t_imported": imported, "t_loop_end": time.time(),
+               "loop_s": round(loop_s, 3), "track_ms_mean": round(float(track_ms.mean()), 2),
+               "track_ms_p95": round(float(np.percentile(track_ms, 95)), 2),
+               "track_ms_max": round(float(track_ms.max()), 2),
+               "frames_slower_than_pace": int((track_ms > 1000.0 * pace).sum()) if pace else None}
     return summary, slam
 
 
@@ -79,6 +112,7 @@ def main(argv: list[str]) -> int:
     job = json.loads(Path(argv[1]).read_text())
     # Hold the system: letting it be collected would run ORB-SLAM3's shutdown.
     summary, _system = run(job)
+    summary["t_done"] = time.time()
     tmp = Path(job["done"]).with_suffix(".part")
     tmp.write_text(json.dumps(summary))
     os.replace(tmp, job["done"])
