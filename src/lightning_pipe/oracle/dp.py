@@ -93,7 +93,10 @@ def _compiled_kernel() -> Callable[..., float] | None:
         import numba
     except ImportError:
         return None
-    return numba.njit(cache=True, nogil=True)(_chain_kernel_py)
+    try:
+        return numba.njit(cache=True, nogil=True)(_chain_kernel_py)
+    except RuntimeError:  # no writable cache location (read-only install): compile per process
+        return numba.njit(cache=False, nogil=True)(_chain_kernel_py)
 
 
 def kernel_available() -> bool:
