@@ -17,7 +17,7 @@ sequence (mean ± sd over repeats), then one line per setting with C's change fr
 ``before`` in units of before's repeat spread. Run it under the heavy lock:
 
     nice -n 10 flock /tmp/heavy.lock .venv/bin/python bench/bench_slam.py --work /tmp/lp-bench \\
-        --paces 30 20 15 10 --after 15 --parallel 2 3 --repeats 3 --out /tmp/lp-bench/slam.json
+        --paces 30 12 --after 30 --parallel 2 4 --repeats 3 --out /tmp/lp-bench/slam.json
 """
 
 from __future__ import annotations
@@ -71,11 +71,13 @@ def start_run(src: Path, table: str, vocab: Path, out: Path, repeat: int,
 
 
 def finish_run(proc: subprocess.Popen, began: float, out: Path, gt: str) -> dict:
-    proc.wait()
+    # wait4: the CLI's CPU time including the SLAM child it waited for
+    _, _, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - began
+    cpu = usage.ru_utime + usage.ru_stime
     status = json.loads((out / "status.json").read_text())
     metrics = score_run(out, gt, eval_params({}))
-    return {"run_s": round(wall, 3), "ok": status["ok"], "slam_wall_s": status.get("wall_s"),
+    return {"run_s": round(wall, 3), "cpu_s": round(cpu, 3), "ok": status["ok"], "slam_wall_s": status.get("wall_s"),
             "render_s": status.get("render_s"), "frames_ok": status.get("frames_ok"),
             "phases_s": status.get("phases_s", {}),
             "vocab_load_s": (status.get("timing") or {}).get("vocab_load_s"),
@@ -124,6 +126,8 @@ def summarise(result: dict, seq_names: list[str], before: dict | None) -> dict:
     wrapper = [r["run_s"] - (r["slam_wall_s"] or 0) for r in runs]
     out = {"setting": result["setting"], "seconds_per_run": result["seconds_per_run"],
            "run_s": _ms([r["run_s"] for r in runs]),
+           "cpu_s_per_run": round(float(np.mean([r["cpu_s"] for r in runs])), 2),
+           "frames_ok_mean": round(float(np.mean([r["frames_ok"] or 0 for r in runs])), 1),
            "cli_outside_child_s": round(float(np.mean(wrapper)), 3), "child_phases_s": phases,
            "C_by_sequence": {s: _ms(v) for s, v in per_seq.items()},
            "C_mean": round(float(np.mean([r["C"] for r in runs])), 4),
@@ -150,9 +154,9 @@ def main() -> None:
     ap.add_argument("--level", type=float, default=0.5)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--before-rev", default="f26bbed", help="commit whose code 'before' runs")
-    ap.add_argument("--paces", type=float, nargs="*", default=[30.0, 15.0],
+    ap.add_argument("--paces", type=float, nargs="*", default=[30.0, 12.0],
                     help="ms per frame, this tree's code")
-    ap.add_argument("--after", type=float, default=15.0, help="the pace of the parallel runs")
+    ap.add_argument("--after", type=float, default=30.0, help="the pace of the parallel runs")
     ap.add_argument("--parallel", type=int, nargs="*", default=[2])
     ap.add_argument("--out", type=Path, help="also write everything as JSON here")
     args = ap.parse_args()
@@ -172,11 +176,13 @@ def main() -> None:
     summaries = [summarise(r, names, results[0] if i else None) for i, r in enumerate(results)]
     print(f"{args.frames} frames/run, {len(names)} sequences x {args.repeats} repeats, "
           f"{os.cpu_count()} CPUs; C as mean±sd over repeats")
-    print(f"{'setting':22s} {'s/run':>6s} {'speedup':>7s} {'C mean':>7s}  "
+    print(f"{'setting':22s} {'s/run':>6s} {'speedup':>7s} {'CPU s':>6s} {'OK fr':>6s} "
+          f"{'C mean':>7s}  "
           + "  ".join(f"{n:>16s}" for n in names) + "  dC/sd(before)")
     for s in summaries:
         print(f"{s['setting']:22s} {s['seconds_per_run']:6.2f} "
-              f"{s.get('speedup_vs_before', 1.0):7.2f} {s['C_mean']:7.3f}  "
+              f"{s.get('speedup_vs_before', 1.0):7.2f} {s['cpu_s_per_run']:6.2f} "
+              f"{s['frames_ok_mean']:6.1f} {s['C_mean']:7.3f}  "
               + "  ".join(f"{s['C_by_sequence'][n]:>16s}" for n in names)
               + f"  {s.get('dC_in_before_sd', '')}")
     print("where the time goes (mean s per run; 'outside' = CLI process around the child):")
