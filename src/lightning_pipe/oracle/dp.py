@@ -160,11 +160,11 @@ def _optimal_schedule_numpy(unary: np.ndarray,
     current = int(prefix.argmin())
     energy = float(prefix[current])
     path = [current]
-    keep = path.append
+    step = path.append
     for block_array in reversed(back_blocks):  # backtrack on Python lists, block by block
         for row in reversed(block_array.tolist()):
             current = row[current]
-            keep(current)
+            step(current)
     return np.array(path[::-1], dtype=np.int64), energy
 
 

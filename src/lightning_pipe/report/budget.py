@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -124,12 +125,14 @@ def budget_table(runs: list[BenchmarkRun]) -> pd.DataFrame:
                      "wall_s": float(group["wall_s"].sum()), "cpu_s": _nansum(group["cpu_s"]),
                      "peak_rss_MB": _nanmax(group["max_rss_mb"])})
     table = pd.DataFrame(rows).sort_values(["wall_s", "stage"], ascending=[False, True])
-    total = {"stage": TOTAL, "jobs": int(table["jobs"].sum()), "runs": int(table["runs"].sum()),
+    total: dict[str, Any] = {"stage": TOTAL, "jobs": int(table["jobs"].sum()),
+                             "runs": int(table["runs"].sum()),
              "wall_s": float(table["wall_s"].sum()), "cpu_s": _nansum(table["cpu_s"]),
              "peak_rss_MB": _nanmax(table["peak_rss_MB"])}
     table = pd.concat([table, pd.DataFrame([total])], ignore_index=True)
     table["cpu_per_wall"] = table["cpu_s"] / table["wall_s"].where(table["wall_s"] > 0)
-    table["wall_share"] = table["wall_s"] / total["wall_s"] if total["wall_s"] > 0 else math.nan
+    total_wall = float(total["wall_s"])
+    table["wall_share"] = table["wall_s"] / total_wall if total_wall > 0 else math.nan
     table["mean_wall_s"] = table["wall_s"] / table["runs"]
     return table[["stage", "jobs", "runs", "wall_s", "cpu_s", "cpu_per_wall", "wall_share",
                   "mean_wall_s", "peak_rss_MB"]]
