@@ -127,8 +127,9 @@ def budget_table(runs: list[BenchmarkRun]) -> pd.DataFrame:
     table = pd.DataFrame(rows).sort_values(["wall_s", "stage"], ascending=[False, True])
     total: dict[str, Any] = {"stage": TOTAL, "jobs": int(table["jobs"].sum()),
                              "runs": int(table["runs"].sum()),
-             "wall_s": float(table["wall_s"].sum()), "cpu_s": _nansum(table["cpu_s"]),
-             "peak_rss_MB": _nanmax(table["peak_rss_MB"])}
+                             "wall_s": float(table["wall_s"].sum()),
+                             "cpu_s": _nansum(table["cpu_s"]),
+                             "peak_rss_MB": _nanmax(table["peak_rss_MB"])}
     table = pd.concat([table, pd.DataFrame([total])], ignore_index=True)
     table["cpu_per_wall"] = table["cpu_s"] / table["wall_s"].where(table["wall_s"] > 0)
     total_wall = float(total["wall_s"])
