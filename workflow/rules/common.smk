@@ -101,8 +101,9 @@ PATHS = SimpleNamespace(
     online_frames="results/online/{run}/{cond}.parquet",
     online_gt="results/online/{run}/{cond}.tum",
     online_figure="results/figures/ilc_{run}.png",
-    # the paper's tables
+    # the paper's tables and the time budget of the run
     tables="results/tables",
+    budget="results/budget/time_budget",
 )
 
 

@@ -56,7 +56,7 @@ rule energy_terms:
             w for s, a, b in zip(SEQUENCES, input.scores, input.oracle, strict=True)
             for w in ("--sequence", f"{s}={a},{b}")),
         roles=shell_words(f"{s}={config['sequences'][s]['role']}" for s in SEQUENCES),
-        stem=PATHS.energy_terms,
+        stem=lambda wc, output: output[0].removesuffix(".csv"),
         stage=as_json_arg(oracle_params()),
         code=code_version("oracle"),
     log:

@@ -92,7 +92,7 @@ rule tune_report:
         eval_sequences=lambda wc, input: shell_words(
             w for s, p in zip(EVAL_SEQUENCES, input.eval_scores, strict=True)
             for w in ("--eval-sequence", f"{s}={p}")),
-        stem=PATHS.tuning_tables,
+        stem=lambda wc, output: output.tables[0].removesuffix("_seeds.csv"),
         levels=as_json(LEVELS),
         power=as_json(config["power"]),
         stage=as_json(tuning_params_for(config["tuning"]["seed"])),
