@@ -50,3 +50,19 @@ def test_worker_phases_split_the_child_wall_time():
                       "loop": 5.6, "exit": 0.1}
     assert sum(phases.values()) == pytest.approx(7.1)
     assert worker_phases({"vocab_load_s": 1.0}, 0.0, 1.0) == {}  # an older worker: no stamps
+
+
+def test_raise_priority_reports_what_is_in_force():
+    """The engine asks for a raised priority; refused (unprivileged), it says so (None)."""
+    import multiprocessing as mp
+
+    from lightning_pipe.slam.worker import raise_priority
+
+    def child(queue):
+        queue.put(raise_priority(5))  # lowering priority is always allowed
+
+    queue = mp.get_context("fork").Queue()
+    proc = mp.get_context("fork").Process(target=child, args=(queue,))
+    proc.start()
+    proc.join(10)
+    assert queue.get(timeout=5) == 5

@@ -108,10 +108,31 @@ def run(job: dict) -> tuple[dict, object]:
     return summary, slam
 
 
+# Niceness the engine asks for. Monocular ORB-SLAM3 is paced in real time, so the frames
+# it keeps depend on whether its tracking and mapping threads get the CPU when they need
+# it: the same relit run of tunnel_in tracked 44 % of frames beside heavy jobs and 98 % on an
+# idle machine. A raised priority (threads inherit it: set before the engine starts them)
+# lets the paced run take the CPU first while CPU-bound jobs beside it yield; a run uses
+# less than one core, so it starves nothing. Unprivileged users cannot raise priority:
+# the run then goes on at the normal one, and the status says so.
+SLAM_NICE = -10
+
+
+def raise_priority(nice: int = SLAM_NICE) -> int | None:
+    """Set this process's niceness to ``nice``; the niceness now in force, None if refused."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
+    except (PermissionError, OSError):
+        return None
+    return os.getpriority(os.PRIO_PROCESS, 0)
+
+
 def main(argv: list[str]) -> int:
     job = json.loads(Path(argv[1]).read_text())
+    niceness = raise_priority()
     # Hold the system: letting it be collected would run ORB-SLAM3's shutdown.
     summary, _system = run(job)
+    summary["niceness"] = niceness
     summary["t_done"] = time.time()
     tmp = Path(job["done"]).with_suffix(".part")
     tmp.write_text(json.dumps(summary))
