@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -58,11 +60,13 @@ def test_raise_priority_reports_what_is_in_force():
 
     from lightning_pipe.slam.worker import raise_priority
 
+    target = min(19, os.getpriority(os.PRIO_PROCESS, 0) + 1)  # lowering is always allowed
+
     def child(queue):
-        queue.put(raise_priority(5))  # lowering priority is always allowed
+        queue.put(raise_priority(target))
 
     queue = mp.get_context("fork").Queue()
     proc = mp.get_context("fork").Process(target=child, args=(queue,))
     proc.start()
     proc.join(10)
-    assert queue.get(timeout=5) == 5
+    assert queue.get(timeout=5) == target
