@@ -123,7 +123,7 @@ def test_bad_configs_fail_at_load_naming_the_key(mutate, key):
 
 
 def test_recorded_sequence_with_intrinsics_passes():
-    """The example of docs/bring_your_own_recording.md."""
+    """The example of the README section "Bring your own recording"."""
     config = _config()
     config["sequences"]["euroc_mh01"] = {
         "source": "recorded", "path": "data/sequences/euroc_mh01.mcap", "role": "eval",
