@@ -37,7 +37,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 
-from slam_inputs import sequence, vocabulary  # noqa: E402
+from slam_inputs import add_input_arguments, sequence, vocabulary  # noqa: E402
 
 from lightning_pipe.evaluation.aggregate import eval_params, score_run  # noqa: E402
 
@@ -147,11 +147,7 @@ def summarise(result: dict, seq_names: list[str], before: dict | None) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--work", type=Path, default=Path("/tmp/lp-bench"))
-    ap.add_argument("--scenarios", nargs="+", default=["darklab", "office_loop",
-                                                        "corridor_window"])
-    ap.add_argument("--frames", type=int, default=200)
-    ap.add_argument("--level", type=float, default=0.5)
+    add_input_arguments(ap)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--before-rev", default="f26bbed", help="commit whose code 'before' runs")
     ap.add_argument("--paces", type=float, nargs="*", default=[30.0, 12.0],

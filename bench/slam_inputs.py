@@ -69,13 +69,18 @@ def vocabulary(work: Path, tables: list[str]) -> Path:
     return vocab
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_input_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options that choose the bench's inputs (shared with bench_slam.py)."""
     ap.add_argument("--work", type=Path, default=Path("/tmp/lp-bench"))
     ap.add_argument("--scenarios", nargs="+", default=["darklab", "office_loop",
                                                         "corridor_window"])
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--level", type=float, default=0.5)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_input_arguments(ap)
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     seqs = [sequence(args.work, s, args.frames, args.level) for s in args.scenarios]
