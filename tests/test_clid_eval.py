@@ -115,7 +115,7 @@ def test_command_line_end_to_end(data, tmp_path):
     assert (tmp_path / "fig" / "relighting.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_eval_refuses_bad_inputs_before_writing(data, tmp_path):
+def test_eval_refuses_bad_inputs_before_writing(data, tmp_path, capsys):
     d, seq = data
     torch.manual_seed(0)
     save_checkpoint(tmp_path / "m.pt", CLIDNet(ModelConfig(depth=1, base_channels=2)), {})
@@ -129,3 +129,8 @@ def test_eval_refuses_bad_inputs_before_writing(data, tmp_path):
                  str(d / "static.parquet"), "--out-dir", str(out), "--params",
                  '{"eval": {"bogus": 1}}'])
     assert code == 2 and not out.exists()
+    # a checkpoint of another architecture than the params' model (issue 13)
+    code = main(["relight-eval", "--model", str(tmp_path / "m.pt"), "--static",
+                 str(d / "static.parquet"), "--out-dir", str(out)])
+    assert code == 2 and not out.exists()
+    assert "another architecture" in capsys.readouterr().err
