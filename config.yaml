@@ -72,12 +72,20 @@ sim:
 static:
   source: sim
   scenes: 200
+  # Stills: procedural rooms, plus 25 % viewpoints in the training sequences' buildings only
+  # (never an eval sequence's or an online run's: the workflow refuses such a config).
+  buildings: [darklab, corridor_window, metal_door_entry]
+  building_fraction: 0.25
+  share: [0.003, 0.985]      # ambient share of the 50 % capture (log-uniform in the odds)
   levels: [0.0, 0.25, 0.5, 0.75, 1.0]
   width: 160
   height: 120
 mit:
   source: sim          # sim: generate the layout; or a path to the real dataset root
   scenes: 400
+  buildings: [darklab, corridor_window, metal_door_entry]
+  building_fraction: 0.25
+  share: [0.003, 0.985]
   mip: 5
   width: 160
   height: 120

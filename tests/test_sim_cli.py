@@ -135,8 +135,11 @@ def test_bad_static_and_mit_arguments(tmp_path: Path):
     assert main(["simulate-static", "--out", out, "--width", "15"]) == 2
     assert main(["simulate-static", "--out", out, "--width", "16", "--height", "12"]) == 2
     assert main(["simulate-static", "--out", out, "--params", '{"levels": [0.333]}']) == 2
-    assert main(["simulate-static", "--out", out, "--params", '{"scenarios": ["moon"]}']) == 2
-    assert main(["simulate-mit", "--out", out, "--params", '{"ambient_jitter": [2, 1]}']) == 2
+    assert main(["simulate-static", "--out", out, "--params", '{"buildings": ["moon"]}']) == 2
+    assert main(["simulate-static", "--out", out, "--params", '{"building_fraction": 0.5}']) == 2
+    assert main(["simulate-static", "--out", out, "--params", '{"share": [0.5, 1.0]}']) == 2
+    assert main(["simulate-static", "--out", out, "--params", '{"distance_m": [0.1, 2]}']) == 2
+    assert main(["simulate-mit", "--out", out, "--params", '{"brightness": [2, 1]}']) == 2
     assert main(["simulate-mit", "--out", out, "--mip", "-1"]) == 2
     assert list(tmp_path.iterdir()) == []
 
@@ -144,9 +147,11 @@ def test_bad_static_and_mit_arguments(tmp_path: Path):
 def test_mit_pairs(tmp_path: Path):
     root = tmp_path / "mit"
     assert main(["simulate-mit", "--out", str(root), "--count", "2", "--mip", "6",
-                 "--params", '{"scenarios": ["office_loop", "kitchen_loop"]}']) == 0
-    scenes = sorted(p.name for p in root.iterdir())
-    assert len(scenes) == 2 and all(("office" in s) or ("kitchen" in s) for s in scenes)
+                 "--params", '{"buildings": ["darklab", "metal_door_entry"], '
+                             '"building_fraction": 1.0}']) == 0
+    scenes = sorted(p.name for p in root.iterdir() if p.is_dir())
+    assert len(scenes) == 2 and all(s.endswith(("darklab", "metal_door_entry")) for s in scenes)
+    assert json.loads((root / "manifest.json").read_text())["buildings"] != ["procedural"]
     for scene in scenes:
         ambient = read_exr(root / scene / "dir_0_mip6.exr")
         flash = read_exr(root / scene / "dir_2_mip6.exr")

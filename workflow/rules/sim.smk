@@ -1,5 +1,9 @@
 # The virtual robot: recordings in the formats a real robot writes (simulated sources only).
 
+from lightning_pipe.sim.procedural import check_building_split, source_params
+
+check_building_split(config)  # CLID's training stills never come from an eval building
+
 
 rule simulate_sequence:
     output:
@@ -45,7 +49,8 @@ rule simulate_static:
         width=config["static"]["width"],
         height=config["static"]["height"],
         seed=config["seed"],
-        stage=as_json_arg({"levels": config["static"]["levels"]}),
+        stage=as_json_arg({"levels": config["static"]["levels"],
+                           **source_params(config["static"])}),
         code=code_version("sim", "formats"),
     log:
         "logs/sim/static.log",
@@ -67,6 +72,7 @@ rule simulate_mit:
         scenes=config["mit"]["scenes"],
         mip=config["mit"]["mip"],
         seed=config["seed"] + 1,
+        stage=as_json_arg(source_params(config["mit"])),
         code=code_version("sim", "formats"),
     log:
         "logs/sim/mit.log",
@@ -77,4 +83,4 @@ rule simulate_mit:
         CONDA_ENV
     shell:
         "lightning-pipe simulate-mit --out {output} --count {params.scenes} --mip {params.mip} "
-        "--seed {params.seed} > {log} 2>&1"
+        "--seed {params.seed} --params {params.stage:q} > {log} 2>&1"

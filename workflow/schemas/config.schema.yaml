@@ -81,6 +81,31 @@ properties:
         default: [0.0, 0.25, 0.5, 0.75, 1.0]
       width: {type: integer, minimum: 16, default: 160}
       height: {type: integer, minimum: 16, default: 120}
+      buildings:
+        type: array
+        items: {type: string}
+        default: []
+        description: "scenario buildings stills may come from (never an eval sequence's or an online run's); the rest are procedural rooms"
+      building_fraction: {type: number, minimum: 0, maximum: 1, default: 0.0}
+      share:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+        minItems: 2
+        maxItems: 2
+        default: [0.003, 0.985]
+        description: "ambient share of the 50 % capture, drawn log-uniformly in the odds"
+      brightness:
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 2
+        maxItems: 2
+        default: [0.02, 0.35]
+      distance_m:
+        type: array
+        items: {type: number, minimum: 0.3}
+        minItems: 2
+        maxItems: 2
+        default: [0.3, 5.0]
   mit:
     type: object
     additionalProperties: false
@@ -91,6 +116,31 @@ properties:
       mip: {type: integer, minimum: 0, maximum: 5, default: 5}
       width: {type: integer, minimum: 16, default: 160}
       height: {type: integer, minimum: 16, default: 120}
+      buildings:
+        type: array
+        items: {type: string}
+        default: []
+        description: "scenario buildings stills may come from (never an eval sequence's or an online run's); the rest are procedural rooms"
+      building_fraction: {type: number, minimum: 0, maximum: 1, default: 0.0}
+      share:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+        minItems: 2
+        maxItems: 2
+        default: [0.003, 0.985]
+        description: "ambient share of the 50 % capture, drawn log-uniformly in the odds"
+      brightness:
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 2
+        maxItems: 2
+        default: [0.02, 0.35]
+      distance_m:
+        type: array
+        items: {type: number, minimum: 0.3}
+        minItems: 2
+        maxItems: 2
+        default: [0.3, 5.0]
   scores:
     type: object
     additionalProperties: false

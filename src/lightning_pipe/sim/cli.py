@@ -86,7 +86,7 @@ def _run_static(args: argparse.Namespace) -> int:
     params = parse_params(args.params, p.STATIC_PARAMS)
     width, height = p.check_size(args.width, args.height, minimum=p.DNG_MIN_SIDE)
     _count_and_seed(args)
-    settings = StillSettings(width, height, p.check_scenarios(params), p.check_jitter(params))
+    settings = StillSettings(width, height, p.still_source(params))
     write_static(args.out, args.count, args.seed, p.check_levels(params), settings,
                  p.build_sensor(params))
     return 0
@@ -104,7 +104,7 @@ def _run_mit(args: argparse.Namespace) -> int:
     default_h, default_w = mit_size(args.mip)
     width, height = p.check_size(args.width or default_w, args.height or default_h, even=False)
     _count_and_seed(args)
-    settings = StillSettings(width, height, p.check_scenarios(params), p.check_jitter(params))
+    settings = StillSettings(width, height, p.still_source(params))
     write_mit(args.out, args.count, args.seed, args.mip, settings)
     return 0
 

@@ -13,13 +13,16 @@ from lightning_pipe.errors import ConfigError
 from lightning_pipe.formats.rosbag import Topics
 from lightning_pipe.ingest.params import get_bool, get_number, sensor_overrides
 from lightning_pipe.sensor import CFA_PATTERNS, SensorModel
+from lightning_pipe.sim.procedural import SOURCE_KEYS, LightBalance, StillSource
 from lightning_pipe.sim.scenarios import scenario_names
 from lightning_pipe.sim.writers import STATIC_LEVELS, SequenceSettings
 
 SEQUENCE_PARAMS = {"width", "height", "focal_px", "stereo", "baseline_m", "noise", "frames",
                    "sensor", "topics"}
-STATIC_PARAMS = {"levels", "sensor", "scenarios", "ambient_jitter"}
-MIT_PARAMS = {"scenarios", "ambient_jitter"}
+# Where stills come from and how their light is balanced (lightning_pipe.sim.procedural).
+SOURCE_PARAMS = set(SOURCE_KEYS)
+STATIC_PARAMS = {"levels", "sensor"} | SOURCE_PARAMS
+MIT_PARAMS = set(SOURCE_PARAMS)
 DNG_MIN_SIDE = 22  # LibRaw refuses smaller RAW images
 
 
@@ -82,24 +85,42 @@ def check_levels(params: Mapping[str, Any]) -> tuple[float, ...]:
     return out
 
 
-def check_scenarios(params: Mapping[str, Any]) -> tuple[str, ...]:
-    names = params.get("scenarios", [])
+def check_buildings(params: Mapping[str, Any]) -> tuple[str, ...]:
+    names = params.get("buildings", [])
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-        raise ConfigError("scenarios", f"must be a list of scenario names, got {names!r}")
+        raise ConfigError("buildings", f"must be a list of scenario names, got {names!r}")
     unknown = [n for n in names if n not in scenario_names()]
     if unknown:
-        raise ConfigError("scenarios", f"unknown {unknown}; known: {list(scenario_names())}")
-    return tuple(names)
+        raise ConfigError("buildings", f"unknown {unknown}; known: {list(scenario_names())}")
+    return tuple(dict.fromkeys(names))
 
 
-def check_jitter(params: Mapping[str, Any]) -> tuple[float, float]:
-    value = params.get("ambient_jitter", [0.5, 2.0])
+def _bounds(params: Mapping[str, Any], key: str, default: tuple[float, float],
+            low: float, high: float | None) -> tuple[float, float]:
+    value = params.get(key, list(default))
     if (not isinstance(value, list) or len(value) != 2
             or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value)
-            or not 0 < value[0] <= value[1]):
-        raise ConfigError("ambient_jitter", f"must be [low, high] with 0 < low <= high, "
-                                            f"got {value!r}")
+            or not low <= value[0] <= value[1] or (high is not None and value[1] >= high)
+            or (low == 0 and value[0] <= 0)):
+        limit = f" < {high}" if high is not None else ""
+        raise ConfigError(key, f"must be [low, high] with {low} {'<' if low == 0 else '<='} low "
+                               f"<= high{limit}, got {value!r}")
     return float(value[0]), float(value[1])
+
+
+def still_source(params: Mapping[str, Any]) -> StillSource:
+    """The still source of the static / MIT generators from their ``--params``."""
+    buildings = check_buildings(params)
+    fraction = get_number(params, "building_fraction", 0.25 if buildings else 0.0,
+                          minimum=0.0, maximum=1.0)
+    if fraction > 0 and not buildings:
+        raise ConfigError("building_fraction", "is > 0 but 'buildings' is empty")
+    defaults = LightBalance()
+    balance = LightBalance(share=_bounds(params, "share", defaults.share, 0.0, 1.0),
+                           brightness=_bounds(params, "brightness", defaults.brightness, 0.0,
+                                              None))
+    distance = _bounds(params, "distance_m", StillSource.distance_m, 0.3, None)
+    return StillSource(buildings, fraction, distance, balance)
 
 
 def check_scenario(name: Any) -> str:

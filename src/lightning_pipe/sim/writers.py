@@ -21,18 +21,18 @@ from lightning_pipe.formats.dng import write_dng
 from lightning_pipe.formats.exr import write_exr
 from lightning_pipe.formats.rosbag import SequenceBagWriter, Topics
 from lightning_pipe.sensor import SensorModel
-from lightning_pipe.sim.raycast import PinholeCamera
-from lightning_pipe.sim.render import Renderer, render_views
+from lightning_pipe.sim.procedural import (
+    StillSource,
+    ambient_share,
+    building_of,
+    share_summary,
+    still_views,
+)
 from lightning_pipe.sim.robot import VirtualRobot, capture_dn, noise_rng
-from lightning_pipe.sim.scenarios import build_scenario, scenario_names
-from lightning_pipe.sim.viewpoints import ViewSampling, sample_viewpoint
 
 log = logging.getLogger(__name__)
 
 STATIC_LEVELS = (0.0, 0.25, 0.5, 0.75, 1.0)
-# Stills are taken from the robot's working distances (the relighting model must learn the
-# falloff it will meet on sequences); MIT-style pairs from closer, like the dataset's.
-VIEWS = {"static": ViewSampling(distance_m=(1.0, 3.5)), "mit": ViewSampling(distance_m=(0.7, 2.5))}
 
 
 @dataclass(frozen=True)
@@ -84,29 +84,20 @@ def write_sequence(path: str | Path, scenario: str, seed: int, level: float,
 class StillSettings:
     width: int = 160
     height: int = 120
-    scenarios: tuple[str, ...] = ()           # empty: all scenarios
-    ambient_jitter: tuple[float, float] = (0.5, 2.0)  # log-uniform ambient scale per scene
+    # Procedural rooms (default) and/or viewpoints in the listed buildings, light balanced
+    # to a wide ambient-share range (lightning_pipe.sim.procedural).
+    source: StillSource = field(default_factory=StillSource)
 
 
-def _still_views(count: int, seed: int, settings: StillSettings, purpose: str):
-    """Yield (scene name, A, S) for ``count`` random viewpoints of random scenarios."""
-    names = settings.scenarios or scenario_names()
-    camera = PinholeCamera.scaled(settings.width, settings.height)
-    built: dict[tuple[str, int], Any] = {}
-    for j in range(count):
-        rng = np.random.default_rng([int(seed), j, 7 if purpose == "mit" else 5])  # own streams
-        name = names[int(rng.integers(len(names)))]
-        variant = int(rng.integers(4))
-        key = (name, variant)
-        if key not in built:
-            built[key] = build_scenario(name, variant)
-        scenario = built[key]
-        lo, hi = np.log(settings.ambient_jitter)
-        scale = float(np.exp(rng.uniform(lo, hi)))
-        renderer = Renderer(scenario.scene, camera, ambient_scale=scale)
-        pose = sample_viewpoint(scenario.scene, rng, VIEWS[purpose])
-        (ambient, light), = render_views(renderer, pose, stereo=False)
-        yield f"{purpose}{j:04d}_{name}", ambient, light
+def _share_record(shares: list[float], what: str) -> dict[str, float]:
+    """Log and return the ambient-share distribution of the 50 % capture (the spread the
+    relighting model must learn: > 3 decades of ambient-to-onboard ratio)."""
+    summary = share_summary(shares)
+    log.info("%s: ambient share at 50 %%: min %.4f, p5 %.4f, median %.3f, p95 %.3f, max %.3f; "
+             "%.0f %% below 1 %%, %.0f %% above 95 %%; %.1f decades of A/(kS)", what,
+             summary["p0"], summary["p5"], summary["p50"], summary["p95"], summary["p100"],
+             100 * summary["below_1pct"], 100 * summary["above_95pct"], summary["decades"])
+    return summary
 
 
 def write_static(out_dir: str | Path, count: int, seed: int,
@@ -120,7 +111,9 @@ def write_static(out_dir: str | Path, count: int, seed: int,
     scenes: list[str] = []
     with atomic_path(out_dir) as tmp:
         tmp.mkdir(parents=True)
-        views = _still_views(count, seed, settings, "static")
+        views = still_views(count, seed, settings.width, settings.height, "static",
+                            settings.source)
+        shares: list[float] = []
         for j, (scene, ambient, light) in enumerate(tqdm(views, total=count,
                                                          desc="static scenes", leave=False)):
             folder = tmp / scene
@@ -132,10 +125,14 @@ def write_static(out_dir: str | Path, count: int, seed: int,
             write_exr(folder / "ambient.exr", ambient)
             write_exr(folder / "light.exr", light)
             scenes.append(scene)
+            shares.append(ambient_share(ambient, light, 0.5))
         manifest = {"scenes": scenes, "levels": [float(v) for v in levels],
                     "height": settings.height, "width": settings.width,
                     "source": "lightning_pipe.sim", "seed": int(seed),
-                    "sensor": sensor.to_json()}
+                    "sensor": sensor.to_json(),
+                    "buildings": sorted({building_of(s) for s in scenes}),
+                    "ambient_share_50": dict(zip(scenes, shares, strict=True)),
+                    "ambient_share_50_summary": _share_record(shares, str(out_dir))}
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1))
     log.info("%s: %d static scenes at %s", out_dir, len(scenes), list(levels))
     return manifest
@@ -157,13 +154,21 @@ def write_mit(out_dir: str | Path, count: int, seed: int, mip: int = 5,
     scenes: list[str] = []
     with atomic_path(out_dir) as tmp:
         tmp.mkdir(parents=True)
-        views = _still_views(count, seed, settings, "mit")
+        views = still_views(count, seed, settings.width, settings.height, "mit",
+                            settings.source)
+        shares: list[float] = []
         for scene, ambient, light in tqdm(views, total=count, desc="MIT pairs", leave=False):
             folder = tmp / scene
             folder.mkdir()
             write_exr(folder / f"dir_0_mip{mip}.exr", ambient)
             write_exr(folder / f"dir_2_mip{mip}.exr", ambient + light)
             scenes.append(scene)
+            shares.append(ambient_share(ambient, light, 0.5))
+        # Not read by ingest-mit (it lists the scene folders); provenance and the share spread.
+        (tmp / "manifest.json").write_text(json.dumps(
+            {"scenes": scenes, "source": "lightning_pipe.sim", "seed": int(seed),
+             "buildings": sorted({building_of(s) for s in scenes}),
+             "ambient_share_50_summary": _share_record(shares, str(out_dir))}, indent=1))
     log.info("%s: %d MIT-layout pairs (mip %d, %dx%d)", out_dir, len(scenes), mip,
              settings.width, settings.height)
     return scenes

@@ -1,0 +1,116 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Procedural stills: ambient-share spread, determinism, and the building split."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lightning_pipe.sim.procedural import (
+    LightBalance,
+    StillSource,
+    ambient_share,
+    balance,
+    building_of,
+    forbidden_buildings,
+    leaked_buildings,
+    procedural_room,
+    share_summary,
+    still_views,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_share_spans_three_decades_and_both_extremes():
+    shares = [ambient_share(a, s) for _, a, s in still_views(60, 0, 32, 24, "static")]
+    summary = share_summary(shares)
+    assert summary["below_1pct"] > 0 and summary["above_95pct"] > 0
+    assert summary["p0"] < 0.01 and summary["p100"] > 0.95 and summary["decades"] >= 3
+
+
+def test_stills_are_deterministic_finite_and_named_by_building():
+    source = StillSource(buildings=("darklab",), building_fraction=0.5)
+    first = list(still_views(6, 3, 32, 24, "mit", source))
+    again = list(still_views(6, 3, 32, 24, "mit", source))
+    for (n1, a1, s1), (n2, a2, s2) in zip(first, again, strict=True):
+        assert n1 == n2 and np.array_equal(a1, a2) and np.array_equal(s1, s2)
+        assert np.isfinite(a1).all() and np.isfinite(s1).all() and a1.min() >= 0 and s1.min() >= 0
+    assert {building_of(n) for n, _, _ in first} <= {"darklab", "procedural"}
+
+
+def test_procedural_rooms_differ_and_hold_glossy_and_bright_surfaces():
+    rng = np.random.default_rng(0)
+    rooms = [procedural_room(f"r{i}", rng) for i in range(12)]
+    assert len({len(r.quads) for r in rooms}) > 3
+    assert any(m.specular >= 0.3 for r in rooms for m in r.materials.values())
+    assert any(m.emission_nits >= 500 for r in rooms for m in r.materials.values())
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0.01, 0.9), st.floats(0.05, 0.9), st.integers(0, 2**16))
+def test_balance_hits_the_drawn_share_and_keeps_superposition(a0, s0, seed):
+    rng = np.random.default_rng(seed)
+    ambient = (a0 * rng.uniform(0.2, 1.0, (8, 8, 3))).astype(np.float32)
+    light = (s0 * rng.uniform(0.2, 1.0, (8, 8, 3))).astype(np.float32)
+    spec = LightBalance(share=(0.01, 0.99), brightness=(0.1, 0.2))
+    a, s = balance(ambient, light, rng, spec)
+    assert 0.01 - 1e-4 <= ambient_share(a, s) <= 0.99 + 1e-4
+    # Each part is only rescaled: the per-pixel structure of A and S is untouched.
+    assert np.allclose(a / a.max(), ambient / ambient.max(), rtol=1e-4)
+    assert np.allclose(s / s.max(), light / light.max(), rtol=1e-4)
+
+
+def test_balance_refuses_views_without_onboard_light():
+    z = np.zeros((4, 4, 3), np.float32)
+    assert balance(np.ones_like(z), z, np.random.default_rng(0)) is None
+
+
+@pytest.mark.parametrize("name", ["config.yaml", "config/test.yaml"])
+def test_shipped_configs_keep_training_stills_out_of_eval_buildings(name):
+    config = yaml.safe_load((ROOT / name).read_text())
+    assert leaked_buildings(config) == []
+    if name == "config.yaml":  # the default eval and online buildings are known
+        assert {"office_loop", "tunnel_in", "kitchen_loop", "dark_hall"} <= forbidden_buildings(config)
+
+
+def test_a_leaking_config_is_detected():
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    config["static"]["buildings"] = ["darklab", "office_loop"]
+    config["mit"]["buildings"] = ["kitchen_loop"]
+    assert leaked_buildings(config) == ["kitchen_loop", "office_loop"]
+
+
+def test_simulated_static_scenes_come_only_from_allowed_buildings(tmp_path: Path):
+    import json
+
+    from lightning_pipe.cli import main
+
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    keys = ("buildings", "building_fraction", "share")
+    params = {k: config["static"][k] for k in keys if k in config["static"]}
+    params["levels"] = [0.0, 0.5]
+    root = tmp_path / "static"
+    assert main(["simulate-static", "--out", str(root), "--count", "8", "--width", "32",
+                 "--height", "24", "--params", json.dumps(params)]) == 0
+    manifest = json.loads((root / "manifest.json").read_text())
+    used = {building_of(s) for s in manifest["scenes"]}
+    assert used.isdisjoint(forbidden_buildings(config)) and "procedural" in used
+    assert set(manifest["ambient_share_50"]) == set(manifest["scenes"])
+
+
+def test_the_workflow_check_refuses_a_leaking_config():
+    from lightning_pipe.errors import ConfigError
+    from lightning_pipe.sim.procedural import check_building_split, source_params
+
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    check_building_split(config)
+    assert source_params(config["static"])["buildings"] == config["static"]["buildings"]
+    config["static"]["buildings"] = ["tunnel_in"]
+    with pytest.raises(ConfigError, match="tunnel_in"):
+        check_building_split(config)
