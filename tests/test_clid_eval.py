@@ -113,6 +113,22 @@ def test_command_line_end_to_end(data, tmp_path):
     seq_table = pd.read_csv(out / "relighting_sequences.csv")
     assert set(seq_table["sequence"]) == {"s", "mean"} and set(seq_table["method"]) == {"CLID", "naive"}
     assert (tmp_path / "fig" / "relighting.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # Both targets are reported, each labelled; the exact decomposition is exact on the clean one.
+    assert {"ssim", "ssim_vs_noise_free", "psnr_db_vs_noise_free"} <= set(table.columns)
+    assert (gt["psnr_db_vs_noise_free"] > gt["psnr_db"]).all()
+    physics = pd.read_csv(out / "relighting_consistency.csv").set_index("method")
+    assert physics.loc["ground truth A + k·S", "rho_disagreement_median"] == pytest.approx(0.0)
+    assert physics.loc["ground truth A + k·S", "share_monotone_frac"] == 1.0
+    assert 0.0 <= physics.loc["CLID", "rho_disagreement_median"] <= 2.0
+    # A checkpoint of another config is refused by relight and relight-eval, nothing written.
+    other = json.dumps({**TINY, "model": {**TINY["model"], "head": "direct"}})
+    assert main(["relight", "--model", str(tmp_path / "model.pt"), "--frames",
+                 str(seq["capture"]), "--out", str(tmp_path / "x" / "s.parquet"),
+                 "--params", other]) == 2
+    assert main(["relight-eval", "--model", str(tmp_path / "model.pt"), "--static",
+                 str(d / "static.parquet"), "--out-dir", str(tmp_path / "y"),
+                 "--params", other]) == 2
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
 
 
 def test_eval_refuses_bad_inputs_before_writing(data, tmp_path):
@@ -128,3 +144,50 @@ def test_eval_refuses_bad_inputs_before_writing(data, tmp_path):
                  str(d / "static.parquet"), "--out-dir", str(out), "--params",
                  '{"eval": {"bogus": 1}}'])
     assert code == 2 and not out.exists()
+
+
+def _sim_scene(seed: int):
+    from lightning_pipe.sim.procedural import still_views
+
+    (_, ambient, light), = still_views(1, seed, 32, 24, "static")
+    return ambient, light
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_true_decomposition_is_consistent_across_levels_on_simulator_scenes(seed):
+    """The property the relighting model must learn: ρ = A/(S_F·C_F) is one map per scene
+    whatever the capture level, and the ambient share rises as k falls."""
+    ambient, light = _sim_scene(seed)
+    levels = ev.CONSISTENCY_LEVELS
+    captures = [np.clip(ambient + k * light, 0, 1) for k in levels]
+    got = ev.scene_consistency([ambient] * 3, [light] * 3, np.ones(3), captures, levels)
+    assert got["rho_disagreement"] == pytest.approx(0.0, abs=1e-9)
+    assert got["share_monotone"] == 1.0 and got["share_25"] > got["share_50"] > got["share_100"]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_consistency_flags_a_level_dependent_decomposition(seed):
+    """A model that explains the capture with a share that ignores k (here: the naive
+    'ambient = a fixed 10 % of the capture') gives a ρ that moves with k."""
+    ambient, light = _sim_scene(seed)
+    levels = ev.CONSISTENCY_LEVELS
+    captures = [np.clip(ambient + k * light, 0, 1) for k in levels]
+    ambients = [0.1 * c for c in captures]
+    lights = [0.9 * c / k for c, k in zip(captures, levels, strict=True)]
+    got = ev.scene_consistency(ambients, lights, np.ones(3), captures, levels)
+    assert got["rho_disagreement"] > 0.3 and got["share_monotone"] == 0.0
+
+
+def test_untrained_ambient_ratio_model_gives_valid_consistency_numbers():
+    torch.manual_seed(0)
+    model = CLIDNet(ModelConfig(depth=2, base_channels=4)).eval()
+    ambient, light = _sim_scene(0)
+    levels = np.asarray(ev.CONSISTENCY_LEVELS, dtype=np.float32)
+    captures = np.stack([np.clip(ambient + k * light, 0, 1) for k in levels])
+    from lightning_pipe.clid.infer import decompose
+
+    a, s = decompose(model, captures, levels)
+    got = ev.scene_consistency(list(a), list(s), model.light_colour.detach().numpy(),
+                               list(captures), list(levels))
+    assert 0.0 <= got["rho_disagreement"] <= 2.0
+    assert all(0.0 <= got[f"share_{p}"] <= 1.0 + 1e-6 for p in (25, 50, 100))

@@ -19,11 +19,19 @@ from lightning_pipe.store import ArraySpec, TensorTableWriter
 H, W = 24, 32
 
 
+MODEL = {"depth": 2, "base_channels": 4, "light_channels": 1}
+
+
+def params(**blocks):
+    """The clid params for the fixture's model (relight refuses another architecture)."""
+    return parse_params({"model": MODEL, **blocks})
+
+
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory):
     d = tmp_path_factory.mktemp("clid_infer")
     torch.manual_seed(0)
-    model = CLIDNet(ModelConfig(depth=2, base_channels=4, light_channels=1)).eval()
+    model = CLIDNet(ModelConfig(**MODEL)).eval()
     with torch.no_grad():
         model.colour_raw.copy_(torch.tensor([0.3, 0.0, -0.2]))
     save_checkpoint(d / "model.pt", model, {})
@@ -33,7 +41,7 @@ def setup(tmp_path_factory):
 
 def test_every_frame_decomposed_with_metadata(setup, tmp_path):
     d, model, paths = setup
-    cfg = parse_params({"relight": {"batch_size": 3}})
+    cfg = params(relight={"batch_size": 3})
     relight_sequence(d / "model.pt", paths["capture"], tmp_path / "relit.parquet", cfg)
     table = DecompositionTable(tmp_path / "relit.parquet")
     frames = FrameTable(paths["capture"])
@@ -62,7 +70,7 @@ def test_every_frame_decomposed_with_metadata(setup, tmp_path):
 def test_right_camera_only_when_asked(setup, tmp_path):
     d, _, paths = setup
     relight_sequence(d / "model.pt", paths["capture"], tmp_path / "mono.parquet",
-                     parse_params({"relight": {"right": False}}))
+                     params(relight={"right": False}))
     assert not DecompositionTable(tmp_path / "mono.parquet").stereo
 
 
@@ -82,7 +90,7 @@ def test_nan_frame_is_an_error_and_leaves_nothing(setup, tmp_path):
     out = tmp_path / "relit.parquet"
     with pytest.raises(InputError, match="frame 17: image holds NaN"):
         relight_sequence(d / "model.pt", tmp_path / "nan.parquet", out,
-                         parse_params({"relight": {"batch_size": 4}}))
+                         params(relight={"batch_size": 4}))
     assert not out.exists() and list(tmp_path.glob("*relit*")) == []
 
 
@@ -95,14 +103,14 @@ def test_wrong_channel_count_or_size_is_refused_before_writing(setup, tmp_path):
         w.append(frame_index=0, timestamp_ns=0, level=0.5, tx=0.0, ty=0.0, tz=0.0, qx=0.0,
                  qy=0.0, qz=0.0, qw=1.0, image=np.zeros((H, W, 1)))
     with pytest.raises(InputError, match=r"CLID needs linear RGB \(H, W, 3\)"):
-        relight_sequence(d / "model.pt", tmp_path / "gray.parquet", out, parse_params({}))
+        relight_sequence(d / "model.pt", tmp_path / "gray.parquet", out, params())
     # Images whose size disagrees with the table's metadata.
     with TensorTableWriter(tmp_path / "size.parquet", FRAMES_KIND, [ArraySpec("image", (H, W, 3))],
                            SCALARS, {"height": H + 2, "width": W}) as w:
         w.append(frame_index=0, timestamp_ns=0, level=0.5, tx=0.0, ty=0.0, tz=0.0, qx=0.0,
                  qy=0.0, qz=0.0, qw=1.0, image=np.zeros((H, W, 3)))
     with pytest.raises(InputError, match="metadata says 26x32"):
-        relight_sequence(d / "model.pt", tmp_path / "size.parquet", out, parse_params({}))
+        relight_sequence(d / "model.pt", tmp_path / "size.parquet", out, params())
     assert not out.exists()
 
 
@@ -110,7 +118,7 @@ def test_bad_model_file_is_refused(setup, tmp_path):
     _, _, paths = setup
     (tmp_path / "m.pt").write_text("garbage")
     with pytest.raises(InputError, match="not a readable torch checkpoint"):
-        relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "o.parquet", parse_params({}))
+        relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "o.parquet", params())
     assert not (tmp_path / "o.parquet").exists()
 
 
@@ -118,7 +126,7 @@ def test_larger_frames_run_at_the_training_pixel_density(setup, tmp_path):
     d, model, _ = setup
     save_checkpoint(tmp_path / "m.pt", model, {"image_size": [H, W]})
     paths = write_sequence_tables(tmp_path / "big", 3, 2 * H, 2 * W, seed=5, references=())
-    relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "relit.parquet", parse_params({}))
+    relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "relit.parquet", params())
     table = DecompositionTable(tmp_path / "relit.parquet")
     assert table.metadata["clid_input_scale"] == 2 * model.config.scale
     assert next(table.iter_components())[1].shape == (3, 2 * H, 2 * W, 3)
@@ -126,10 +134,12 @@ def test_larger_frames_run_at_the_training_pixel_density(setup, tmp_path):
 
 def test_rgb_light_variant_writes_three_channel_light(tmp_path):
     torch.manual_seed(0)
-    model = CLIDNet(ModelConfig(depth=1, base_channels=3, light_channels=3)).eval()
+    rgb = {"depth": 1, "base_channels": 3, "light_channels": 3}
+    model = CLIDNet(ModelConfig(**rgb)).eval()
     save_checkpoint(tmp_path / "m.pt", model, {})
     paths = write_sequence_tables(tmp_path / "seq", 2, H, W, seed=6, references=())
-    relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "relit.parquet", parse_params({}))
+    relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "relit.parquet",
+                     parse_params({"model": rgb}))
     table = DecompositionTable(tmp_path / "relit.parquet")
     _, ambient, light = next(table.iter_components())
     assert light.shape == (2, H, W, 3)
@@ -138,3 +148,24 @@ def test_rgb_light_variant_writes_three_channel_light(tmp_path):
     relit = relight(ambient, light, table.light_colour, 0.5)
     unsaturated = frames < 0.99
     np.testing.assert_allclose(relit[unsaturated], frames[unsaturated], atol=3e-3)
+
+
+def test_checkpoint_of_another_config_is_refused_by_relight(setup, tmp_path):
+    d, _, paths = setup
+    out = tmp_path / "o.parquet"
+    for other in ({}, {"model": {**MODEL, "head": "direct"}}, {"model": {**MODEL, "norm": "none"}},
+                  {"model": {**MODEL, "light_channels": 3}}):
+        with pytest.raises(InputError, match="another architecture"):
+            relight_sequence(d / "model.pt", paths["capture"], out, parse_params(other))
+        assert not out.exists()
+
+
+@pytest.mark.parametrize("size", [(H // 2, W // 2), (H, 2 * W), (3 * H // 2, 3 * W // 2)])
+def test_frames_of_another_pixel_density_are_refused(setup, tmp_path, size):
+    _, model, _ = setup
+    save_checkpoint(tmp_path / "m.pt", model, {"image_size": [H, W]})
+    paths = write_sequence_tables(tmp_path / "f", 2, *size, seed=7, references=())
+    out = tmp_path / "o.parquet"
+    with pytest.raises(InputError, match="trained on"):
+        relight_sequence(tmp_path / "m.pt", paths["capture"], out, params())
+    assert not out.exists()

@@ -107,8 +107,10 @@ def load_model(path: str | Path, expected: ModelConfig | None = None,
                device: str | torch.device = "cpu") -> tuple[CLIDNet, dict[str, Any]]:
     """A CLIDNet (eval mode) from a checkpoint, and the checkpoint's other fields.
 
-    ``expected``: refuse a checkpoint whose architecture differs (e.g. ``--init`` with params
-    for another model size).
+    ``expected``: the model config the command's params ask for; a checkpoint of another
+    architecture or config (head, light channels, norm, ...) is refused, because relighting
+    with it would silently produce another model's tables. Every command passes it (``None``
+    only for inspection tools that accept any CLID checkpoint).
     """
     path = Path(path)
     payload = read_checkpoint(path)
@@ -121,10 +123,15 @@ def load_model(path: str | Path, expected: ModelConfig | None = None,
     return model.to(device), meta
 
 
-def load_encoder(path: str | Path, device: str | torch.device = "cpu") -> CLIDEncoder:
-    """The CLID encoder alone (eval mode), e.g. as the policy's pretrained visual encoder."""
+def load_encoder(path: str | Path, device: str | torch.device = "cpu",
+                 expected: ModelConfig | None = None) -> CLIDEncoder:
+    """The CLID encoder alone (eval mode), e.g. as the policy's pretrained visual encoder.
+
+    ``expected``: refuse a checkpoint of another model config (as ``load_model``).
+    """
     path = Path(path)
     payload = read_checkpoint(path)
+    _check_expected(path, payload["model_config"], expected)
     encoder = CLIDEncoder(payload["model_config"])
     prefix = "encoder."
     state = {k[len(prefix):]: v for k, v in payload["state_dict"].items() if k.startswith(prefix)}

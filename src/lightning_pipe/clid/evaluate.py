@@ -66,9 +66,22 @@ def naive_relight(image: np.ndarray, k_in: float, k_out: float) -> np.ndarray:
     return np.clip(np.asarray(image, dtype=np.float32) * (k_out / k_in), 0.0, 1.0)
 
 
+def clean_target(scenes: SceneSet, scene: str, level: float) -> np.ndarray | None:
+    """The noise-free image a camera at ``level`` would expect: clip(A + k·S) from the
+    simulator's ground truth (None without GT rows)."""
+    if scene not in scenes.ambient_gt or scene not in scenes.light_gt:
+        return None
+    return relight(scenes.ambient_gt[scene], scenes.light_gt[scene], np.ones(3), level)
+
+
 def fidelity_pairs(scenes: SceneSet, transitions: Sequence[tuple[float, float]],
                    methods: Mapping[str, Predictor]) -> pd.DataFrame:
-    """One row per (method, scene, transition) with PSNR, SSIM, ΔLum."""
+    """One row per (method, scene, transition) with PSNR, SSIM, ΔLum against the noisy
+    capture at the target level (what a camera records: the paper's Table I), and the same
+    against the noise-free target (``*_clean``; NaN without ground truth). The noisy
+    target caps every method, the exact decomposition included (sensor noise is not
+    predictable), most of all at 0 % where the image is dark; the clean target measures
+    the relighting itself."""
     rows = []
     for scene in tqdm(scenes.names, desc="clid eval", unit="scene", leave=False):
         for k_in, k_out in transitions:
@@ -77,14 +90,24 @@ def fidelity_pairs(scenes: SceneSet, transitions: Sequence[tuple[float, float]],
             except KeyError:
                 log.warning("scene %s has no capture at %.2f; transition skipped", scene, k_out)
                 continue
+            clean = clean_target(scenes, scene, k_out)
             for method, predict in methods.items():
                 pred = predict(scene, k_in, k_out)
                 if pred is None:
                     continue
-                rows.append({"method": method, "scene": scene,
-                             "transition": transition_name(k_in, k_out),
-                             **pair_metrics(pred, target)})
+                row = {"method": method, "scene": scene,
+                       "transition": transition_name(k_in, k_out), **pair_metrics(pred, target)}
+                if clean is not None:
+                    row.update({f"{k}_clean": v for k, v in pair_metrics(pred, clean).items()})
+                rows.append(row)
     return pd.DataFrame(rows)
+
+
+# (pairs column, table column): vs the noisy capture (the paper's Table I), then vs the
+# noise-free target.
+METRIC_LABELS = (("psnr", "psnr_db"), ("ssim", "ssim"), ("dlum", "dlum_pct"),
+                 ("psnr_clean", "psnr_db_vs_noise_free"), ("ssim_clean", "ssim_vs_noise_free"),
+                 ("dlum_clean", "dlum_pct_vs_noise_free"))
 
 
 def summarise_fidelity(pairs: pd.DataFrame, transitions: Sequence[tuple[float, float]]
@@ -99,7 +122,9 @@ def summarise_fidelity(pairs: pd.DataFrame, transitions: Sequence[tuple[float, f
             if part.empty:
                 continue
             row: dict[str, Any] = {"method": method, "transition": name, "pairs": len(part)}
-            for metric, label in (("psnr", "psnr_db"), ("ssim", "ssim"), ("dlum", "dlum_pct")):
+            for metric, label in METRIC_LABELS:
+                if metric not in part:
+                    continue
                 values = part[metric].to_numpy(dtype=float)
                 row[label] = float(np.nanmean(values)) if np.isfinite(values).any() else np.nan
                 row[f"{label}_std"] = float(np.nanstd(values)) if np.isfinite(values).any() else np.nan
@@ -150,6 +175,101 @@ def static_predictors(scenes: SceneSet, decompose_fn: Callable[[np.ndarray, np.n
         methods["ground truth A + k·S"] = ground_truth
         methods["ground truth, one-channel S_F (format ceiling)"] = one_channel
     return methods
+
+
+CONSISTENCY_LEVELS = (0.25, 0.5, 1.0)
+CLIPPED = 0.98  # pixels at or above this in any capture carry no ratio information
+
+
+def ambient_ratio_map(ambient: np.ndarray, light: np.ndarray, colour: np.ndarray) -> np.ndarray:
+    """ρ = A / (S_F·C_F) per pixel and channel (the scene property behind every capture)."""
+    flash = np.asarray(light, dtype=np.float64) * np.asarray(colour, dtype=np.float64)
+    return np.asarray(ambient, dtype=np.float64) / np.maximum(flash, 1e-6)
+
+
+def scene_consistency(ambients: Sequence[np.ndarray], lights: Sequence[np.ndarray],
+                      colour: np.ndarray, captures: Sequence[np.ndarray],
+                      levels: Sequence[float]) -> dict[str, float]:
+    """ρ agreement and ambient shares of one scene decomposed from captures at ``levels``.
+
+    ``rho_disagreement``: median over unclipped pixels and channels of the mean pairwise
+    |ρ_i − ρ_j| / ((ρ_i + ρ_j)/2) (0 = the same ρ from every capture; at most 2).
+    ``share_<pct>``: predicted ambient share of the capture at that level (sum of A's
+    luminance over the capture's); ``share_monotone``: 1 if it rises strictly as k falls.
+    """
+    rhos = [ambient_ratio_map(a, s, colour) for a, s in zip(ambients, lights, strict=True)]
+    valid = np.all([np.asarray(c) < CLIPPED for c in captures], axis=0)
+    pairs = [(i, j) for i in range(len(rhos)) for j in range(i + 1, len(rhos))]
+    rel = np.mean([np.abs(rhos[i] - rhos[j]) / np.maximum((rhos[i] + rhos[j]) / 2, 1e-12)
+                   for i, j in pairs], axis=0)
+    out = {"rho_disagreement": float(np.median(rel[valid])) if valid.any() else float("nan")}
+    shares = []
+    for a, c, k in zip(ambients, captures, levels, strict=True):
+        total = float(np.sum(np.asarray(c, dtype=np.float64) @ LUMA))
+        share = float(np.sum(np.asarray(a, dtype=np.float64) @ LUMA)) / total if total > 0 else np.nan
+        out[f"share_{round(k * 100)}"] = share
+        shares.append(share)
+    order = np.argsort(levels)
+    ordered = np.asarray(shares)[order]
+    out["share_monotone"] = float(np.all(np.diff(ordered) < 0))
+    return out
+
+
+def consistency_rows(scenes: SceneSet, decompose_fn: Callable[[np.ndarray, np.ndarray],
+                                                               tuple[np.ndarray, np.ndarray]],
+                     colour: np.ndarray, levels: Sequence[float] = CONSISTENCY_LEVELS
+                     ) -> pd.DataFrame:
+    """Per held-out scene: CLID's ρ agreement and shares from captures at ``levels``, and
+    the ground truth's (true shares, ρ agreement 0 by construction) where GT rows exist."""
+    rows = []
+    for scene in scenes.names:
+        try:
+            captures = [scenes.capture(scene, k) for k in levels]
+        except KeyError:
+            continue
+        ambient, light = decompose_fn(np.stack(captures), np.asarray(levels, dtype=np.float32))
+        rows.append({"method": "CLID", "scene": scene,
+                     **scene_consistency(list(ambient), list(light), colour, captures, levels)})
+        if scene in scenes.ambient_gt and scene in scenes.light_gt:
+            a, s = scenes.ambient_gt[scene], scenes.light_gt[scene]
+            truth = [relight(a, s, np.ones(3), k, clip=False) for k in levels]
+            rows.append({"method": "ground truth A + k·S", "scene": scene,
+                         **scene_consistency([a] * len(levels), [s] * len(levels), np.ones(3),
+                                             truth, levels)})
+    return pd.DataFrame(rows)
+
+
+def _logit(x: Any) -> np.ndarray:
+    p = np.clip(np.asarray(x, dtype=np.float64), 1e-4, 1 - 1e-4)
+    return np.log(p / (1 - p))
+
+
+def summarise_consistency(rows: pd.DataFrame) -> pd.DataFrame:
+    """Table I's companion: per method, median ρ disagreement over scenes, the fraction of
+    scenes whose predicted share rises as k falls, the mean share at each level, and (for
+    CLID) the correlation of its 50 % share with the true one across scenes (logit)."""
+    if rows.empty:
+        return pd.DataFrame()
+    share_cols = [c for c in rows.columns if c.startswith("share_") and c != "share_monotone"]
+    out = []
+    truth = rows[rows["method"] == "ground truth A + k·S"].set_index("scene")
+    for method in dict.fromkeys(rows["method"]):
+        sub = rows[rows["method"] == method]
+        row: dict[str, Any] = {"method": method, "scenes": len(sub),
+                               "rho_disagreement_median": float(sub["rho_disagreement"].median()),
+                               "share_monotone_frac": float(sub["share_monotone"].mean())}
+        for c in share_cols:
+            row[f"{c}_mean"] = float(sub[c].mean())
+        if method != "ground truth A + k·S" and "share_50" in sub and not truth.empty:
+            common = sub.set_index("scene").join(
+                truth[["share_50"]].rename(columns={"share_50": "share_50_true"})).dropna()
+            if len(common) > 2:
+                row["share_50_logit_corr"] = float(np.corrcoef(
+                    _logit(common["share_50"]), _logit(common["share_50_true"]))[0, 1])
+                row["share_50_abs_err_median"] = float(
+                    np.median(np.abs(common["share_50"] - common["share_50_true"])))
+        out.append(row)
+    return pd.DataFrame(out)
 
 
 def project_light(light_rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -17,6 +17,7 @@ import torch
 from tqdm import tqdm
 
 from lightning_pipe.clid.checkpoint import file_sha256, load_model
+from lightning_pipe.clid.config import model_config
 from lightning_pipe.clid.model import CLIDNet
 from lightning_pipe.clid.train import resolve_device
 from lightning_pipe.errors import InputError
@@ -65,6 +66,27 @@ def check_frames(frames: FrameTable, right: bool) -> None:
                     "light from ambient at (near) zero light", frames.path, levels.min())
 
 
+def check_image_size(source: str | Path, height: int, width: int,
+                     meta: Mapping[str, Any]) -> None:
+    """Refuse images CLID cannot run at its training pixel density: smaller than the
+    training images, not (close to) a whole multiple of their height, or of another aspect
+    ratio (another field of view). Such frames would be decomposed at a density the network
+    never saw, silently."""
+    size = meta.get("image_size")
+    if not size:
+        return
+    train_h, train_w = int(size[0]), int(size[1])
+    ratio = height / train_h
+    if ratio < 0.75 or abs(ratio - round(ratio)) > 0.25:
+        raise InputError(source, f"images are {height}x{width}; the CLID model was trained on "
+                                 f"{train_h}x{train_w} and runs only on whole multiples of that "
+                                 "size (same field of view)")
+    if abs((width / height) / (train_w / train_h) - 1.0) > 0.15:
+        raise InputError(source, f"images are {height}x{width}, aspect ratio "
+                                 f"{width / height:.2f}; the CLID model was trained on "
+                                 f"{train_h}x{train_w} ({train_w / train_h:.2f})")
+
+
 def match_training_resolution(model: CLIDNet, meta: Mapping[str, Any], height: int) -> int:
     """Set the model's input pooling for frames of ``height`` (see CLIDNet.match_resolution)."""
     size = meta.get("image_size")
@@ -100,10 +122,11 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
                      cfg: Mapping[str, Any]) -> dict[str, Any]:
     """Decompose every frame of a frame table into a decomposition table at ``out_path``."""
     device = resolve_device(cfg["device"])
-    model, meta = load_model(model_path, device=device)
+    model, meta = load_model(model_path, model_config(cfg), device=device)
     frames = FrameTable(frames_path)
     right = bool(cfg["relight"]["right"]) and frames.stereo
     check_frames(frames, right)
+    check_image_size(frames.path, frames.height, frames.width, meta)
     scale = match_training_resolution(model, meta, frames.height)
     colour = [float(c) for c in model.light_colour.detach().cpu()]
     metadata = {k: v for k, v in frames.metadata.items() if k not in _RESERVED_METADATA}

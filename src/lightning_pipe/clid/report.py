@@ -13,9 +13,11 @@ import pandas as pd
 from lightning_pipe.atomic import write_text_atomic
 from lightning_pipe.clid import evaluate as ev
 from lightning_pipe.clid.checkpoint import load_model
+from lightning_pipe.clid.config import model_config
 from lightning_pipe.clid.data import load_static
 from lightning_pipe.clid.infer import (
     check_frames,
+    check_image_size,
     decompose,
     iter_decomposed,
     match_training_resolution,
@@ -29,6 +31,7 @@ log = logging.getLogger(__name__)
 
 FIDELITY_STEM = "relighting"
 SEQUENCE_STEM = "relighting_sequences"
+CONSISTENCY_STEM = "relighting_consistency"
 SEQUENCE_COLUMNS = ["sequence", "reference", "method", "keypoints_relit", "keypoints_ref",
                     "keypoints_change_pct", "intensity_relit", "intensity_ref",
                     "intensity_change_pct"]
@@ -54,9 +57,10 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     """Write relighting.{csv,md,tex}, relighting_pairs.csv, relighting_sequences.* and the figure."""
     ecfg = cfg["eval"]
     device = resolve_device(cfg["device"])
-    model, meta = load_model(model_path, device=device)
+    model, meta = load_model(model_path, model_config(cfg), device=device)
     colour = model.light_colour.detach().cpu().numpy()
     scenes = load_static(static_path)
+    check_image_size(static_path, *scenes.images[0].shape[1:3], meta)
     held = heldout_scenes(meta, scenes.names, model_path)
     scenes = scenes.subset(held)
     transitions = ecfg["transitions"]
@@ -69,6 +73,7 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     for name, capture, ref0, ref100 in sequences:
         tables = (FrameTable(capture), FrameTable(ref0), FrameTable(ref100))
         check_frames(tables[0], right=False)
+        check_image_size(tables[0].path, tables[0].height, tables[0].width, meta)
         for table in tables:
             if len(table) == 0:
                 raise InputError(table.path, "holds no frames")
@@ -81,6 +86,10 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     methods = ev.static_predictors(scenes, decompose_fn, colour, sorted(captured))
     pairs = ev.fidelity_pairs(scenes, usable, methods)
     table = ev.summarise_fidelity(pairs, usable)
+    consistency_levels = [k for k in ev.CONSISTENCY_LEVELS if round(k, 4) in captured]
+    consistency = ev.summarise_consistency(
+        ev.consistency_rows(scenes, decompose_fn, colour, consistency_levels)
+        if len(consistency_levels) >= 2 else pd.DataFrame())
     batch = int(ecfg["batch_size"])
     features = int(ecfg["orb_features"])
     rows: list[dict[str, Any]] = []
@@ -97,8 +106,19 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     out_dir = Path(out_dir)
     written: dict[str, Path] = {}
     caption = (f"Relighting fidelity on {len(held)} held-out static scenes (PSNR/SSIM on "
-               "gamma-encoded [0,1] RGB; ΔLum on mean linear luminance); mean and std over pairs")
+               "gamma-encoded [0,1] RGB; ΔLum on mean linear luminance); mean and std over "
+               "pairs. psnr_db/ssim/dlum_pct: against the noisy capture at the target level "
+               "(what a camera records, the paper's Table I); *_vs_noise_free: against the "
+               "simulator's noise-free clip(A + k·S)")
     for path in write_table(table, out_dir / FIDELITY_STEM, caption=caption):
+        written[path.name] = path
+    levels_text = "/".join(f"{round(k * 100)}" for k in consistency_levels)
+    consistency_caption = (
+        f"Physical consistency on the same held-out scenes, each captured at {levels_text} %: "
+        "median over scenes of the relative disagreement of ρ = A/(S_F·C_F) between captures "
+        "(0 = one ρ per scene point), fraction of scenes whose predicted ambient share rises "
+        "as k falls, mean shares, and the logit correlation of the 50 % share with the truth")
+    for path in write_table(consistency, out_dir / CONSISTENCY_STEM, caption=consistency_caption):
         written[path.name] = path
     pairs_path = out_dir / f"{FIDELITY_STEM}_pairs.csv"
     write_text_atomic(pairs_path, pairs.to_csv(index=False))
