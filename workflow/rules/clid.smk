@@ -73,6 +73,8 @@ rule relight_eval:
     output:
         tables=multiext("results/eval/relighting/relighting", ".csv", ".md", ".tex"),
         sequences=multiext("results/eval/relighting/relighting_sequences", ".csv", ".md", ".tex"),
+        consistency=multiext("results/eval/relighting/relighting_consistency", ".csv", ".md",
+                             ".tex"),
         figure=report(
             "results/figures/relighting.png",
             caption="../report/relighting.rst",

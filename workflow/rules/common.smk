@@ -256,7 +256,7 @@ def eval_files():
 def table_inputs(wildcards):
     copied = [
         f"results/eval/relighting/{stem}{ext}"
-        for stem in ("relighting", "relighting_sequences")
+        for stem in ("relighting", "relighting_sequences", "relighting_consistency")
         for ext in (".csv", ".md", ".tex")
     ]
     extra = []
