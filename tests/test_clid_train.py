@@ -153,3 +153,13 @@ def test_wrong_table_kind_is_refused(tables, tmp_path):
         train_stage("pretrain", tables / "static.parquet", tmp_path / "x.pt", tmp_path / "x.csv",
                     parse_params(TINY))
     assert not (tmp_path / "x.pt").exists()
+
+
+def test_learning_curve_logs_heldout_metrics(tables, tmp_path):
+    cfg = parse_params({**TINY, "finetune": {**TINY["finetune"], "curve_every": 3}})
+    train_stage("finetune", tables / "static.parquet", tmp_path / "m.pt", tmp_path / "ft.csv", cfg)
+    with open(tmp_path / "ft.csv") as f:
+        rows = list(csv.DictReader(f))
+    probed = [r for r in rows if r["heldout_psnr"]]
+    assert [int(r["step"]) for r in probed] == [2, 5, 8, 11][:len(probed)] and len(probed) >= 2
+    assert all(0 < float(r["heldout_ssim"]) <= 1 and float(r["heldout_psnr"]) > 0 for r in probed)

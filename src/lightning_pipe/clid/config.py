@@ -60,6 +60,8 @@ DEFAULTS: dict[str, Any] = {
         "crop": [120, 160],
         "heldout_fraction": 0.2,
         "split_seed": 0,
+        "curve_every": 0,      # > 0: every N steps, log held-out PSNR/SSIM (learning curve)
+        "curve_scenes": 12,    # held-out scenes used for the learning curve
         "ambient_gain": [0.5, 2.0],
         "light_gain": [0.7, 1.4],
         "weights": _FINETUNE_WEIGHTS,
@@ -210,6 +212,8 @@ def parse_params(params: str | Mapping[str, Any] | None) -> dict[str, Any]:
                 raise ConfigError(f"{key}.weights.{name}", f"must be >= 0, got {value}")
     if cfg["pretrain"]["targets"] < 2:
         raise ConfigError(f"{PREFIX}.pretrain.targets", "must be >= 2 (levels 0 and 1)")
+    _positive(cfg["finetune"], f"{PREFIX}.finetune", "curve_every", 0)
+    _positive(cfg["finetune"], f"{PREFIX}.finetune", "curve_scenes")
     if not 0.0 < cfg["finetune"]["heldout_fraction"] < 1.0:
         raise ConfigError(f"{PREFIX}.finetune.heldout_fraction", "must be in (0, 1)")
     _positive(cfg["relight"], f"{PREFIX}.relight", "batch_size")

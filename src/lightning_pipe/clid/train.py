@@ -12,7 +12,7 @@ import csv
 import logging
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +30,10 @@ from lightning_pipe.errors import ConfigError, InputError
 
 log = logging.getLogger(__name__)
 
-LOG_COLUMNS = ("stage", "step", "lr", "total", "rec", "amb", "amb_log", "zero", "cons", "elapsed_s")
+LOG_COLUMNS = ("stage", "step", "lr", "total", "rec", "amb", "amb_log", "zero", "cons", "elapsed_s",
+               "heldout_psnr", "heldout_ssim", "heldout_psnr_clean", "heldout_ssim_clean")
+# A learning-curve probe: the model (in eval mode) -> held-out metrics for the log.
+Monitor = Callable[[CLIDNet], Mapping[str, float]]
 
 
 def resolve_device(name: str) -> torch.device:
@@ -53,8 +56,12 @@ def _lr_at(step: int, steps: int, lr: float) -> float:
 
 def fit(model: CLIDNet, sampler: BatchSampler, steps: int, lr: float,
         weights: Mapping[str, float], loss_cfg: Mapping[str, float], device: torch.device,
-        stage: str) -> list[dict[str, Any]]:
-    """Train ``model`` in place for ``steps`` steps; returns one log row per step."""
+        stage: str, monitor: Monitor | None = None, every: int = 0) -> list[dict[str, Any]]:
+    """Train ``model`` in place for ``steps`` steps; returns one log row per step.
+
+    ``monitor`` (every ``every`` steps and after the last) adds held-out metrics to the
+    row: the learning curve that says what more steps buy. Its time is not in elapsed_s.
+    """
     model.to(device).train()
     optimiser = torch.optim.Adam(model.parameters(), lr=lr)
     rows: list[dict[str, Any]] = []
@@ -77,12 +84,47 @@ def fit(model: CLIDNet, sampler: BatchSampler, steps: int, lr: float,
                "elapsed_s": time.perf_counter() - started}
         if not math.isfinite(row["total"]):
             raise FloatingPointError(f"{stage}: loss became {row['total']} at step {step}")
+        if monitor is not None and every > 0 and ((step + 1) % every == 0 or step == steps - 1):
+            probe_started = time.perf_counter()
+            model.eval()
+            row.update(monitor(model))
+            model.train()
+            started += time.perf_counter() - probe_started
+            log.info("%s step %d: held-out PSNR %.2f dB, SSIM %.3f (noise-free target: %.2f / "
+                     "%.3f)", stage, step + 1, row["heldout_psnr"], row["heldout_ssim"],
+                     row["heldout_psnr_clean"], row["heldout_ssim_clean"])
         rows.append(row)
         if step % 50 == 0 or step == steps - 1:
             log.info("%s step %d/%d loss %.4f (rec %.4f amb %.4f)", stage, step + 1, steps,
                      row["total"], row["rec"], row["amb"])
     model.eval()
     return rows
+
+
+def heldout_monitor(scenes: Any, transitions: Sequence[Sequence[float]],
+                    device: torch.device) -> Monitor:
+    """Mean CLID PSNR/SSIM over ``scenes`` and ``transitions``, against the capture and the
+    noise-free target (as Table I)."""
+    from lightning_pipe.clid import evaluate as ev
+    from lightning_pipe.clid.infer import decompose
+
+    levels = sorted({float(k) for lv in scenes.levels for k in lv})
+    usable = [(a, b) for a, b in transitions if a in levels and b in levels]
+
+    def probe(model: CLIDNet) -> dict[str, float]:
+        def decompose_fn(images: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return decompose(model, images, k, device)
+
+        colour = model.light_colour.detach().cpu().numpy()
+        methods = {"CLID": ev.static_predictors(scenes, decompose_fn, colour, levels)["CLID"]}
+        pairs = ev.fidelity_pairs(scenes, usable, methods)
+        out = {"heldout_psnr": float(pairs["psnr"].mean()), "heldout_ssim": float(pairs["ssim"].mean())}
+        for name in ("psnr", "ssim"):
+            col = f"{name}_clean"
+            out[f"heldout_{col}"] = float(pairs[col].mean()) if col in pairs else float("nan")
+        return out
+
+    return probe
 
 
 def write_log_csv(path: str | Path, rows: list[dict[str, Any]]) -> None:
@@ -119,6 +161,7 @@ def train_stage(stage: str, data_path: str | Path, out_path: str | Path, log_csv
         train_names, heldout = split_scenes(scenes.names, st["heldout_fraction"], st["split_seed"])
         split = {"seed": st["split_seed"], "fraction": st["heldout_fraction"],
                  "train": train_names, "heldout": heldout}
+        heldout_set = scenes.subset(heldout[:st["curve_scenes"]])
         scenes = scenes.subset(train_names)
         log.info("fine-tuning on %d scenes, holding out %d: %s", len(train_names), len(heldout),
                  ", ".join(heldout))
@@ -142,9 +185,13 @@ def train_stage(stage: str, data_path: str | Path, out_path: str | Path, log_csv
         raise InputError(data_path, str(exc)) from exc
     if stage == "pretrain" and st["weights"]["zero"] > 0:
         log.warning("pre-training with λ_zero = %g (the paper uses 0)", st["weights"]["zero"])
+    monitor = None
+    if stage == "finetune" and st["curve_every"] > 0:  # (pretrain has no held-out set)
+        monitor = heldout_monitor(heldout_set, cfg["eval"]["transitions"], device)
     started = time.perf_counter()
     try:
-        rows = fit(model, sampler, st["steps"], st["lr"], st["weights"], cfg["loss"], device, stage)
+        rows = fit(model, sampler, st["steps"], st["lr"], st["weights"], cfg["loss"], device, stage,
+                   monitor, st.get("curve_every", 0))
     except FloatingPointError as exc:
         raise ConfigError(f"clid.{stage}.lr", f"training diverged ({exc}); lower the learning rate") from exc
     wall = time.perf_counter() - started
