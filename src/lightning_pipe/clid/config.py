@@ -60,7 +60,8 @@ DEFAULTS: dict[str, Any] = {
         "crop": [120, 160],
         "heldout_fraction": 0.2,
         "split_seed": 0,
-        "curve_every": 0,      # > 0: every N steps, log held-out PSNR/SSIM (learning curve)
+        "curve_every": 200,    # every N steps (and the last), log held-out PSNR/SSIM: the
+                               # learning curve (0: off)
         "curve_scenes": 12,    # held-out scenes used for the learning curve
         "ambient_gain": [0.5, 2.0],
         "light_gain": [0.7, 1.4],
