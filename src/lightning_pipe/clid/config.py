@@ -67,6 +67,9 @@ DEFAULTS: dict[str, Any] = {
         "light_gain": [0.7, 1.4],
         "weights": _FINETUNE_WEIGHTS,
     },
+    # Lee-filter the capture before it is split (sensor-noise-aware; clid/denoise.py), so
+    # relit images do not inherit the capture's noise. Applies to relight and relight-eval.
+    "denoise": {"enabled": False, "window": 5},
     "relight": {
         "batch_size": 8,
         "right": True,         # also decompose the right camera of stereo recordings
@@ -218,6 +221,9 @@ def parse_params(params: str | Mapping[str, Any] | None) -> dict[str, Any]:
     if not 0.0 < cfg["finetune"]["heldout_fraction"] < 1.0:
         raise ConfigError(f"{PREFIX}.finetune.heldout_fraction", "must be in (0, 1)")
     _positive(cfg["relight"], f"{PREFIX}.relight", "batch_size")
+    window = cfg["denoise"]["window"]
+    if window < 3 or window % 2 == 0:
+        raise ConfigError(f"{PREFIX}.denoise.window", f"must be odd and >= 3, got {window}")
     _positive(cfg["eval"], f"{PREFIX}.eval", "batch_size")
     _positive(cfg["eval"], f"{PREFIX}.eval", "orb_features")
     _positive(cfg["eval"], f"{PREFIX}.eval", "figure_steps", 2)

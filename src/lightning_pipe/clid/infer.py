@@ -18,13 +18,16 @@ from tqdm import tqdm
 
 from lightning_pipe.clid.checkpoint import file_sha256, load_model
 from lightning_pipe.clid.config import model_config
+from lightning_pipe.clid.denoise import denoise_decomposition
 from lightning_pipe.clid.model import CLIDNet
 from lightning_pipe.clid.train import resolve_device
 from lightning_pipe.errors import InputError
 from lightning_pipe.frames import FrameTable
 from lightning_pipe.relight import decomposition_writer
+from lightning_pipe.sensor import SensorModel
 
 log = logging.getLogger(__name__)
+Denoise = tuple[SensorModel, int]
 
 FLOAT16_MAX = 65000.0
 # Keys the table writers set themselves; copying them from the frame table would corrupt the output.
@@ -34,15 +37,36 @@ _RESERVED_METADATA = {"schema_version", "kind", "package_version", "arrays", "he
 
 @torch.inference_mode()
 def decompose(model: CLIDNet, images: np.ndarray, levels: np.ndarray,
-              device: torch.device | str = "cpu") -> tuple[np.ndarray, np.ndarray]:
-    """Linear images (B, H, W, 3) captured at ``levels`` (B,) -> A (B, H, W, 3), S_F (B, H, W, 1)."""
+              device: torch.device | str = "cpu", denoise: Denoise | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Linear images (B, H, W, 3) captured at ``levels`` (B,) -> A (B, H, W, 3), S_F (B, H, W, 1).
+
+    ``denoise`` = (sensor, window): rescale the split to the Lee-filtered capture
+    (lightning_pipe.clid.denoise), so the capture's sensor noise does not pass into A.
+    """
     images = np.asarray(images, dtype=np.float32)
     if images.ndim != 4 or images.shape[-1] != 3:
         raise ValueError(f"images must be (B, H, W, 3), got {images.shape}")
     x = torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))).to(device)
     k = torch.from_numpy(np.array(levels, dtype=np.float32).reshape(-1)).to(device)
     ambient, light = model(x, k)
-    return (ambient.permute(0, 2, 3, 1).cpu().numpy(), light.permute(0, 2, 3, 1).cpu().numpy())
+    a, s = ambient.permute(0, 2, 3, 1).cpu().numpy(), light.permute(0, 2, 3, 1).cpu().numpy()
+    if denoise is not None:
+        a, s = denoise_decomposition(images, a, s, denoise[0], denoise[1])
+    return a, s
+
+
+def denoise_setting(cfg: Mapping[str, Any], metadata: Mapping[str, Any] | None,
+                    source: str | Path) -> Denoise | None:
+    """(sensor, window) when ``clid.denoise.enabled``; the sensor from the data's metadata."""
+    if not cfg["denoise"]["enabled"]:
+        return None
+    raw = (metadata or {}).get("sensor")
+    try:
+        sensor = SensorModel.from_json(raw) if raw else SensorModel()
+    except (TypeError, ValueError) as exc:
+        raise InputError(source, f"unusable sensor metadata ({exc})") from exc
+    return sensor, int(cfg["denoise"]["window"])
 
 
 def check_frames(frames: FrameTable, right: bool) -> None:
@@ -98,8 +122,8 @@ def match_training_resolution(model: CLIDNet, meta: Mapping[str, Any], height: i
 
 
 def iter_decomposed(model: CLIDNet, frames: FrameTable, batch_size: int, device: torch.device,
-                    right: bool = False, keep_images: bool = False
-                    ) -> Iterator[dict[str, np.ndarray]]:
+                    right: bool = False, keep_images: bool = False,
+                    denoise: Denoise | None = None) -> Iterator[dict[str, np.ndarray]]:
     """Stream {frame_index, timestamp_ns, level, ambient, light[, *_right][, image]} per batch."""
     names = ["frame_index", "timestamp_ns", "level", "image"] + (["image_right"] if right else [])
     for batch in frames.table.iter_batches(names, batch_size):
@@ -111,10 +135,11 @@ def iter_decomposed(model: CLIDNet, frames: FrameTable, batch_size: int, device:
         out = {k: batch[k] for k in names[:3]}
         if keep_images:
             out["image"] = batch["image"].astype(np.float32)
-        out["ambient"], out["light"] = decompose(model, batch["image"], batch["level"], device)
+        out["ambient"], out["light"] = decompose(model, batch["image"], batch["level"], device,
+                                                 denoise)
         if right:
             out["ambient_right"], out["light_right"] = decompose(
-                model, batch["image_right"], batch["level"], device)
+                model, batch["image_right"], batch["level"], device, denoise)
         yield out
 
 
@@ -128,6 +153,7 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
     check_frames(frames, right)
     check_image_size(frames.path, frames.height, frames.width, meta)
     scale = match_training_resolution(model, meta, frames.height)
+    denoise = denoise_setting(cfg, frames.metadata, frames.path)
     colour = [float(c) for c in model.light_colour.detach().cpu()]
     metadata = {k: v for k, v in frames.metadata.items() if k not in _RESERVED_METADATA}
     capture_level = frames.metadata.get("capture_level")
@@ -138,13 +164,14 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
         "model_sha256": file_sha256(model_path),
         "capture_level": capture_level,
         "clid_input_scale": scale,
+        "clid_denoise_window": denoise[1] if denoise else None,
         "frames_source": {"path": str(frames_path), "sha256": file_sha256(frames_path)},
     })
     batch_size = int(cfg["relight"]["batch_size"])
     with decomposition_writer(out_path, frames.height, frames.width, metadata, stereo=right,
                               light_channels=model.config.light_channels) as writer, \
             tqdm(total=len(frames), desc="clid relight", unit="frame", leave=False) as bar:
-        for out in iter_decomposed(model, frames, batch_size, device, right):
+        for out in iter_decomposed(model, frames, batch_size, device, right, denoise=denoise):
             for name in ("ambient", "light", "ambient_right", "light_right"):
                 if name in out:
                     out[name] = np.clip(out[name], 0.0, FLOAT16_MAX)

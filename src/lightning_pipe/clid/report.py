@@ -19,6 +19,7 @@ from lightning_pipe.clid.infer import (
     check_frames,
     check_image_size,
     decompose,
+    denoise_setting,
     iter_decomposed,
     match_training_resolution,
 )
@@ -79,8 +80,10 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
                 raise InputError(table.path, "holds no frames")
         seq_tables.append((name, *tables))
 
+    static_denoise = denoise_setting(cfg, {"sensor": scenes.sensor.to_json()}, static_path)
+
     def decompose_fn(images: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return decompose(model, images, levels, device)
+        return decompose(model, images, levels, device, static_denoise)
 
     match_training_resolution(model, meta, scenes.images[0].shape[1])
     methods = ev.static_predictors(scenes, decompose_fn, colour, sorted(captured))
@@ -98,7 +101,9 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
                 1.0: ev.reference_stats(ref100.path, features, batch)}
         match_training_resolution(model, meta, capture.height)
         components = ((b["image"], b["level"], b["ambient"], b["light"])
-                      for b in iter_decomposed(model, capture, batch, device, keep_images=True))
+                      for b in iter_decomposed(model, capture, batch, device, keep_images=True,
+                                               denoise=denoise_setting(cfg, capture.metadata,
+                                                                       capture.path)))
         relit = ev.relit_stats(components, colour, [0.0, 1.0], features)
         rows += ev.sequence_rows(name, relit, refs)
     seq_df = ev.with_means(rows)
@@ -137,13 +142,13 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
         written[path.name] = path
     if figure_path is not None:
         _figure(figure_path, model, meta, device, colour, scenes, seq_tables,
-                int(ecfg["figure_steps"]))
+                int(ecfg["figure_steps"]), cfg)
         written["figure"] = Path(figure_path)
     return written
 
 
 def _figure(path: str | Path, model, meta, device, colour: np.ndarray, scenes, seq_tables,
-            steps: int) -> None:
+            steps: int, cfg: Mapping[str, Any] | None = None) -> None:
     """The middle frame of the first sequence, else the first held-out scene near 50 %."""
     if seq_tables:
         name, capture = seq_tables[0][0], seq_tables[0][1]
@@ -151,12 +156,15 @@ def _figure(path: str | Path, model, meta, device, colour: np.ndarray, scenes, s
         image = capture.images([row])[0]
         level = float(capture.levels[row])
         title = f"CLID relighting: {name}, frame {row}"
+        metadata = capture.metadata
     else:
         scene = scenes.names[0]
         levels = scenes.levels[0]
         level = float(levels[np.argmin(np.abs(levels - 0.5) + (levels == 0))])
         image = scenes.capture(scene, level)
         title = f"CLID relighting: static scene {scene}"
+        metadata = {"sensor": scenes.sensor.to_json()}
     match_training_resolution(model, meta, image.shape[0])
-    ambient, light = decompose(model, image[None], np.array([level]), device)
+    ambient, light = decompose(model, image[None], np.array([level]), device,
+                               denoise_setting(cfg, metadata, path) if cfg is not None else None)
     ev.relighting_figure(path, image, level, ambient[0], light[0], colour, steps, title)
