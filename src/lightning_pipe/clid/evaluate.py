@@ -67,11 +67,17 @@ def naive_relight(image: np.ndarray, k_in: float, k_out: float) -> np.ndarray:
 
 
 def clean_target(scenes: SceneSet, scene: str, level: float) -> np.ndarray | None:
-    """The noise-free image a camera at ``level`` would expect: clip(A + k·S) from the
-    simulator's ground truth (None without GT rows)."""
+    """The noise-free image a camera at ``level`` would record: the simulator's A + k·S
+    through the same mosaic, quantisation, clipping and demosaic as a capture, without the
+    noise (None without GT rows). Not A + k·S itself: the bilinear demosaic softens
+    texture, and that difference alone costs ~3 dB against every real capture."""
     if scene not in scenes.ambient_gt or scene not in scenes.light_gt:
         return None
-    return relight(scenes.ambient_gt[scene], scenes.light_gt[scene], np.ones(3), level)
+    from lightning_pipe.sim.robot import capture_dn, decode
+
+    dn = capture_dn(scenes.ambient_gt[scene], scenes.light_gt[scene], float(level),
+                    scenes.sensor, None)
+    return decode(dn, scenes.sensor)
 
 
 def fidelity_pairs(scenes: SceneSet, transitions: Sequence[tuple[float, float]],
