@@ -8,7 +8,8 @@ claims: |mean(pred) − mean(target)| / mean(target) in %.
 
 Methods per transition: CLID; ``naive`` — the input scaled by the level ratio (target 0
 gives the zero image, since the ratio is 0); ``ground truth`` — the simulator's exact
-A + k·S (clipped), the ceiling set by sensor noise; and the ground truth projected onto
+A + k·S as the sensor records it without noise (mosaic, quantisation, clipping, demosaic),
+the ceiling set by sensor noise (the un-demosaiced A + k·S is ~3 dB lower against a capture); and the ground truth projected onto
 CLID's one-channel S_F ⊗ C_F, the ceiling of the decomposition format itself (the last two
 only where GT rows exist).
 """
@@ -165,10 +166,9 @@ def static_predictors(scenes: SceneSet, decompose_fn: Callable[[np.ndarray, np.n
         return naive_relight(scenes.capture(scene, k_in), k_in, k_out)
 
     def ground_truth(scene: str, k_in: float, k_out: float) -> np.ndarray | None:
-        if scene not in scenes.ambient_gt or scene not in scenes.light_gt:
-            return None
-        # The simulator's S is RGB (per unit k), so the colour is already in it.
-        return relight(scenes.ambient_gt[scene], scenes.light_gt[scene], np.ones(3), k_out)
+        # The simulator's exact A + k·S as the sensor records it without noise (mosaic,
+        # demosaic): the ceiling any relighting of a capture can reach against a capture.
+        return clean_target(scenes, scene, k_out)
 
     def one_channel(scene: str, k_in: float, k_out: float) -> np.ndarray | None:
         if scene not in scenes.ambient_gt or scene not in scenes.light_gt:

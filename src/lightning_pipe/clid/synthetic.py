@@ -78,7 +78,10 @@ def synthetic_scene(rng: np.random.Generator, height: int, width: int,
 def write_static_table(path: str | Path, scenes: int, height: int, width: int, seed: int = 0,
                        levels: Sequence[float] = STATIC_LEVELS, ground_truth: bool = True,
                        sensor: SensorModel | None = None) -> None:
-    """A ``static`` table: noisy captures A + k·S through the sensor, plus GT rows."""
+    """A ``static`` table: noisy captures A + k·S through the sensor (mosaic, noise,
+    demosaic: the path of a simulated DNG still), plus GT rows."""
+    from lightning_pipe.sim.robot import capture_dn, decode
+
     sensor = sensor or SensorModel()
     rng = np.random.default_rng(seed)
     names = [f"scene{i:03d}" for i in range(scenes)]
@@ -91,7 +94,8 @@ def write_static_table(path: str | Path, scenes: int, height: int, width: int, s
             ambient, light = synthetic_scene(rng, height, width)
             for k in levels:
                 writer.append(scene=name, role="capture", level=float(k),
-                              image=sensor.record(ambient + k * light, rng))
+                              image=decode(capture_dn(ambient, light, float(k), sensor, rng),
+                                           sensor))
             if ground_truth:
                 writer.append(scene=name, role="ambient_gt", level=float("nan"), image=ambient)
                 writer.append(scene=name, role="light_gt", level=float("nan"), image=light)
