@@ -191,3 +191,22 @@ def test_untrained_ambient_ratio_model_gives_valid_consistency_numbers():
                                list(captures), list(levels))
     assert 0.0 <= got["rho_disagreement"] <= 2.0
     assert all(0.0 <= got[f"share_{p}"] <= 1.0 + 1e-6 for p in (25, 50, 100))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_ambient_ratio_share_rises_as_k_falls_on_simulator_scenes(seed):
+    """By construction for the ambient-ratio head, whatever its weights: one decomposition
+    relit to 100/50/25 % gives an ambient share that rises as k falls."""
+    from lightning_pipe.clid.infer import decompose
+    from lightning_pipe.relight import relight
+
+    torch.manual_seed(seed)
+    model = CLIDNet(ModelConfig(depth=2, base_channels=4)).eval()
+    ambient, light = _sim_scene(seed)
+    capture = np.clip(ambient + 0.5 * light, 0, 1)
+    a, s = decompose(model, capture[None], np.array([0.5], np.float32))
+    colour = model.light_colour.detach().numpy()
+    levels = list(ev.CONSISTENCY_LEVELS)
+    relit = [relight(a[0], s[0], colour, k, clip=False) for k in levels]
+    got = ev.scene_consistency([a[0]] * 3, [s[0]] * 3, colour, relit, levels)
+    assert got["share_monotone"] == 1.0 and got["rho_disagreement"] == pytest.approx(0.0)
