@@ -135,7 +135,11 @@ clid:
   device: cpu
   model: {depth: 3, base_channels: 16, head: ambient_ratio, norm: batch}
   pretrain: {steps: 800, batch_size: 8, lr: 2.0e-3}
-  finetune: {steps: 1200, batch_size: 8, lr: 2.0e-3, heldout_fraction: 0.25, split_seed: 0}
+  finetune: {steps: 1200, batch_size: 8, lr: 2.0e-3, heldout_fraction: 0.25, split_seed: 0,
+             curve_every: 200, calibrate: true}
+  # Sensor-noise-aware Lee filter of the split capture (clid/denoise.py): +0.5 dB / +0.009
+  # SSIM for the exact split, +0.07 dB / +0.008 SSIM for the trained model (training scenes).
+  denoise: {enabled: true, window: 5}
 
 # ILC policy (behaviour cloning of the oracle) and its online runs in the virtual robot.
 policy:

@@ -120,6 +120,12 @@ def load_model(path: str | Path, expected: ModelConfig | None = None,
     _load_state(path, model, payload["state_dict"])
     model.eval()
     meta = {k: v for k, v in payload.items() if k != "state_dict"}
+    calibration = meta.get("rho_calibration")
+    if calibration is not None:  # image-level ρ calibration fitted after fine-tuning
+        if not (isinstance(calibration, dict) and all(
+                isinstance(calibration.get(k), float | int) for k in ("a", "b"))):
+            raise InputError(path, f"checkpoint holds an unusable rho_calibration {calibration!r}")
+        model.rho_calibration = {"a": float(calibration["a"]), "b": float(calibration["b"])}
     return model.to(device), meta
 
 

@@ -63,6 +63,7 @@ DEFAULTS: dict[str, Any] = {
         "curve_every": 200,    # every N steps (and the last), log held-out PSNR/SSIM: the
                                # learning curve (0: off)
         "curve_scenes": 12,    # held-out scenes used for the learning curve
+        "calibrate": False,    # fit the image-level ρ calibration on the training scenes
         "ambient_gain": [0.5, 2.0],
         "light_gain": [0.7, 1.4],
         "weights": _FINETUNE_WEIGHTS,

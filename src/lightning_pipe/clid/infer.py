@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from lightning_pipe.clid.calibrate import apply_calibration
 from lightning_pipe.clid.checkpoint import file_sha256, load_model
 from lightning_pipe.clid.config import model_config
 from lightning_pipe.clid.denoise import denoise_decomposition
@@ -51,6 +52,11 @@ def decompose(model: CLIDNet, images: np.ndarray, levels: np.ndarray,
     k = torch.from_numpy(np.array(levels, dtype=np.float32).reshape(-1)).to(device)
     ambient, light = model(x, k)
     a, s = ambient.permute(0, 2, 3, 1).cpu().numpy(), light.permute(0, 2, 3, 1).cpu().numpy()
+    calibration = getattr(model, "rho_calibration", None)
+    if calibration:
+        a, s = apply_calibration(a, s, model.light_colour.detach().cpu().numpy(),
+                                 np.asarray(levels, dtype=np.float32).reshape(-1), images,
+                                 calibration)
     if denoise is not None:
         a, s = denoise_decomposition(images, a, s, denoise[0], denoise[1])
     return a, s

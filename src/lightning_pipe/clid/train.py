@@ -127,6 +127,30 @@ def heldout_monitor(scenes: Any, transitions: Sequence[Sequence[float]],
     return probe
 
 
+def fit_rho_calibration(model: CLIDNet, scenes: Any, device: torch.device,
+                        levels: Sequence[float] = (0.25, 0.5, 1.0)) -> dict[str, float]:
+    """Fit the image-level ρ calibration (clid/calibrate.py) on scenes with ground truth."""
+    from lightning_pipe.clid.calibrate import fit_calibration, image_log_rho
+    from lightning_pipe.clid.infer import decompose
+
+    model.rho_calibration = None
+    colour = model.light_colour.detach().cpu().numpy()
+    predicted, true = [], []
+    for scene in scenes.names:
+        if scene not in scenes.ambient_gt or scene not in scenes.light_gt:
+            continue
+        usable = [k for k in levels if np.isclose(scenes.levels[scenes.names.index(scene)], k).any()]
+        if not usable:
+            continue
+        images = np.stack([scenes.capture(scene, k) for k in usable])
+        ambient, light = decompose(model, images, np.asarray(usable, np.float32), device)
+        for i in range(len(usable)):
+            predicted.append(image_log_rho(ambient[i], light[i], colour, images[i]))
+            true.append(image_log_rho(scenes.ambient_gt[scene], scenes.light_gt[scene],
+                                      np.ones(3), images[i]))
+    return fit_calibration(predicted, true)
+
+
 def write_log_csv(path: str | Path, rows: list[dict[str, Any]]) -> None:
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=LOG_COLUMNS, extrasaction="ignore")
@@ -207,6 +231,11 @@ def train_stage(stage: str, data_path: str | Path, out_path: str | Path, log_csv
     elif init is not None and "split" in init_meta:
         extra["split"] = init_meta["split"]
     model.cpu()
+    if stage == "finetune" and st["calibrate"]:
+        extra["rho_calibration"] = fit_rho_calibration(model, scenes, torch.device("cpu"))
+        log.info("ρ calibration on %d training scenes: log ρ̄' = %.3f·log ρ̄ + %.3f (r %.2f)",
+                 extra["rho_calibration"]["scenes"], extra["rho_calibration"]["a"],
+                 extra["rho_calibration"]["b"], extra["rho_calibration"].get("r", float("nan")))
     save_checkpoint(out_path, model, extra)
     write_log_csv(log_csv, rows)
     log.info("%s: %d steps in %.1f s, final loss %.4f, light colour %s", stage, st["steps"], wall,
