@@ -210,3 +210,23 @@ def test_ambient_ratio_share_rises_as_k_falls_on_simulator_scenes(seed):
     relit = [relight(a[0], s[0], colour, k, clip=False) for k in levels]
     got = ev.scene_consistency([a[0]] * 3, [s[0]] * 3, colour, relit, levels)
     assert got["share_monotone"] == 1.0 and got["rho_disagreement"] == pytest.approx(0.0)
+
+
+def test_eval_refuses_nan_sequence_frames_before_writing(data, tmp_path):
+    from lightning_pipe.frames import frame_writer
+
+    d, seq = data
+    model = CLIDNet(ModelConfig(**TINY["model"]))
+    save_checkpoint(tmp_path / "m.pt", model, {"image_size": [H, W]})
+    images = [np.full((H, W, 3), 0.3, np.float32) for _ in range(5)]
+    images[3][2, 2, 1] = np.nan
+    with frame_writer(tmp_path / "nan.parquet", H, W, {"capture_level": 0.5}) as writer:
+        for i, img in enumerate(images):
+            writer.append(frame_index=i, timestamp_ns=i, level=0.5, tx=0.0, ty=0.0, tz=0.0,
+                          qx=0.0, qy=0.0, qz=0.0, qw=1.0, image=img)
+    out = tmp_path / "tables"
+    spec = f"s={tmp_path / 'nan.parquet'},{seq['ref000']},{seq['ref100']}"
+    code = main(["relight-eval", "--model", str(tmp_path / "m.pt"), "--static",
+                 str(d / "static.parquet"), "--sequences", spec, "--out-dir", str(out),
+                 "--figure", str(tmp_path / "f.png"), "--params", json.dumps(TINY)])
+    assert code == 2 and not out.exists() and not (tmp_path / "f.png").exists()
