@@ -76,12 +76,20 @@ sim:
 static:
   source: sim
   scenes: 200
+  # Stills: procedural rooms, plus 25 % viewpoints in the training sequences' buildings only
+  # (never an eval sequence's or an online run's: the workflow refuses such a config).
+  buildings: [darklab, corridor_window, metal_door_entry]
+  building_fraction: 0.25
+  share: [0.003, 0.985]      # ambient share of the 50 % capture (log-uniform in the odds)
   levels: [0.0, 0.25, 0.5, 0.75, 1.0]
   width: 160
   height: 120
 mit:
   source: sim          # sim: generate the layout; or a path to the real dataset root
   scenes: 400
+  buildings: [darklab, corridor_window, metal_door_entry]
+  building_fraction: 0.25
+  share: [0.003, 0.985]
   mip: 5
   width: 160
   height: 120
@@ -135,7 +143,11 @@ clid:
   device: cpu
   model: {depth: 3, base_channels: 16, head: ambient_ratio, norm: batch}
   pretrain: {steps: 800, batch_size: 8, lr: 2.0e-3}
-  finetune: {steps: 1200, batch_size: 8, lr: 2.0e-3, heldout_fraction: 0.25, split_seed: 0}
+  finetune: {steps: 1200, batch_size: 8, lr: 2.0e-3, heldout_fraction: 0.25, split_seed: 0,
+             curve_every: 200, calibrate: true}
+  # Sensor-noise-aware Lee filter of the split capture (clid/denoise.py): +0.5 dB / +0.009
+  # SSIM for the exact split, +0.07 dB / +0.008 SSIM for the trained model (training scenes).
+  denoise: {enabled: true, window: 5}
 
 # ILC policy (behaviour cloning of the oracle) and its online runs in the virtual robot.
 policy:

@@ -24,6 +24,8 @@ def test_held_out_buildings_are_not_trained_on(name):
                                           cfg["policy"]["online"]["runs"].values()}
     assert train and held_out
     assert not train & held_out, f"{name}: trained and held out: {sorted(train & held_out)}"
+    clid = set(cfg["static"].get("buildings", [])) | set(cfg["mit"].get("buildings", []))
+    assert not clid & held_out, f"{name}: CLID stills from held-out buildings {clid & held_out}"
 
 
 def test_paper_config_has_the_paper_scale():

@@ -73,6 +73,7 @@ rule relight_eval:
     output:
         tables=multiext(f"{PATHS.relighting_dir}/relighting", *TABLE_FORMATS),
         sequences=multiext(f"{PATHS.relighting_dir}/relighting_sequences", *TABLE_FORMATS),
+        consistency=multiext(f"{PATHS.relighting_dir}/relighting_consistency", *TABLE_FORMATS),
         pairs=f"{PATHS.relighting_dir}/relighting_pairs.csv",
         figure=report(
             PATHS.relighting_figure,

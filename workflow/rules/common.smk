@@ -359,7 +359,7 @@ def eval_files():
     return files
 
 
-RELIGHTING_TABLES = ("relighting", "relighting_sequences")
+RELIGHTING_TABLES = ("relighting", "relighting_sequences", "relighting_consistency")
 TABLE_FORMATS = (".csv", ".md", ".tex")
 
 

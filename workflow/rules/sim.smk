@@ -1,5 +1,9 @@
 # The virtual robot: recordings in the formats a real robot writes (simulated sources only).
 
+from lightning_pipe.sim.procedural import check_building_split, source_params
+
+check_building_split(config)  # CLID's training stills never come from an eval building
+
 
 rule simulate_sequence:
     output:
@@ -67,7 +71,8 @@ rule simulate_static:
         width=config["static"]["width"],
         height=config["static"]["height"],
         seed=config["seed"],
-        stage=as_json_arg({"levels": config["static"]["levels"]}),
+        stage=as_json_arg({"levels": config["static"]["levels"],
+                           **source_params(config["static"])}),
         code=code_version("sim"),
     log:
         "logs/sim/static.log",
@@ -89,6 +94,7 @@ rule simulate_mit:
         scenes=config["mit"]["scenes"],
         mip=config["mit"]["mip"],
         seed=config["seed"] + 1,
+        stage=as_json_arg(source_params(config["mit"])),
         code=code_version("sim"),
     log:
         "logs/sim/mit.log",
@@ -99,4 +105,4 @@ rule simulate_mit:
         CONDA_ENV
     shell:
         "lightning-pipe simulate-mit --out {output:q} --count {params.scenes:q} "
-        "--mip {params.mip:q} --seed {params.seed:q} > {log:q} 2>&1"
+        "--mip {params.mip:q} --seed {params.seed:q} --params {params.stage:q} > {log:q} 2>&1"

@@ -158,9 +158,14 @@ def parse_params(params: str | Mapping[str, Any] | None) -> dict[str, Any]:
                 raise ConfigError(f"{key}.weights.{name}", f"must be >= 0, got {value}")
     if cfg["pretrain"]["targets"] < 2:
         raise ConfigError(f"{PREFIX}.pretrain.targets", "must be >= 2 (levels 0 and 1)")
+    _positive(cfg["finetune"], f"{PREFIX}.finetune", "curve_every", 0)
+    _positive(cfg["finetune"], f"{PREFIX}.finetune", "curve_scenes")
     if not 0.0 < cfg["finetune"]["heldout_fraction"] < 1.0:
         raise ConfigError(f"{PREFIX}.finetune.heldout_fraction", "must be in (0, 1)")
     _positive(cfg["relight"], f"{PREFIX}.relight", "batch_size")
+    window = cfg["denoise"]["window"]
+    if window < 3 or window % 2 == 0:
+        raise ConfigError(f"{PREFIX}.denoise.window", f"must be odd and >= 3, got {window}")
     _positive(cfg["eval"], f"{PREFIX}.eval", "batch_size")
     _positive(cfg["eval"], f"{PREFIX}.eval", "orb_features")
     _positive(cfg["eval"], f"{PREFIX}.eval", "figure_steps", 2)

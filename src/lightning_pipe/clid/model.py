@@ -179,6 +179,9 @@ def pad_to_multiple(x: torch.Tensor, multiple: int) -> tuple[torch.Tensor, tuple
 class CLIDNet(nn.Module):
     """U-Net with skip connections -> (A, S_F), plus the learnable light colour C_F."""
 
+    # The image-level ρ calibration fitted after fine-tuning (clid/calibrate.py), if any.
+    rho_calibration: dict[str, float] | None = None
+
     def __init__(self, config: ModelConfig):
         super().__init__()
         self.config = config

@@ -17,7 +17,9 @@ from lightning_pipe.clid.config import model_config
 from lightning_pipe.clid.data import load_static
 from lightning_pipe.clid.infer import (
     check_frames,
+    check_image_size,
     decompose,
+    denoise_setting,
     iter_decomposed,
     match_training_resolution,
 )
@@ -30,6 +32,7 @@ log = logging.getLogger(__name__)
 
 FIDELITY_STEM = "relighting"
 SEQUENCE_STEM = "relighting_sequences"
+CONSISTENCY_STEM = "relighting_consistency"
 SEQUENCE_COLUMNS = ["sequence", "reference", "method", "keypoints_relit", "keypoints_ref",
                     "keypoints_change_pct", "intensity_relit", "intensity_ref",
                     "intensity_change_pct"]
@@ -59,6 +62,8 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     model, meta = load_model(model_path, expected=model_config(cfg), device=device)
     colour = model.light_colour.detach().cpu().numpy()
     scenes = load_static(static_path)
+    h, w = scenes.images[0].shape[1:3]
+    check_image_size(static_path, int(h), int(w), meta)
     held = heldout_scenes(meta, scenes.names, model_path)
     scenes = scenes.subset(held)
     transitions = ecfg["transitions"]
@@ -71,18 +76,25 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     for name, *paths in sequences:
         tables = (FrameTable(paths[0]), FrameTable(paths[1]), FrameTable(paths[2]))
         check_frames(tables[0], right=False)
+        check_image_size(tables[0].path, tables[0].height, tables[0].width, meta)
         for table in tables:
             if len(table) == 0:
                 raise InputError(table.path, "holds no frames")
         seq_tables.append((name, *tables))
 
+    static_denoise = denoise_setting(cfg, {"sensor": scenes.sensor.to_json()}, static_path)
+
     def decompose_fn(images: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return decompose(model, images, levels, device)
+        return decompose(model, images, levels, device, static_denoise)
 
     match_training_resolution(model, meta, scenes.images[0].shape[1])
     methods = ev.static_predictors(scenes, decompose_fn, colour, sorted(captured))
     pairs = ev.fidelity_pairs(scenes, usable, methods)
     table = ev.summarise_fidelity(pairs, usable)
+    consistency_levels = [k for k in ev.CONSISTENCY_LEVELS if round(k, 4) in captured]
+    consistency = ev.summarise_consistency(
+        ev.consistency_rows(scenes, decompose_fn, colour, consistency_levels)
+        if len(consistency_levels) >= 2 else pd.DataFrame())
     batch = int(ecfg["batch_size"])
     features = int(ecfg["orb_features"])
     rows: list[dict[str, Any]] = []
@@ -91,7 +103,9 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
                 1.0: ev.reference_stats(ref100.path, features, batch)}
         match_training_resolution(model, meta, capture.height)
         components = ((b["image"], b["level"], b["ambient"], b["light"])
-                      for b in iter_decomposed(model, capture, batch, device, keep_images=True))
+                      for b in iter_decomposed(model, capture, batch, device, keep_images=True,
+                                               denoise=denoise_setting(cfg, capture.metadata,
+                                                                       capture.path)))
         relit = ev.relit_stats(components, colour, [0.0, 1.0], features)
         rows += ev.sequence_rows(name, relit, refs)
     seq_df = ev.with_means(rows)
@@ -99,8 +113,19 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     out_dir = Path(out_dir)
     written: dict[str, Path] = {}
     caption = (f"Relighting fidelity on {len(held)} held-out static scenes (PSNR/SSIM on "
-               "gamma-encoded [0,1] RGB; ΔLum on mean linear luminance); mean and std over pairs")
+               "gamma-encoded [0,1] RGB; ΔLum on mean linear luminance); mean and std over "
+               "pairs. psnr_db/ssim/dlum_pct: against the noisy capture at the target level "
+               "(what a camera records, the paper's Table I); *_vs_noise_free: against the "
+               "simulator's noise-free clip(A + k·S)")
     for path in write_table(table, out_dir / FIDELITY_STEM, caption=caption):
+        written[path.name] = path
+    levels_text = "/".join(f"{round(k * 100)}" for k in consistency_levels)
+    consistency_caption = (
+        f"Physical consistency on the same held-out scenes, each captured at {levels_text} %: "
+        "median over scenes of the relative disagreement of ρ = A/(S_F·C_F) between captures "
+        "(0 = one ρ per scene point), fraction of scenes whose predicted ambient share rises "
+        "as k falls, mean shares, and the logit correlation of the 50 % share with the truth")
+    for path in write_table(consistency, out_dir / CONSISTENCY_STEM, caption=consistency_caption):
         written[path.name] = path
     pairs_path = out_dir / f"{FIDELITY_STEM}_pairs.csv"
     write_text_atomic(pairs_path, pairs.to_csv(index=False))
@@ -119,13 +144,13 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
         written[path.name] = path
     if figure_path is not None:
         _figure(figure_path, model, meta, device, colour, scenes, seq_tables,
-                int(ecfg["figure_steps"]))
+                int(ecfg["figure_steps"]), cfg)
         written["figure"] = Path(figure_path)
     return written
 
 
 def _figure(path: str | Path, model, meta, device, colour: np.ndarray, scenes, seq_tables,
-            steps: int) -> None:
+            steps: int, cfg: Mapping[str, Any] | None = None) -> None:
     """The middle frame of the first sequence, else the first held-out scene near 50 %."""
     if seq_tables:
         name, capture = seq_tables[0][0], seq_tables[0][1]
@@ -133,12 +158,15 @@ def _figure(path: str | Path, model, meta, device, colour: np.ndarray, scenes, s
         image = capture.images([row])[0]
         level = float(capture.levels[row])
         title = f"CLID relighting: {name}, frame {row}"
+        metadata = capture.metadata
     else:
         scene = scenes.names[0]
         levels = scenes.levels[0]
         level = float(levels[np.argmin(np.abs(levels - 0.5) + (levels == 0))])
         image = scenes.capture(scene, level)
         title = f"CLID relighting: static scene {scene}"
+        metadata = {"sensor": scenes.sensor.to_json()}
     match_training_resolution(model, meta, image.shape[0])
-    ambient, light = decompose(model, image[None], np.array([level]), device)
+    ambient, light = decompose(model, image[None], np.array([level]), device,
+                               denoise_setting(cfg, metadata, path) if cfg is not None else None)
     ev.relighting_figure(path, image, level, ambient[0], light[0], colour, steps, title)

@@ -85,6 +85,31 @@ properties:
         default: [0.0, 0.25, 0.5, 0.75, 1.0]
       width: {type: integer, minimum: 16, multipleOf: 2, default: 160}
       height: {type: integer, minimum: 16, multipleOf: 2, default: 120}
+      buildings:
+        type: array
+        items: {type: string}
+        default: []
+        description: "scenario buildings stills may come from (never an eval sequence's or an online run's); the rest are procedural rooms"
+      building_fraction: {type: number, minimum: 0, maximum: 1, default: 0.0}
+      share:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+        minItems: 2
+        maxItems: 2
+        default: [0.003, 0.985]
+        description: "ambient share of the 50 % capture, drawn log-uniformly in the odds"
+      brightness:
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 2
+        maxItems: 2
+        default: [0.02, 0.35]
+      distance_m:
+        type: array
+        items: {type: number, minimum: 0.3}
+        minItems: 2
+        maxItems: 2
+        default: [0.3, 5.0]
   mit:
     type: object
     additionalProperties: false
@@ -96,6 +121,31 @@ properties:
       mip: {type: integer, minimum: 0, maximum: 5, default: 5}
       width: {type: integer, minimum: 16, default: 160}
       height: {type: integer, minimum: 16, default: 120}
+      buildings:
+        type: array
+        items: {type: string}
+        default: []
+        description: "scenario buildings stills may come from (never an eval sequence's or an online run's); the rest are procedural rooms"
+      building_fraction: {type: number, minimum: 0, maximum: 1, default: 0.0}
+      share:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+        minItems: 2
+        maxItems: 2
+        default: [0.003, 0.985]
+        description: "ambient share of the 50 % capture, drawn log-uniformly in the odds"
+      brightness:
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 2
+        maxItems: 2
+        default: [0.02, 0.35]
+      distance_m:
+        type: array
+        items: {type: number, minimum: 0.3}
+        minItems: 2
+        maxItems: 2
+        default: [0.3, 5.0]
   scores:
     type: object
     additionalProperties: false
@@ -364,9 +414,20 @@ properties:
           crop: {$ref: "#/$defs/crop", default: [120, 160]}
           heldout_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.25}
           split_seed: {type: integer, minimum: 0, default: 0}
+          curve_every: {type: integer, minimum: 0, default: 200, description: "every N steps (and the last) log held-out PSNR/SSIM, the learning curve (0: off)"}
+          curve_scenes: {type: integer, minimum: 1, default: 12, description: held-out scenes of the learning curve}
+          calibrate: {type: boolean, default: true, description: fit the image-level rho calibration on the training scenes}
           ambient_gain: {$ref: "#/$defs/gain", default: [0.5, 2.0]}
           light_gain: {$ref: "#/$defs/gain", default: [0.7, 1.4]}
           weights: {$ref: "#/$defs/clid_weights", default: {}}
+      denoise:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: Lee-filter the capture before it is split (sensor-noise-aware), for relight and relight-eval
+        properties:
+          enabled: {type: boolean, default: true}
+          window: {type: integer, minimum: 3, default: 5}
       relight:
         type: object
         default: {}
