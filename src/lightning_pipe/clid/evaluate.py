@@ -74,11 +74,10 @@ def clean_target(scenes: SceneSet, scene: str, level: float) -> np.ndarray | Non
     texture, and that difference alone costs ~3 dB against every real capture."""
     if scene not in scenes.ambient_gt or scene not in scenes.light_gt:
         return None
-    from lightning_pipe.sim.robot import capture_dn, decode
+    from lightning_pipe.capture import capture_linear
 
-    dn = capture_dn(scenes.ambient_gt[scene], scenes.light_gt[scene], float(level),
-                    scenes.sensor, None)
-    return decode(dn, scenes.sensor)
+    radiance = scenes.ambient_gt[scene] + np.float32(level) * scenes.light_gt[scene]
+    return capture_linear(radiance, scenes.sensor, None)  # the one capture model, no noise
 
 
 def fidelity_pairs(scenes: SceneSet, transitions: Sequence[tuple[float, float]],

@@ -416,7 +416,7 @@ properties:
           split_seed: {type: integer, minimum: 0, default: 0}
           curve_every: {type: integer, minimum: 0, default: 200, description: "every N steps (and the last) log held-out PSNR/SSIM, the learning curve (0: off)"}
           curve_scenes: {type: integer, minimum: 1, default: 12, description: held-out scenes of the learning curve}
-          calibrate: {type: boolean, default: true, description: fit the image-level rho calibration on the training scenes}
+          calibrate: {type: boolean, default: false, description: fit the image-level rho calibration on the training scenes}
           ambient_gain: {$ref: "#/$defs/gain", default: [0.5, 2.0]}
           light_gain: {$ref: "#/$defs/gain", default: [0.7, 1.4]}
           weights: {$ref: "#/$defs/clid_weights", default: {}}
@@ -426,7 +426,7 @@ properties:
         additionalProperties: false
         description: Lee-filter the capture before it is split (sensor-noise-aware), for relight and relight-eval
         properties:
-          enabled: {type: boolean, default: true}
+          enabled: {type: boolean, default: false}
           window: {type: integer, minimum: 3, default: 5}
       relight:
         type: object
