@@ -22,20 +22,36 @@ def _study_of(args: argparse.Namespace) -> tuple[str, str]:
         raise InputError(args.study_file, f"not a study file written by tune-init ({exc})") from exc
 
 
+def _tuning_raw(args: argparse.Namespace) -> tuple[dict, str | None]:
+    """The tuning params without ``storage`` (which the study code does not know) and it."""
+    raw = dict(parse_json_object(args.params, "tuning") or {})
+    return raw, raw.pop("storage", None)
+
+
 def cmd_init(args: argparse.Namespace) -> int:
-    """A fresh, uniquely named study: reruns never mix trials of earlier runs."""
+    """A fresh, uniquely named study: reruns never mix trials of earlier runs.
+
+    The storage is config ``tuning.storage`` when set (journal file or RDB URL, for workers on
+    several nodes), else ``--storage``; the study file records it for the workers.
+    """
     import hashlib
     import time
 
     from lightning_pipe.atomic import write_text_atomic
+    from lightning_pipe.tuning.storage import record_sampler, storage_kind
     from lightning_pipe.tuning.study import create_study, tuning_params
 
-    params = tuning_params(parse_json_object(args.params, "tuning"))
+    raw, spec = _tuning_raw(args)
+    params = tuning_params(raw)
+    storage = spec if spec is not None else args.storage
+    storage_kind(storage)  # a bad storage string fails here, before anything is created
     digest = hashlib.sha256((json.dumps(params, sort_keys=True) + str(time.time_ns())).encode())
     name = f"oracle-weights-{time.strftime('%Y%m%dT%H%M%S')}-{digest.hexdigest()[:8]}"
-    create_study(args.storage, name)
-    write_text_atomic(args.out, json.dumps({"storage": args.storage, "study": name,
-                                            "params": params}, indent=2) + "\n")
+    create_study(storage, name)
+    sampler = record_sampler(storage, name, params)
+    write_text_atomic(args.out, json.dumps({"storage": storage, "study": name,
+                                            "params": params, "sampler": sampler},
+                                           indent=2) + "\n")
     return 0
 
 
@@ -66,7 +82,7 @@ def cmd_worker(args: argparse.Namespace) -> int:
         worker_share,
     )
 
-    params = tuning_params(parse_json_object(args.params, "tuning"))
+    params = tuning_params(_tuning_raw(args)[0])
     levels = np.asarray(json.loads(args.levels), np.float64)
     sequences = [parse_sequence_arg(s) for s in args.sequence]
     ctx = TrialContext(sequences, levels, parse_json_object(args.power, "power"),
@@ -96,7 +112,8 @@ def cmd_best(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     i = subparsers.add_parser("tune-init", parents=[common],
                               help="create a fresh Optuna study for the oracle weights")
-    i.add_argument("--storage", required=True, help="SQLite file holding the studies")
+    i.add_argument("--storage", required=True,
+                   help="SQLite file holding the studies (config tuning.storage overrides it)")
     i.add_argument("--params", help="JSON tuning params")
     i.add_argument("--out", required=True, help="study file (storage + study name)")
     i.set_defaults(func=cmd_init)
@@ -132,5 +149,6 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 
 def _study_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--study-file", help="study file written by tune-init")
-    p.add_argument("--storage", help="SQLite file of the study (without --study-file)")
+    p.add_argument("--storage", help="storage of the study (without --study-file): SQLite file, "
+                   "journal:PATH or an RDB URL")
     p.add_argument("--study", default="oracle-weights", help="study name (without --study-file)")

@@ -182,12 +182,10 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
 
 
 def open_storage(path: str | Path):
-    """The study's SQLite file, with a generous lock timeout for concurrent workers."""
-    import optuna
+    """The study's storage: a SQLite file, a journal file or an RDB URL (tuning.storage)."""
+    from lightning_pipe.tuning.storage import open_storage as open_spec
 
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    return optuna.storages.RDBStorage(f"sqlite:///{Path(path).resolve()}",
-                                      engine_kwargs={"connect_args": {"timeout": 120}})
+    return open_spec(path)
 
 
 def create_study(path: str | Path, name: str) -> None:
