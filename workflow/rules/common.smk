@@ -25,6 +25,9 @@ ONLINE_RUNS = list(config["policy"]["online"]["runs"]) if config["policy"]["enab
 ONLINE_CONDITIONS = ["fixed000", "ilc", "fixed100"]
 
 
+localrules: tune_init, tune_best, fixed_weights, schedule_constant, score_merge, evaluate_condition, evaluate_online, policy_export, oracle_figure, online_figure, tables, figures  # cheap: not worth a cluster job (profiles/slurm)
+
+
 wildcard_constraints:
     seq="|".join(re.escape(s) for s in SEQUENCES) if SEQUENCES else "NONE",
     ref=r"ref\d{3}",
