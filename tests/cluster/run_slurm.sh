@@ -19,7 +19,7 @@ ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 STATE=${LP_SLURM_DIR:-/tmp/lp-slurm-test}
 DBPORT=${LP_SLURM_DBPORT:-3307}
 PY=${PYTHON:-$ROOT/.venv/bin/python}
-PLUGINS="snakemake-executor-plugin-slurm==2.8.0 snakemake-executor-plugin-slurm-jobstep==0.6.1"
+PLUGINS=$ROOT/envs/requirements-slurm.lock   # the optional extra `slurm`, pinned
 CLUSTER=lightning
 NODE=$(hostname -s)
 export SLURM_CONF=$STATE/etc/slurm.conf
@@ -69,7 +69,7 @@ rm -rf "$STATE"
 mkdir -p "$STATE"/{etc,run,log,spool/ctld,spool/d,db,plugins,local,cluster}
 t=$(now)
 "$PY" -m pip install -q --disable-pip-version-check --no-deps --target "$STATE/plugins" \
-    $PLUGINS >/dev/null
+    -r "$PLUGINS" >/dev/null
 log "executor plugin installed into $STATE/plugins in $(since "$t") s"
 export PYTHONPATH=$STATE/plugins${PYTHONPATH:+:$PYTHONPATH}
 
