@@ -23,6 +23,9 @@ PLUGINS=$ROOT/envs/requirements-slurm.lock   # the optional extra `slurm`, pinne
 CLUSTER=lightning
 NODE=$(hostname -s)
 export SLURM_CONF=$STATE/etc/slurm.conf
+# The plugin's job step drops SLURM_* from the environment of its nested `srun`, so srun finds
+# the configuration only at the compiled-in path: link it there (never over a real one).
+ETC_CONF=/etc/slurm/slurm.conf
 
 log() { printf '[run_slurm %s] %s\n' "$(date +%T)" "$*" >&2; }
 die() { log "FAILED: $*"; exit 1; }
@@ -41,6 +44,8 @@ stop() {
         fi
         rm -f "$STATE/run/$name.pid"
     done
+    # The /etc/slurm/slurm.conf link, when it is ours.
+    if [[ -L $ETC_CONF && $(readlink "$ETC_CONF") == "$SLURM_CONF" ]]; then rm -f "$ETC_CONF"; fi
 }
 
 if [[ ${1:-} == stop ]]; then stop; exit 0; fi
@@ -69,7 +74,7 @@ rm -rf "$STATE"
 mkdir -p "$STATE"/{etc,run,log,spool/ctld,spool/d,db,plugins,local,cluster}
 t=$(now)
 "$PY" -m pip install -q --disable-pip-version-check --no-deps --target "$STATE/plugins" \
-    -r "$PLUGINS" >/dev/null
+    -r "$PLUGINS" >"$STATE/log/pip.log" 2>&1 || die "pip failed (see $STATE/log/pip.log)"
 log "executor plugin installed into $STATE/plugins in $(since "$t") s"
 export PYTHONPATH=$STATE/plugins${PYTHONPATH:+:$PYTHONPATH}
 
@@ -126,6 +131,12 @@ StoragePass=lp-slurm-test
 StorageLoc=slurm_acct_db
 EOF
 chmod 600 "$STATE/etc/slurmdbd.conf"
+if [[ -e $ETC_CONF || -L $ETC_CONF ]]; then
+    [[ -L $ETC_CONF && $(readlink "$ETC_CONF") == "$SLURM_CONF" ]] \
+        || die "$ETC_CONF exists: this machine has a SLURM configuration, not touching it"
+else
+    mkdir -p "$(dirname "$ETC_CONF")" && ln -s "$SLURM_CONF" "$ETC_CONF"
+fi
 log "slurm.conf: node $NODE, $CPUS CPUs, $MEM MB"
 
 # --- 4. daemons ------------------------------------------------------------------------------
