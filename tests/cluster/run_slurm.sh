@@ -11,6 +11,8 @@
 #   LP_SLURM_INSTALL  1 (default): apt-get the Debian packages when a tool is missing; 0: fail
 #   LP_SLURM_DBPORT   MariaDB port on 127.0.0.1 (default 3307; 3306 is left alone)
 #   LP_SLURM_KEEP     1: leave the daemons running (for inspection; stop them with `stop`)
+#   LP_SLURM_LOCAL    a finished local run of config/test.yaml (its folder) to compare with,
+#                     instead of running it again here
 #   PYTHON            interpreter with lightning-pipe and snakemake (default .venv/bin/python)
 # On a machine shared with other heavy jobs, run it as `nice -n 10 flock /tmp/heavy.lock ...`.
 set -euo pipefail
@@ -178,10 +180,18 @@ log "cluster up in $(since "$t") s: $(sinfo -h -o '%P %D %t %c CPUs %m MB')"
 SMK=("$PY" -m snakemake -s "$ROOT/Snakefile" --configfile "$ROOT/config/test.yaml")
 export PATH=$(dirname "$PY"):$PATH
 t=$(now)
-(cd "$STATE/local" && "${SMK[@]}" -d "$STATE/local" --cores "$CPUS" >"$STATE/log/local.log" 2>&1) \
-    || die "local run failed (see $STATE/log/local.log)"
-LOCAL_S=$(since "$t")
-log "local run: $LOCAL_S s"
+if [[ -n ${LP_SLURM_LOCAL:-} ]]; then
+    [[ -d $LP_SLURM_LOCAL/results/tables ]] || die "LP_SLURM_LOCAL=$LP_SLURM_LOCAL has no results/tables"
+    LOCAL_TABLES=$LP_SLURM_LOCAL/results/tables
+    LOCAL_S=null
+    log "local run: reusing $LOCAL_TABLES"
+else
+    (cd "$STATE/local" && "${SMK[@]}" -d "$STATE/local" --cores "$CPUS" >"$STATE/log/local.log" 2>&1) \
+        || die "local run failed (see $STATE/log/local.log)"
+    LOCAL_TABLES=$STATE/local/results/tables
+    LOCAL_S=$(since "$t")
+    log "local run: $LOCAL_S s"
+fi
 
 t=$(now)
 START=$(date +%Y-%m-%dT%H:%M:%S)
@@ -203,7 +213,7 @@ LOCAL_JOBS=$(grep -c "^localrule " "$STATE/log/cluster.log" || true)
 log "sbatch submissions: $SUBMITTED; in sacct: $SACCT_ALL, COMPLETED: $SACCT_OK; local rules: $LOCAL_JOBS"
 ((SUBMITTED > 0)) || die "no job went through sbatch"
 ((SACCT_ALL == SUBMITTED && SACCT_OK == SUBMITTED)) || die "sacct does not show every job COMPLETED"
-"$PY" "$ROOT/tests/cluster/compare_tables.py" "$STATE/local/results/tables" \
+"$PY" "$ROOT/tests/cluster/compare_tables.py" "$LOCAL_TABLES" \
     "$STATE/cluster/results/tables" || die "tables differ between the local and the cluster run"
 cat >"$STATE/summary.json" <<EOF
 {"cluster_jobs": $SUBMITTED, "local_rule_jobs": $LOCAL_JOBS, "local_run_s": $LOCAL_S,
