@@ -78,7 +78,7 @@ t=$(now)
 "$PY" -m pip install -q --disable-pip-version-check --no-deps --target "$STATE/plugins" \
     -r "$PLUGINS" >"$STATE/log/pip.log" 2>&1 || die "pip failed (see $STATE/log/pip.log)"
 log "executor plugin installed into $STATE/plugins in $(since "$t") s"
-export PYTHONPATH=$STATE/plugins${PYTHONPATH:+:$PYTHONPATH}
+export PYTHONPATH=$ROOT/src:$STATE/plugins${PYTHONPATH:+:$PYTHONPATH}   # this checkout's code
 
 # --- 3. configuration ----------------------------------------------------------------------
 CPUS=$(nproc)
