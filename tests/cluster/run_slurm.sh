@@ -13,6 +13,8 @@
 #   LP_SLURM_KEEP     1: leave the daemons running (for inspection; stop them with `stop`)
 #   LP_SLURM_LOCAL    a finished local run of config/test.yaml (its folder) to compare with,
 #                     instead of running it again here
+#   LP_SLURM_TARGETS  only these targets (space-separated) through SLURM, no local run and no
+#                     table comparison: a quick check of the submission path
 #   PYTHON            interpreter with lightning-pipe and snakemake (default .venv/bin/python)
 # On a machine shared with other heavy jobs, run it as `nice -n 10 flock /tmp/heavy.lock ...`.
 set -euo pipefail
@@ -180,7 +182,11 @@ log "cluster up in $(since "$t") s: $(sinfo -h -o '%P %D %t %c CPUs %m MB')"
 SMK=("$PY" -m snakemake -s "$ROOT/Snakefile" --configfile "$ROOT/config/test.yaml")
 export PATH=$(dirname "$PY"):$PATH
 t=$(now)
-if [[ -n ${LP_SLURM_LOCAL:-} ]]; then
+if [[ -n ${LP_SLURM_TARGETS:-} ]]; then
+    LOCAL_TABLES=""
+    LOCAL_S=null
+    log "targets $LP_SLURM_TARGETS only: no local run"
+elif [[ -n ${LP_SLURM_LOCAL:-} ]]; then
     [[ -d $LP_SLURM_LOCAL/results/tables ]] || die "LP_SLURM_LOCAL=$LP_SLURM_LOCAL has no results/tables"
     LOCAL_TABLES=$LP_SLURM_LOCAL/results/tables
     LOCAL_S=null
@@ -196,7 +202,7 @@ fi
 t=$(now)
 START=$(date +%Y-%m-%dT%H:%M:%S)
 (cd "$ROOT" && "${SMK[@]}" --profile "$ROOT/profiles/slurm" -d "$STATE/cluster" \
-    --slurm-init-seconds-before-status-checks 2 >"$STATE/log/cluster.log" 2>&1) \
+    --slurm-init-seconds-before-status-checks 2 ${LP_SLURM_TARGETS:-} >"$STATE/log/cluster.log" 2>&1) \
     || die "cluster run failed (see $STATE/log/cluster.log and $STATE/cluster/.snakemake/slurm_logs)"
 CLUSTER_S=$(since "$t")
 log "cluster run: $CLUSTER_S s"
@@ -213,8 +219,10 @@ LOCAL_JOBS=$(grep -c "^localrule " "$STATE/log/cluster.log" || true)
 log "sbatch submissions: $SUBMITTED; in sacct: $SACCT_ALL, COMPLETED: $SACCT_OK; local rules: $LOCAL_JOBS"
 ((SUBMITTED > 0)) || die "no job went through sbatch"
 ((SACCT_ALL == SUBMITTED && SACCT_OK == SUBMITTED)) || die "sacct does not show every job COMPLETED"
-"$PY" "$ROOT/tests/cluster/compare_tables.py" "$LOCAL_TABLES" \
-    "$STATE/cluster/results/tables" || die "tables differ between the local and the cluster run"
+if [[ -n $LOCAL_TABLES ]]; then
+    "$PY" "$ROOT/tests/cluster/compare_tables.py" "$LOCAL_TABLES" \
+        "$STATE/cluster/results/tables" || die "tables differ between the local and the cluster run"
+fi
 cat >"$STATE/summary.json" <<EOF
 {"cluster_jobs": $SUBMITTED, "local_rule_jobs": $LOCAL_JOBS, "local_run_s": $LOCAL_S,
  "cluster_run_s": $CLUSTER_S, "total_s": $(since "$T0"), "cpus": $CPUS, "mem_mb": $MEM}
