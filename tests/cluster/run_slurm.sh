@@ -209,7 +209,7 @@ log "cluster run: $CLUSTER_S s"
 
 # --- 6. checks ----------------------------------------------------------------------------------
 sleep 2   # the last job's end reaches slurmdbd asynchronously
-sacct -X -S "$START" --format=JobID,Comment%44,State,ExitCode,Elapsed,AllocCPUS,ReqMem,NodeList \
+sacct -X -S "$START" --format=JobID,Comment%60,State,ExitCode,Elapsed,AllocCPUS,ReqMem,NodeList \
     >"$STATE/sacct.txt"
 cat "$STATE/sacct.txt"
 SUBMITTED=$(grep -c "^Job .* has been submitted with SLURM jobid" "$STATE/log/cluster.log" || true)
