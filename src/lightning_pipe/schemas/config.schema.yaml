@@ -345,6 +345,7 @@ properties:
       wrmse_cap: {type: number, minimum: 0, default: 5.0, description: cost of a failed run (metres)}
       power_weight: {type: number, minimum: 0, default: 0.5}
       lost_weight: {type: number, minimum: 0, default: 2.0, description: "cost of a run that tracks no frame, times (1 - tracked fraction)"}
+      storage: {type: string, default: "", description: "'' = the SQLite file; journal:PATH or a *.journal path = Optuna journal file (works across nodes on a shared FS); or an RDB URL (${VAR} expanded from the environment)"}
       slam_repeats: {type: integer, minimum: 1, default: 3, description: SLAM runs per training sequence and trial (the median counts)}
       stability_seeds:
         type: array

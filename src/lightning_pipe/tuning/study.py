@@ -46,9 +46,16 @@ DEFAULTS: dict[str, Any] = schema_defaults("tuning")  # the config schema holds 
 
 
 def tuning_params(raw: Mapping[str, Any] | None, prefix: str = "tuning.") -> dict[str, Any]:
-    """Merge over the defaults and check; a ConfigError names the key."""
+    """Merge over the defaults and check; a ConfigError names the key.
+
+    ``storage`` is not a parameter of the trials (the CLI opens the storage it names), so it
+    is not in the result.
+    """
     params = {**DEFAULTS, "space": {k: list(v) for k, v in DEFAULTS["space"].items()}}
+    params.pop("storage", None)
     for key, value in (raw or {}).items():
+        if key == "storage":
+            continue
         if key not in DEFAULTS:
             raise ConfigError(f"{prefix}{key}", f"unknown key (known: {', '.join(DEFAULTS)})")
         if key == "space":
@@ -252,12 +259,10 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
 
 
 def open_storage(path: str | Path):
-    """The study's SQLite file, with a generous lock timeout for concurrent workers."""
-    import optuna
+    """The study's storage: a SQLite file, a journal file or an RDB URL (tuning.storage)."""
+    from lightning_pipe.tuning.storage import open_storage as open_spec
 
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    return optuna.storages.RDBStorage(f"sqlite:///{Path(path).resolve()}",
-                                      engine_kwargs={"connect_args": {"timeout": 120}})
+    return open_spec(path)
 
 
 def create_study(path: str | Path, name: str) -> None:
