@@ -16,6 +16,8 @@ rule clid_pretrain:
     benchmark:
         "benchmarks/clid/pretrain.tsv"
     threads: 2
+    resources:
+        gpu=CLID_GPUS,
     conda:
         CONDA_ENV
     shell:
@@ -38,6 +40,8 @@ rule clid_finetune:
     benchmark:
         "benchmarks/clid/finetune.tsv"
     threads: 2
+    resources:
+        gpu=CLID_GPUS,
     conda:
         CONDA_ENV
     shell:
@@ -60,6 +64,8 @@ rule relight:
     benchmark:
         "benchmarks/relight/{seq}.tsv"
     threads: 1
+    resources:
+        gpu=CLID_GPUS,
     conda:
         CONDA_ENV
     shell:
@@ -90,6 +96,8 @@ rule relight_eval:
     benchmark:
         "benchmarks/relight/eval.tsv"
     threads: 1
+    resources:
+        gpu=CLID_GPUS,
     conda:
         CONDA_ENV
     shell:

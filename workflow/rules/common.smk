@@ -30,6 +30,9 @@ EVAL_SEQUENCES = [s for s in SEQUENCES if config["sequences"][s]["role"] == "eva
 LEVELS = [float(k) for k in config["levels"]]
 ONLINE_RUNS = list(config["policy"]["online"]["runs"]) if config["policy"]["enabled"] else []
 ONLINE_CONDITIONS = ["fixed000", "ilc", "fixed100"]
+# CLID asks a cluster for a GPU only when config says so (clid.device: cuda); the plugin
+# turns gpu=1 into --gpus=1 and ignores 0. Locally the resource is unlimited, so it is inert.
+CLID_GPUS = 1 if str(config["clid"]["device"]).startswith("cuda") else 0
 
 
 localrules: tune_init, tune_best, fixed_weights, schedule_constant, score_merge, evaluate_condition, evaluate_online, policy_export, oracle_figure, online_figure, tables, figures  # cheap: not worth a cluster job (profiles/slurm)
