@@ -111,3 +111,11 @@ def test_slam_path_and_score_path_see_identical_images(tmp_path):
         direct = relit_capture(ambient[t], light[t], table.light_colour, float(LEVELS[index[t]]),
                                0.5, SENSOR, capture_rng(seed, t, float(LEVELS[index[t]])))
         assert np.array_equal(linear_to_gray8(direct), slam_frames[t])
+
+
+def test_a_denoised_decomposition_counts_as_noise_free():
+    from lightning_pipe.capture import decomposition_capture_level
+
+    assert decomposition_capture_level({"capture_level": 0.5}) == 0.5
+    assert decomposition_capture_level({"capture_level": 0.5, "clid_denoise_window": 5}) is None
+    assert decomposition_capture_level({"capture_level": 0.5, "clid_denoise_window": None}) == 0.5

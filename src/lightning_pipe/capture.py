@@ -136,8 +136,14 @@ def relit_capture(ambient: np.ndarray, light: np.ndarray, colour: np.ndarray, le
 
 
 def decomposition_capture_level(metadata: Mapping[str, Any]) -> float | None:
-    """The recording level a decomposition's noise comes from (None: noise-free)."""
-    if metadata.get("noise_free"):
+    """The recording level a decomposition's noise comes from (None: noise-free).
+
+    A decomposition of a Lee-filtered capture (CLID's ``denoise``, metadata
+    ``clid_denoise_window``) carries almost none of the capture's noise where the image is
+    flat; treating it as noise-free gives each level the full noise of a real capture, where
+    assuming the carried noise would leave relit dark frames cleaner than real ones.
+    """
+    if metadata.get("noise_free") or metadata.get("clid_denoise_window"):
         return None
     value = metadata.get("capture_level")
     return None if value is None else float(value)
