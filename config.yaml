@@ -152,8 +152,7 @@ clid:
 # ILC policy (behaviour cloning of the oracle) and its online runs in the virtual robot.
 policy:
   enabled: true
-  # Inverse-frequency class weights were dropped: no measurement justified them (see the
-  # README's ILC notes for the comparison).
+  # Inverse-frequency class weights are off: no measurement justified them (docs/oracle.md).
   class_weighting: none
   strides: [8, 9, 10, 11, 12]
   epochs: 60
