@@ -22,10 +22,6 @@ PREQUOTED = {
     ("online_run", "params.controller"),
     ("online_figure", "params.traces"),
     ("tables", "params.ilc"),
-    ("oracle_calibration", "params.sequences"),
-    ("energy_terms", "params.sequences"),
-    ("energy_terms", "params.roles"),
-    ("tune_report", "params.eval_sequences"),
 }
 SAFE = {"threads"}  # an integer Snakemake sets
 FIELD = re.compile(r"(?<!\{)\{([^{}]+)\}(?!\})")

@@ -7,9 +7,9 @@ rule oracle_calibration:
     output:
         PATHS.calibration,
     params:
-        sequences=lambda wc, input: shell_words(
+        sequences=lambda wc, input: [
             w for s, p in zip(TRAIN_SEQUENCES, input.scores, strict=True)
-            for w in ("--sequence", f"{s}={p}")),
+            for w in ("--sequence", f"{s}={p}")],
         stage=as_json_arg(oracle_params()),
         code=code_version("oracle"),
     log:
@@ -18,7 +18,7 @@ rule oracle_calibration:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe oracle-calibrate {params.sequences} --out {output:q} "
+        "lightning-pipe oracle-calibrate {params.sequences:q} --out {output:q} "
         "--params {params.stage:q} > {log:q} 2>&1"
 
 
@@ -52,10 +52,10 @@ rule energy_terms:
     output:
         multiext(PATHS.energy_terms, *TABLE_FORMATS),
     params:
-        sequences=lambda wc, input: shell_words(
+        sequences=lambda wc, input: [
             w for s, a, b in zip(SEQUENCES, input.scores, input.oracle, strict=True)
-            for w in ("--sequence", f"{s}={a},{b}")),
-        roles=shell_words(f"{s}={config['sequences'][s]['role']}" for s in SEQUENCES),
+            for w in ("--sequence", f"{s}={a},{b}")],
+        roles=[f"{s}={config['sequences'][s]['role']}" for s in SEQUENCES],
         stem=lambda wc, output: output[0].removesuffix(".csv"),
         stage=as_json_arg(oracle_params()),
         code=code_version("oracle"),
@@ -65,7 +65,7 @@ rule energy_terms:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe energy-terms {params.sequences} --roles {params.roles} "
+        "lightning-pipe energy-terms {params.sequences:q} --roles {params.roles:q} "
         "--calibration {input.calibration:q} --out-stem {params.stem:q} "
         "--params {params.stage:q} > {log:q} 2>&1"
 

@@ -89,9 +89,9 @@ rule tune_report:
         + multiext(f"{PATHS.tuning_tables}_loso", *TABLE_FORMATS),
         figure=report(PATHS.tuning_figure, caption="../report/tuning.rst", category="Oracle"),
     params:
-        eval_sequences=lambda wc, input: shell_words(
+        eval_sequences=lambda wc, input: [
             w for s, p in zip(EVAL_SEQUENCES, input.eval_scores, strict=True)
-            for w in ("--eval-sequence", f"{s}={p}")),
+            for w in ("--eval-sequence", f"{s}={p}")],
         stem=lambda wc, output: output.tables[0].removesuffix("_seeds.csv"),
         levels=as_json(LEVELS),
         power=as_json(config["power"]),
@@ -103,7 +103,7 @@ rule tune_report:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe tune-report --best {input.best:q} {params.eval_sequences} "
+        "lightning-pipe tune-report --best {input.best:q} {params.eval_sequences:q} "
         "--levels {params.levels:q} --power {params.power:q} "
         "--calibration {input.calibration:q} --params {params.stage:q} "
         "--out-stem {params.stem:q} --figure {output.figure:q} > {log:q} 2>&1"
