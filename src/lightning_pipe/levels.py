@@ -14,9 +14,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.params import defaults
 
-# The paper's candidate set K = {0, 0.1, ..., 1}: the default wherever levels are not given.
-DEFAULT_LEVELS: tuple[float, ...] = tuple(round(0.1 * i, 1) for i in range(11))
+# The paper's candidate set K = {0, 0.1, ..., 1} (the schema's ``levels`` default): the
+# default wherever levels are not given.
+DEFAULT_LEVELS: tuple[float, ...] = tuple(float(v) for v in defaults("levels"))
 CONSTANT_PREFIX = "const"
 _CONSTANT = re.compile(rf"^{CONSTANT_PREFIX}(\d{{3}})$")
 

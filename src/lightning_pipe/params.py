@@ -15,7 +15,11 @@ schema would fail here, in the tests, not in a run.
 
 The value checkers below the schema functions (:class:`Params` for nested blocks, the
 ``get_*`` functions for flat mappings) check what a schema cannot say (levels that are one
-of the candidates, a file that exists) and name the key the same way.
+of the candidates, a file that exists) and name the key the same way. They take no default:
+a block is first filled from its sub-schema (:meth:`Params.from_schema`, :func:`filled`), so a
+key the schema defaults is always there, and a missing key is an error ("is required"). A
+default written beside a getter would be a second copy that drifts (tests/test_config_checks.py
+scans the package for one).
 """
 
 from __future__ import annotations
@@ -27,13 +31,12 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Any, cast, overload
+from typing import Any, cast
 
 import numpy as np
 import yaml
 
 from lightning_pipe.errors import ConfigError
-from lightning_pipe.levels import DEFAULT_LEVELS
 
 SCHEMA_RESOURCE = "schemas/config.schema.yaml"
 
@@ -209,6 +212,29 @@ def check_block(block: str, raw: Mapping[str, Any] | None, *, prefix: str | None
     return cast(dict[str, Any], validate(dict(raw), node, block if prefix is None else prefix))
 
 
+def filled(block: str, raw: Mapping[str, Any] | None, *,
+           extra: Mapping[str, str] | None = None,
+           skip: Iterable[str] = ()) -> dict[str, Any]:
+    """``raw`` with the schema defaults of ``block`` (and of ``extra`` keys) filled in, unchecked.
+
+    For the parsers that check values themselves (:class:`Params`): the defaults come from the
+    schema, the messages stay theirs. ``extra`` maps top-level keys the workflow passes along
+    with the block to their schema block (``{"levels": "levels", "seed": "seed"}``); ``skip``
+    names keys whose absence means something (the oracle's ``weights``: "give --weights").
+    A value that is not a mapping is returned as given, for the caller's check to name it.
+    """
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        return cast(dict[str, Any], raw)
+    node = subschema(block)
+    skipped = set(skip)
+    props = {k: v for k, v in node.get("properties", {}).items() if k not in skipped}
+    for key, source in (extra or {}).items():
+        props[key] = subschema(source)
+    return cast(dict[str, Any], fill_defaults(dict(raw), {**node, "properties": props}))
+
+
 def parse_json_object(text: str | None, key: str = "params") -> dict[str, Any]:
     """A JSON object from the command line (empty when absent); ConfigError naming ``key``."""
     if text is None or not text.strip():
@@ -233,13 +259,15 @@ def parse_params(text: str | None, allowed: set[str]) -> dict[str, Any]:
     return params
 
 
-def get_number(params: Mapping[str, Any], key: str, default: float | None, *,
-               minimum: float | None = None, maximum: float | None = None,
-               integer: bool = False, strict_min: bool = False) -> Any:
-    """A numeric parameter (None stays None when the default is None)."""
-    value = params.get(key, default)
+def get_number(params: Mapping[str, Any], key: str, *, minimum: float | None = None,
+               maximum: float | None = None, integer: bool = False, strict_min: bool = False,
+               optional: bool = False) -> Any:
+    """A numeric parameter; absent or None is None when ``optional``, else an error."""
+    value = params.get(key)
     if value is None:
-        return None
+        if optional:
+            return None
+        raise ConfigError(key, "is required")
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(key, f"must be a number, got {value!r}")
     if integer and (not float(value).is_integer()):
@@ -253,15 +281,15 @@ def get_number(params: Mapping[str, Any], key: str, default: float | None, *,
     return int(value) if integer else float(value)
 
 
-def get_bool(params: Mapping[str, Any], key: str, default: bool) -> bool:
-    value = params.get(key, default)
+def get_bool(params: Mapping[str, Any], key: str) -> bool:
+    value = params.get(key)
     if not isinstance(value, bool):
         raise ConfigError(key, f"must be true or false, got {value!r}")
     return value
 
 
-def get_choice(params: Mapping[str, Any], key: str, default: str, choices: tuple[str, ...]) -> str:
-    value = params.get(key, default)
+def get_choice(params: Mapping[str, Any], key: str, choices: tuple[str, ...]) -> str:
+    value = params.get(key)
     if value not in choices:
         raise ConfigError(key, f"must be one of {list(choices)}, got {value!r}")
     return str(value)
@@ -284,7 +312,7 @@ def sensor_overrides(params: Mapping[str, Any], key: str = "sensor") -> dict[str
                                                " (the CFA comes from the data)")
         integer = name in ("bit_depth", "black_level", "white_level")
         label = f"{key}.{name}"
-        out[name] = get_number({label: value}, label, None, minimum=0, integer=integer)
+        out[name] = get_number({label: value}, label, minimum=0, integer=integer)
     return out
 
 
@@ -299,6 +327,14 @@ class Params:
         self.data = dict(data)
         self.prefix = prefix
 
+    @classmethod
+    def from_schema(cls, block: str, data: Mapping[str, Any] | None, prefix: str | None = None, *,
+                    extra: Mapping[str, str] | None = None, skip: Iterable[str] = ()) -> Params:
+        """``data`` over the schema defaults of ``block`` (see :func:`filled`), keys named
+        under ``prefix`` (default: the block's dotted path)."""
+        return cls(filled(block, data, extra=extra, skip=skip),
+                   block if prefix is None else prefix)
+
     def key(self, name: str) -> str:
         return f"{self.prefix}.{name}" if self.prefix else name
 
@@ -308,9 +344,9 @@ class Params:
         if unknown:
             raise ConfigError(self.key(unknown[0]), f"unknown parameter; known: {sorted(allowed)}")
 
-    def number(self, name: str, default: float | None, *, minimum: float | None = None,
+    def number(self, name: str, *, minimum: float | None = None,
                maximum: float | None = None, strict_min: bool = False) -> float:
-        value = self.data.get(name, default)
+        value = self.data.get(name)
         if value is None:
             raise ConfigError(self.key(name), "is required")
         if isinstance(value, bool) or not isinstance(value, int | float):
@@ -325,33 +361,35 @@ class Params:
             raise ConfigError(self.key(name), f"must be <= {maximum}, got {value!r}")
         return value
 
-    def integer(self, name: str, default: int | None, *, minimum: int | None = None,
+    def integer(self, name: str, *, minimum: int | None = None,
                 maximum: int | None = None) -> int:
-        value = self.number(name, default, minimum=minimum, maximum=maximum)
+        value = self.number(name, minimum=minimum, maximum=maximum)
         if not value.is_integer():
             raise ConfigError(self.key(name), f"must be an integer, got {self.data.get(name)!r}")
         return int(value)
 
-    def boolean(self, name: str, default: bool) -> bool:
-        value = self.data.get(name, default)
+    def boolean(self, name: str) -> bool:
+        value = self.data.get(name)
         if not isinstance(value, bool):
             raise ConfigError(self.key(name), f"must be true or false, got {value!r}")
         return value
 
-    def choice(self, name: str, default: str, choices: Sequence[str]) -> str:
-        value = self.data.get(name, default)
+    def choice(self, name: str, choices: Sequence[str]) -> str:
+        value = self.data.get(name)
         if value not in choices:
             raise ConfigError(self.key(name), f"must be one of {list(choices)}, got {value!r}")
         return str(value)
 
-    @overload
-    def string(self, name: str, default: str) -> str: ...
+    def string(self, name: str) -> str:
+        value = self.data.get(name)
+        if not isinstance(value, str):
+            raise ConfigError(self.key(name), "is required" if value is None
+                              else f"must be a string, got {value!r}")
+        return value
 
-    @overload
-    def string(self, name: str, default: None) -> str | None: ...
-
-    def string(self, name: str, default: str | None) -> str | None:
-        value = self.data.get(name, default)
+    def optional_string(self, name: str) -> str | None:
+        """A string whose schema default is null (absent is None too)."""
+        value = self.data.get(name)
         if value is not None and not isinstance(value, str):
             raise ConfigError(self.key(name), f"must be a string, got {value!r}")
         return value
@@ -361,7 +399,9 @@ class Params:
 
     def levels(self, name: str = "levels") -> np.ndarray:
         """Candidate light levels: strictly increasing numbers in [0, 1], at least two."""
-        value = self.data.get(name, list(DEFAULT_LEVELS))
+        value = self.data.get(name)
+        if value is None:
+            raise ConfigError(self.key(name), "is required")
         if not isinstance(value, list | tuple) or len(value) < 2 or any(
                 isinstance(v, bool) or not isinstance(v, int | float) for v in value):
             raise ConfigError(self.key(name), f"must be a list of at least two numbers, got {value!r}")
@@ -371,3 +411,18 @@ class Params:
         if np.any(np.diff(arr) <= 0):
             raise ConfigError(self.key(name), f"levels must be strictly increasing, got {value!r}")
         return arr.astype(np.float32)
+
+
+def named_block(block: str, spec: Any, key: str) -> Params:
+    """A ``{name: ..., <its parameters>}`` block (scorer, matcher) over its schema defaults.
+
+    Absent, it is the schema's default (``{name: stability}``); without ``name``, the default's
+    name; then the defaults of the ``oneOf`` branch of that name are filled in. An unknown name
+    is left for :meth:`Params.choice` to refuse, naming the choices.
+    """
+    node = subschema(block)
+    if spec is None:
+        spec = node["default"]
+    if isinstance(spec, Mapping) and "name" not in spec:
+        spec = {"name": node["default"]["name"], **spec}
+    return Params(fill_defaults(spec, node), key)

@@ -16,21 +16,24 @@ from typing import Any
 import numpy as np
 
 from lightning_pipe.errors import ConfigError
+from lightning_pipe.params import defaults, filled
 
 POWER_KEYS = ("slope", "intercept")
+# The schema's ``power`` block holds the defaults (the paper's LED); written nowhere else.
+DEFAULT_POWER: dict[str, float] = {k: float(v) for k, v in defaults("power").items()}
 
 
 @dataclass(frozen=True)
 class PowerModel:
     """Electrical power of the light at level k: ``slope·k + intercept`` watts."""
 
-    slope: float = 21.3636
-    intercept: float = 9.5455
+    slope: float = DEFAULT_POWER["slope"]
+    intercept: float = DEFAULT_POWER["intercept"]
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any] | None, key: str = "power") -> PowerModel:
         """The config block ``power`` over the defaults; a bad value is a ConfigError naming it."""
-        data = {} if data is None else data
+        data = filled("power", data)
         if not isinstance(data, Mapping):
             raise ConfigError(key, f"must be a mapping with slope, intercept, got {data!r}")
         unknown = sorted(set(data) - set(POWER_KEYS))
@@ -38,7 +41,7 @@ class PowerModel:
             raise ConfigError(f"{key}.{unknown[0]}", "unknown parameter; known: slope, intercept")
         out: dict[str, float] = {}
         for name in POWER_KEYS:
-            v = data.get(name, getattr(cls, name))
+            v = data[name]
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
                 raise ConfigError(f"{key}.{name}", f"must be a finite number >= 0, got {v!r}")
             out[name] = float(v)
@@ -61,5 +64,3 @@ class PowerModel:
     def to_json(self) -> dict[str, float]:
         return asdict(self)
 
-
-DEFAULT_POWER: dict[str, float] = PowerModel().to_json()

@@ -17,7 +17,7 @@ import numpy as np
 
 from lightning_pipe.errors import InputError
 from lightning_pipe.levels import constant_name, level_index_of
-from lightning_pipe.params import Params
+from lightning_pipe.params import Params, defaults
 from lightning_pipe.relight import DecompositionTable, relight
 from lightning_pipe.schedules import Schedule
 
@@ -29,27 +29,30 @@ def constant_schedule(level: float, levels: np.ndarray, frame_index: np.ndarray,
                     np.full(len(frame_index), i, np.int32), levels, parameters={"level": float(level)})
 
 
+_FEEDBACK = defaults("oracle.feedback")  # the schema holds the defaults, written nowhere else
+
+
 @dataclass(frozen=True)
 class FeedbackParams:
     """Incremental PI on mean 8-bit brightness (0..1); gains are per update."""
 
-    target: float = 0.45
-    kp: float = 0.5
-    ki: float = 1.0
-    period_frames: int = 10
-    initial_level: float = 0.5
-    deadband: float = 0.02
+    target: float = _FEEDBACK["target"]
+    kp: float = _FEEDBACK["kp"]
+    ki: float = _FEEDBACK["ki"]
+    period_frames: int = _FEEDBACK["period_frames"]
+    initial_level: float = _FEEDBACK["initial_level"]
+    deadband: float = _FEEDBACK["deadband"]
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any] | None, key: str = "feedback") -> FeedbackParams:
-        p = Params(data, key)
-        p.check_known(set(cls.__dataclass_fields__))
-        return cls(target=p.number("target", cls.target, minimum=0, maximum=1, strict_min=True),
-                   kp=p.number("kp", cls.kp, minimum=0),
-                   ki=p.number("ki", cls.ki, minimum=0),
-                   period_frames=p.integer("period_frames", cls.period_frames, minimum=1),
-                   initial_level=p.number("initial_level", cls.initial_level, minimum=0, maximum=1),
-                   deadband=p.number("deadband", cls.deadband, minimum=0, maximum=1))
+        Params(data, key).check_known(set(cls.__dataclass_fields__))
+        p = Params.from_schema("oracle.feedback", data, key)
+        return cls(target=p.number("target", minimum=0, maximum=1, strict_min=True),
+                   kp=p.number("kp", minimum=0),
+                   ki=p.number("ki", minimum=0),
+                   period_frames=p.integer("period_frames", minimum=1),
+                   initial_level=p.number("initial_level", minimum=0, maximum=1),
+                   deadband=p.number("deadband", minimum=0, maximum=1))
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)

@@ -83,9 +83,12 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 def _params(text: str):
     from lightning_pipe.params import Params, parse_json_object
 
-    params = Params(parse_json_object(text), "oracle")
-    params.check_known(ORACLE_KEYS)
-    return params
+    raw = Params(parse_json_object(text), "oracle")
+    raw.check_known(ORACLE_KEYS)
+    # defaults from the schema (the oracle block, levels, power, seed); weights stay absent
+    # unless given: absent means "--weights FILE" (the tuned weights)
+    return Params.from_schema("oracle", raw.data, skip=("weights",),
+                              extra={"levels": "levels", "power": "power", "seed": "seed"})
 
 
 def _check_frames(schedule_path, schedule, table) -> None:
@@ -184,7 +187,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     params = _params(args.params)
     block = params.block("calibration")
     block.check_known({"percentiles"})
-    pct = block.data.get("percentiles", [5.0, 95.0])
+    pct = block.data["percentiles"]
     files = _named_files(args.sequence, 1, "--sequence")
     caches = {name: load_cache(paths[0]) for name, paths in files.items()}
     calibration = fit_calibration(caches, pct)
@@ -273,7 +276,7 @@ def run_feedback_command(args: argparse.Namespace) -> int:
     params = _params(args.params)
     levels = params.levels()
     settings = FeedbackParams.from_mapping(params.data.get("feedback"), "oracle.feedback")
-    seed = params.integer("seed", 0, minimum=0)
+    seed = params.integer("seed", minimum=0)
     table = DecompositionTable(args.decomposition)
     schedule = feedback_schedule(table, levels, settings, seed)
     write_schedule(args.out, schedule)
@@ -290,7 +293,7 @@ def run_figure(args: argparse.Namespace) -> int:
     levels = params.levels()
     insets = params.block("figure")
     insets.check_known({"insets"})
-    count = insets.integer("insets", 5, minimum=1, maximum=12)
+    count = insets.integer("insets", minimum=1, maximum=12)
     table = DecompositionTable(args.decomposition)
     schedule = read_schedule(args.schedule, levels)
     _check_frames(args.schedule, schedule, table)

@@ -35,6 +35,7 @@ import numpy as np
 from lightning_pipe.errors import InputError
 from lightning_pipe.oracle.dp import optimal_schedule, schedule_energy
 from lightning_pipe.oracle.energy import PowerModel, Weights, energy_terms
+from lightning_pipe.params import defaults
 
 CALIBRATION_FORMAT = "lightning_pipe.energy_calibration/1"
 MIN_RANGE = 1e-6  # a term whose robust range is below this cannot be scaled
@@ -98,9 +99,11 @@ def read_calibration(path: str | Path) -> EnergyCalibration:
     return EnergyCalibration.from_json(data, str(path))
 
 
-def fit_calibration(caches: Mapping[str, Any], percentiles: Sequence[float] = (5.0, 95.0)
+def fit_calibration(caches: Mapping[str, Any], percentiles: Sequence[float] | None = None
                     ) -> EnergyCalibration:
     """The robust range of each term over the given (training) sequences' caches.
+
+    ``percentiles`` [lo, hi]: None is the schema's ``oracle.calibration.percentiles``.
 
     ``caches`` maps a sequence name to its score cache (``.D``, ``.M``). A term whose range
     is degenerate (for example every M = 0: nothing ever matched) cannot be scaled: an
@@ -108,6 +111,8 @@ def fit_calibration(caches: Mapping[str, Any], percentiles: Sequence[float] = (5
     """
     if not caches:
         raise InputError("calibration", "needs at least one training sequence's score cache")
+    if percentiles is None:
+        percentiles = defaults("oracle.calibration")["percentiles"]
     lo_pct, hi_pct = (float(p) for p in percentiles)
     if not 0.0 <= lo_pct < hi_pct <= 100.0:
         raise InputError("calibration", f"percentiles must satisfy 0 <= lo < hi <= 100, got "

@@ -50,11 +50,13 @@ def run_scores(args: argparse.Namespace) -> int:
     from lightning_pipe.scores.matching import build_matcher
     from lightning_pipe.scores.utility import build_scorer
 
-    params = Params(parse_json_object(args.params), "scores")
-    params.check_known(SCORES_KEYS)
+    raw = Params(parse_json_object(args.params), "scores")
+    raw.check_known(SCORES_KEYS)
+    # defaults from the schema: the scores block, the master seed and the levels
+    params = Params.from_schema("scores", raw.data, extra={"levels": "levels", "seed": "seed"})
     levels = params.levels()
-    seed = params.integer("seed", 0, minimum=0)
-    batch = params.integer("batch_frames", 4, minimum=1)
+    seed = params.integer("seed", minimum=0)
+    batch = params.integer("batch_frames", minimum=1)
     table = DecompositionTable(args.decomposition)
     start, stop = chunk_bounds(len(table), args.chunk, args.chunks)
     scorer = build_scorer(params.data.get("scorer"), "scores.scorer")

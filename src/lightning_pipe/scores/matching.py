@@ -23,7 +23,7 @@ import numpy as np
 
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.imaging import linear_to_rgb8
-from lightning_pipe.params import Params
+from lightning_pipe.params import Params, named_block
 from lightning_pipe.scores.capture import Capture
 from lightning_pipe.scores.features import (
     BinaryFeatures,
@@ -61,8 +61,8 @@ def register_matcher(name: str) -> Callable[[MatcherFactory], MatcherFactory]:
 
 def build_matcher(spec: Mapping[str, Any] | None, context: Mapping[str, Any] | None = None,
                   key: str = "matcher") -> Matcher:
-    block = Params(spec, key)
-    name = block.choice("name", "orb", sorted(MATCHERS))
+    block = named_block("scores.matcher", spec, key)
+    name = block.choice("name", sorted(MATCHERS))
     return MATCHERS[name](block, dict(context or {}))
 
 
@@ -102,18 +102,20 @@ class OrbMatcher:
         p.check_known({"name", "nfeatures", "nlevels", "scale_factor", "fast_threshold",
                        "patch_size", "max_distance", "ratio", "geometry", "ransac_threshold", "confidence",
                        "max_matches"})
-        nfeatures = p.integer("nfeatures", 500, minimum=8)
+        nfeatures = p.integer("nfeatures", minimum=8)
+        # max_matches has no schema default: it is nfeatures unless given
+        max_matches = p.integer("max_matches", minimum=1) if "max_matches" in p.data else nfeatures
         return cls(nfeatures=nfeatures,
-                   nlevels=p.integer("nlevels", 8, minimum=1, maximum=16),
-                   scale_factor=p.number("scale_factor", 1.2, minimum=1.0, strict_min=True),
-                   fast_threshold=p.integer("fast_threshold", 12, minimum=1, maximum=254),
-                   patch_size=p.integer("patch_size", 31, minimum=7, maximum=63),
-                   max_distance=p.number("max_distance", 64, minimum=0, maximum=256),
-                   ratio=p.number("ratio", 0.9, minimum=0, maximum=1, strict_min=True),
-                   geometry=p.choice("geometry", "fundamental", ("fundamental", "essential")),
-                   ransac_threshold=p.number("ransac_threshold", 1.0, minimum=0, strict_min=True),
-                   confidence=p.number("confidence", 0.99, minimum=0, maximum=1, strict_min=True),
-                   max_matches=p.integer("max_matches", nfeatures, minimum=1),
+                   nlevels=p.integer("nlevels", minimum=1, maximum=16),
+                   scale_factor=p.number("scale_factor", minimum=1.0, strict_min=True),
+                   fast_threshold=p.integer("fast_threshold", minimum=1, maximum=254),
+                   patch_size=p.integer("patch_size", minimum=7, maximum=63),
+                   max_distance=p.number("max_distance", minimum=0, maximum=256),
+                   ratio=p.number("ratio", minimum=0, maximum=1, strict_min=True),
+                   geometry=p.choice("geometry", ("fundamental", "essential")),
+                   ransac_threshold=p.number("ransac_threshold", minimum=0, strict_min=True),
+                   confidence=p.number("confidence", minimum=0, maximum=1, strict_min=True),
+                   max_matches=max_matches,
                    intrinsics=context.get("intrinsics"))
 
     def params(self) -> dict[str, Any]:
@@ -206,10 +208,10 @@ class Mast3rMatcher:
     @classmethod
     def from_params(cls, p: Params, context: Mapping[str, Any]) -> Mast3rMatcher:
         p.check_known({"name", "model", "size", "subsample", "device"})
-        return cls(model=p.string("model", "naver/MASt3R_ViTLarge_BaseDecoder_512_catmlpdpt_metric"),
-                   size=p.integer("size", 512, minimum=64),
-                   subsample=p.integer("subsample", 8, minimum=1),
-                   device=p.string("device", "cuda") or "cuda")
+        return cls(model=p.string("model"),
+                   size=p.integer("size", minimum=64),
+                   subsample=p.integer("subsample", minimum=1),
+                   device=p.string("device"))
 
     def params(self) -> dict[str, Any]:
         return {"name": self.name, "model": self.model_name, "size": self.size,

@@ -36,7 +36,7 @@ import numpy as np
 
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.imaging import linear_to_rgb8
-from lightning_pipe.params import Params
+from lightning_pipe.params import Params, named_block
 from lightning_pipe.scores.capture import Capture
 from lightning_pipe.scores.features import BinaryFeatures, second_best, similarity_matrix
 
@@ -67,8 +67,8 @@ def register_scorer(name: str) -> Callable[[ScorerFactory], ScorerFactory]:
 
 def build_scorer(spec: Mapping[str, Any] | None, key: str = "scorer") -> UtilityScorer:
     """A scorer from its params block ``{name: ..., <its parameters>}`` (default ``stability``)."""
-    block = Params(spec, key)
-    name = block.choice("name", "stability", sorted(SCORERS))
+    block = named_block("scores.scorer", spec, key)
+    name = block.choice("name", sorted(SCORERS))
     return SCORERS[name](block)
 
 
@@ -99,12 +99,12 @@ class FeatureStabilityScorer:
     @classmethod
     def from_params(cls, p: Params) -> FeatureStabilityScorer:
         p.check_known({"name", "cell", "border", "fast_threshold", "per_cell", "radius", "ratio"})
-        return cls(cell=p.integer("cell", 16, minimum=4),
-                   border=p.integer("border", 16, minimum=16),
-                   fast_threshold=p.integer("fast_threshold", 12, minimum=1, maximum=254),
-                   per_cell=p.integer("per_cell", 2, minimum=1),
-                   radius=p.number("radius", 1.5, minimum=0.0, strict_min=True),
-                   ratio=p.number("ratio", 0.8, minimum=0.0, maximum=1.0, strict_min=True))
+        return cls(cell=p.integer("cell", minimum=4),
+                   border=p.integer("border", minimum=16),
+                   fast_threshold=p.integer("fast_threshold", minimum=1, maximum=254),
+                   per_cell=p.integer("per_cell", minimum=1),
+                   radius=p.number("radius", minimum=0.0, strict_min=True),
+                   ratio=p.number("ratio", minimum=0.0, maximum=1.0, strict_min=True))
 
     def params(self) -> dict[str, Any]:
         return {"name": self.name, "cell": self.cell, "border": self.border,
@@ -232,7 +232,7 @@ def _import(module: str, key: str, hint: str):
 def _maps(p: Params) -> UtilityScorer:
     """``entry_point: "package.module:factory"``; ``factory(**options)`` returns the maps function."""
     p.check_known({"name", "entry_point", "options"})
-    entry = p.string("entry_point", None)
+    entry = p.optional_string("entry_point")
     if not entry or ":" not in entry:
         raise ConfigError(p.key("entry_point"), "needs 'package.module:factory'")
     module_name, attr = entry.split(":", 1)
@@ -240,7 +240,7 @@ def _maps(p: Params) -> UtilityScorer:
     factory = getattr(module, attr, None)
     if not callable(factory):
         raise ConfigError(p.key("entry_point"), f"'{module_name}' has no callable '{attr}'")
-    options = p.data.get("options", {})
+    options = p.data["options"]
     if not isinstance(options, Mapping):
         raise ConfigError(p.key("options"), "must be a mapping of keyword arguments")
     return MapScorer(factory(**options), {"entry_point": entry, "options": dict(options)})
@@ -259,11 +259,11 @@ class R2D2Scorer(MapScorer):
     @classmethod
     def from_params(cls, p: Params) -> R2D2Scorer:
         p.check_known({"name", "repo", "weights", "device"})
-        weights = p.string("weights", None)
+        weights = p.optional_string("weights")
         if not weights or not Path(weights).is_file():
             raise ConfigError(p.key("weights"), f"R2D2 checkpoint not found: {weights!r}")
-        repo = p.string("repo", None)
-        device = p.string("device", "cpu") or "cpu"
+        repo = p.optional_string("repo")
+        device = p.string("device")
         if repo:
             if not Path(repo, "extract.py").is_file():
                 raise ConfigError(p.key("repo"), f"{repo} is not an R2D2 checkout (no extract.py)")

@@ -26,6 +26,7 @@ import numpy as np
 
 from lightning_pipe.atomic import atomic_path
 from lightning_pipe.errors import InputError
+from lightning_pipe.params import defaults
 
 log = logging.getLogger(__name__)
 
@@ -322,8 +323,9 @@ def descriptors_of_frames(images: Iterable[np.ndarray], **orb_params) -> list[np
     return [orb_descriptors(img, **orb_params) for img in images]
 
 
-VOCAB_DEFAULTS = {"branching": 10, "depth": 5, "iterations": 10, "seed": 0,
-                  "features_per_frame": 1000, "frame_stride": 1, "max_frames": None}
+# The schema's ``slam.vocabulary`` block holds the defaults (frame_stride 2, as the workflow
+# passes it; this module once said 1 for a command run by hand).
+VOCAB_DEFAULTS: dict = dict(defaults("slam.vocabulary"))
 
 
 def vocab_params(raw: dict | None, prefix: str = "slam.vocabulary.") -> dict:
