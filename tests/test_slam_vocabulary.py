@@ -152,7 +152,9 @@ def test_slam_vocab_command(tmp_path):
                      image=np.clip(ambient + 0.5 * light, 0, 1),
                      tx=0.0, ty=0.0, tz=0.0, qx=0.0, qy=0.0, qz=0.0, qw=1.0)
     out, summary = tmp_path / "voc.txt", tmp_path / "voc.json"
-    params = json.dumps({"branching": 4, "depth": 2, "features_per_frame": 200})
+    # frame_stride 1: every frame (the schema's default, 2, would take 3 of the 6)
+    params = json.dumps({"branching": 4, "depth": 2, "features_per_frame": 200,
+                         "frame_stride": 1})
     assert main(["slam-vocab", "--frames", str(path), "--out", str(out),
                  "--summary", str(summary), "--params", params]) == 0
     assert check_vocabulary_file(out) == (4, 2)
