@@ -42,7 +42,7 @@ def test_pairs_are_resized_and_scaled(tmp_path):
     root = make_mit(tmp_path / "mit")
     (root / "incomplete_scene").mkdir()  # skipped, not fatal
     out = tmp_path / "mit.parquet"
-    params = MitParams.from_json({"height": 12, "width": 16, "clip": False})
+    params = MitParams.from_json({"mip": 2, "height": 12, "width": 16, "clip": False})
     assert ingest_mit(root, out, params) == 3
     table = TensorTableReader(out, kind=MIT_KIND)
     assert table.metadata["scenes_skipped"] == ["incomplete_scene"]
@@ -58,8 +58,8 @@ def test_pairs_are_resized_and_scaled(tmp_path):
 def test_split_max_scenes_and_clipping(tmp_path):
     root = make_mit(tmp_path / "mit")
     out = tmp_path / "mit.parquet"
-    ingest_mit(root, out, MitParams.from_json({"height": 8, "width": 12, "split": "train",
-                                               "max_scenes": 1}))
+    ingest_mit(root, out, MitParams.from_json({"mip": 2, "height": 8, "width": 12,
+                                               "split": "train", "max_scenes": 1}))
     table = TensorTableReader(out, kind=MIT_KIND)
     rows = next(table.iter_batches(["scene", "flash"]))
     assert list(rows["scene"]) == ["main_room2"] and rows["flash"].max() <= 1.0
@@ -139,7 +139,7 @@ def test_bad_mit_inputs_fail_cleanly(tmp_path, capsys, case):
     before = digest(root)
     out = tmp_path / "ingest" / "mit.parquet"
     rc = main(["ingest-mit", "--root", str(root), "--out", str(out),
-               "--params", '{"height": 8, "width": 12}'])
+               "--params", '{"mip": 2, "height": 8, "width": 12}'])
     err = capsys.readouterr().err
     assert rc != 0 and re.search(message, err), err
     assert not out.exists() and (not out.parent.exists() or not list(out.parent.iterdir()))

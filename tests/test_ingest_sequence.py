@@ -75,7 +75,7 @@ def sha(path) -> str:
 def test_round_trip_reproduces_linear_images(tmp_path):
     bag = make_bag(tmp_path / "run.mcap", frames=5, levels=[0.0, 0.3, 0.3, 1.0, 0.5])
     out, tum = tmp_path / "frames" / "capture.parquet", tmp_path / "frames" / "gt.tum"
-    plan = ingest_sequence(bag, out, tum, SequenceParams())
+    plan = ingest_sequence(bag, out, tum, SequenceParams(stereo=True))
     table = FrameTable(out)
     assert len(table) == 5 and table.stereo and (table.height, table.width) == (H, W)
     np.testing.assert_array_equal(table.timestamps_ns, T0 + np.arange(5) * FRAME_NS)
@@ -345,6 +345,7 @@ def test_bad_bags_fail_cleanly(tmp_path, capsys, case):
         damage(bag)
     before = sha(bag)
     params = {"topics": {"image": "/nope"}} if case == "missing image topic" else {}
+    params["stereo"] = True  # the right camera too (the schema's default is mono)
     out, tum = tmp_path / "out" / "capture.parquet", tmp_path / "out" / "gt.tum"
     rc = main(["ingest-sequence", "--bag", str(bag), "--out", str(out), "--gt-tum", str(tum),
                "--params", json.dumps(params)])

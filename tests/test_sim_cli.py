@@ -34,7 +34,7 @@ def _read_bag(path: Path) -> dict[str, list]:
 def test_sequence_bag_holds_frames_poses_levels(tmp_path: Path):
     bag = tmp_path / "seq.mcap"
     assert main(["simulate-sequence", "--scenario", "darklab", "--out", str(bag), "--seed", "2",
-                 "--params", json.dumps(SMALL)]) == 0
+                 "--params", json.dumps({**SMALL, "stereo": True})]) == 0
     topics = _read_bag(bag)
     for name in ("/cam0/image_raw", "/cam1/image_raw", "/cam0/camera_info", "/ground_truth/pose",
                  "/light/level"):

@@ -21,22 +21,24 @@ from lightning_pipe.atomic import atomic_path
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.formats import ros2_msgs
 from lightning_pipe.formats.encodings import Encoding, lookup
+from lightning_pipe.params import defaults
 from lightning_pipe.sensor import SensorModel
 
 SENSOR_METADATA_NAME = "lightning_pipe.sensor"
 WORLD_FRAME = "world"
+_TOPICS: dict[str, str] = defaults("recording.topics")
 
 
 @dataclass(frozen=True)
 class Topics:
     """Topic names of one recording; every one is configurable (``topics:`` in config)."""
 
-    image: str = "/cam0/image_raw"
-    image_right: str = "/cam1/image_raw"
-    camera_info: str = "/cam0/camera_info"
-    camera_info_right: str = "/cam1/camera_info"
-    pose: str = "/ground_truth/pose"
-    level: str = "/light/level"
+    image: str = _TOPICS["image"]  # the defaults are the config schema's ($defs/topics)
+    image_right: str = _TOPICS["image_right"]
+    camera_info: str = _TOPICS["camera_info"]
+    camera_info_right: str = _TOPICS["camera_info_right"]
+    pose: str = _TOPICS["pose"]
+    level: str = _TOPICS["level"]
 
     def to_json(self) -> dict[str, str]:
         return asdict(self)

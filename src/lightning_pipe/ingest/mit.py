@@ -19,7 +19,7 @@ import numpy as np
 
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.formats.exr import read_exr
-from lightning_pipe.params import get_bool, get_choice, get_number
+from lightning_pipe.params import defaults, filled, get_bool, get_choice, get_number
 from lightning_pipe.store import ArraySpec, TensorTableWriter
 
 log = logging.getLogger(__name__)
@@ -29,29 +29,37 @@ MIT_PARAMS = {"mip", "height", "width", "max_scenes", "split", "clip"}
 AMBIENT_DIR, FLASH_DIR = 0, 2
 PERCENTILE, TARGET = 99.9, 0.9
 TEST_PREFIX = "everett"  # the dataset's test split
+# mip, height, width and max_scenes are the config's ``mit`` block (max_scenes is its
+# ``scenes``): their defaults are the schema's. split and clip are no config keys (the
+# workflow never passes them): knobs of a command run by hand, defaulted here.
+_MIT = defaults("mit")
+_MIT_SOURCES = {"max_scenes": "mit.scenes"}
+COMMAND_DEFAULTS: dict[str, Any] = {"split": "all", "clip": True}
 
 
 @dataclass(frozen=True)
 class MitParams:
-    mip: int = 2
-    height: int = 96
-    width: int = 144
-    max_scenes: int | None = None
-    split: str = "all"    # "train" drops, "test" keeps only, scenes named everett*
-    clip: bool = True     # clip to [0, 1] like every other linear image of the pipeline
+    mip: int = _MIT["mip"]
+    height: int = _MIT["height"]
+    width: int = _MIT["width"]
+    max_scenes: int | None = _MIT["scenes"]  # None: every scene
+    split: str = COMMAND_DEFAULTS["split"]  # "train" drops, "test" keeps only, scenes everett*
+    clip: bool = COMMAND_DEFAULTS["clip"]   # clip to [0, 1] like every linear image here
 
     @classmethod
     def from_json(cls, params: Mapping[str, Any]) -> MitParams:
         unknown = sorted(set(params) - MIT_PARAMS)
         if unknown:
             raise ConfigError(unknown[0], f"unknown parameter; known: {sorted(MIT_PARAMS)}")
+        # a given null max_scenes stays null (every scene): only absent keys are filled
+        params = {**COMMAND_DEFAULTS, **filled("mit", params, extra=_MIT_SOURCES)}
         return cls(
-            mip=get_number(params, "mip", 2, minimum=0, maximum=5, integer=True),
-            height=get_number(params, "height", 96, minimum=2, integer=True),
-            width=get_number(params, "width", 144, minimum=2, integer=True),
-            max_scenes=get_number(params, "max_scenes", None, minimum=1, integer=True),
-            split=get_choice(params, "split", "all", ("all", "train", "test")),
-            clip=get_bool(params, "clip", True),
+            mip=get_number(params, "mip", minimum=0, maximum=5, integer=True),
+            height=get_number(params, "height", minimum=2, integer=True),
+            width=get_number(params, "width", minimum=2, integer=True),
+            max_scenes=get_number(params, "max_scenes", minimum=1, integer=True, optional=True),
+            split=get_choice(params, "split", ("all", "train", "test")),
+            clip=get_bool(params, "clip"),
         )
 
 

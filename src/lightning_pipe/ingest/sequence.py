@@ -34,7 +34,7 @@ from lightning_pipe.formats.rosbag import (
 )
 from lightning_pipe.frames import POSE_COLUMNS, frame_writer
 from lightning_pipe.ingest.params import build_sensor, file_fingerprint
-from lightning_pipe.params import get_bool, get_choice, get_number, sensor_overrides
+from lightning_pipe.params import defaults, filled, get_bool, get_choice, get_number, sensor_overrides
 from lightning_pipe.sensor import SensorModel
 from lightning_pipe.trajectory import write_tum
 
@@ -49,6 +49,14 @@ SEQUENCE_PARAMS = {"topics", "stereo", "sensor", "capture_level", "association_t
                    "pose_association", "interpolation_max_gap_ms", "chunk_frames", "intrinsics"}
 # Relative difference of config intrinsics and the bag's CameraInfo above which we warn.
 INTRINSICS_RTOL = 1e-3
+# stereo, association_tolerance_ms, topics and sensor are the config's ``recording`` keys
+# (a sequence entry may override them): their defaults are the schema's. capture_level is
+# one too, but absent means "the bag's level topic" (references), so it is never filled.
+# The rest are no config keys (the workflow never passes them): knobs of a command run by
+# hand, defaulted here.
+_RECORDING = defaults("recording")
+COMMAND_DEFAULTS: dict[str, Any] = {"pose_association": "nearest",
+                                    "interpolation_max_gap_ms": 250.0, "chunk_frames": 16}
 
 
 @dataclass(frozen=True)
@@ -56,13 +64,15 @@ class SequenceParams:
     """What ingest of one recording may be told (the recording's block of config.yaml)."""
 
     topics: Topics = field(default_factory=Topics)
-    stereo: bool = True                 # ingest the right camera when the bag has one
+    stereo: bool = _RECORDING["stereo"]  # ingest the right camera when the bag has one
     sensor: Mapping[str, float] = field(default_factory=dict)  # overrides the bag's record
     capture_level: float | None = None  # level when the bag has no level topic
-    tolerance_ns: int = 5_000_000       # pose association tolerance
-    pose_association: str = "nearest"   # or "interpolate"
-    max_gap_ns: int = 250_000_000       # interpolate only between poses this close
-    chunk_frames: int = 16              # rows per Parquet row group = memory bound
+    # pose association tolerance
+    tolerance_ns: int = int(round(_RECORDING["association_tolerance_ms"] * 1e6))
+    pose_association: str = COMMAND_DEFAULTS["pose_association"]  # or "interpolate"
+    # interpolate only between poses this close
+    max_gap_ns: int = int(round(COMMAND_DEFAULTS["interpolation_max_gap_ms"] * 1e6))
+    chunk_frames: int = COMMAND_DEFAULTS["chunk_frames"]  # rows per row group = memory bound
     # The camera's pinhole intrinsics from config (fx, fy, cx, cy, distortion, baseline_m):
     # used when the bag has no CameraInfo (EuRoC/TUM conversions often have none).
     intrinsics: Mapping[str, Any] | None = None
@@ -72,18 +82,20 @@ class SequenceParams:
         unknown = sorted(set(params) - SEQUENCE_PARAMS)
         if unknown:
             raise ConfigError(unknown[0], f"unknown parameter; known: {sorted(SEQUENCE_PARAMS)}")
+        params = {**COMMAND_DEFAULTS,
+                  **filled("recording", params, skip=("capture_level", "references"))}
         return cls(
             topics=Topics.from_json(params.get("topics")),
-            stereo=get_bool(params, "stereo", True),
+            stereo=get_bool(params, "stereo"),
             sensor=sensor_overrides(params),
-            capture_level=get_number(params, "capture_level", None, minimum=0.0, maximum=1.0),
-            tolerance_ns=int(round(get_number(params, "association_tolerance_ms", 5.0,
+            capture_level=get_number(params, "capture_level", minimum=0.0, maximum=1.0,
+                                     optional=True),
+            tolerance_ns=int(round(get_number(params, "association_tolerance_ms",
                                               minimum=0.0) * 1e6)),
-            pose_association=get_choice(params, "pose_association", "nearest",
-                                        ("nearest", "interpolate")),
-            max_gap_ns=int(round(get_number(params, "interpolation_max_gap_ms", 250.0,
+            pose_association=get_choice(params, "pose_association", ("nearest", "interpolate")),
+            max_gap_ns=int(round(get_number(params, "interpolation_max_gap_ms",
                                             minimum=0.0, strict_min=True) * 1e6)),
-            chunk_frames=get_number(params, "chunk_frames", 16, minimum=1, integer=True),
+            chunk_frames=get_number(params, "chunk_frames", minimum=1, integer=True),
             intrinsics=_intrinsics(params.get("intrinsics")),
         )
 

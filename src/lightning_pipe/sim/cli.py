@@ -127,7 +127,7 @@ def _run_mit(args: argparse.Namespace) -> int:
     default_h, default_w = mit_size(args.mip)
     width, height = p.check_size(args.width or default_w, args.height or default_h, even=False)
     _count_and_seed(args)
-    settings = StillSettings(width, height, p.still_source(params))
+    settings = StillSettings(width, height, p.still_source(params, "mit"))
     write_mit(args.out, args.count, args.seed, args.mip, settings)
     return 0
 

@@ -12,7 +12,7 @@ from typing import Any
 
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.formats.rosbag import Topics
-from lightning_pipe.params import get_bool, get_number, sensor_overrides
+from lightning_pipe.params import filled, get_bool, get_number, sensor_overrides
 from lightning_pipe.sensor import CFA_PATTERNS, SensorModel
 from lightning_pipe.sim.procedural import SOURCE_KEYS, LightBalance, StillSource
 from lightning_pipe.sim.scenarios import scenario_names
@@ -29,8 +29,8 @@ DNG_MIN_SIDE = 22  # LibRaw refuses smaller RAW images
 
 def check_size(width: Any, height: Any, even: bool = True, minimum: int = 8
                ) -> tuple[int, int]:
-    w = get_number({"width": width}, "width", None, minimum=minimum, integer=True)
-    h = get_number({"height": height}, "height", None, minimum=minimum, integer=True)
+    w = get_number({"width": width}, "width", minimum=minimum, integer=True)
+    h = get_number({"height": height}, "height", minimum=minimum, integer=True)
     if even and (w % 2 or h % 2):
         raise ConfigError("width" if w % 2 else "height",
                           f"must be even (2x2 Bayer mosaic), got {w}x{h}")
@@ -56,25 +56,31 @@ def build_sensor(params: Mapping[str, Any]) -> SensorModel:
 
 
 def check_level(level: Any, key: str = "level") -> float:
-    return get_number({key: level}, key, None, minimum=0.0, maximum=1.0)
+    return get_number({key: level}, key, minimum=0.0, maximum=1.0)
 
 
 def sequence_settings(params: Mapping[str, Any]) -> SequenceSettings:
-    width, height = check_size(params.get("width", 320), params.get("height", 240))
+    """The simulator's camera: the config's ``sim`` block with the recording's stereo and
+    topics, each default the schema's. ``focal_px`` is not filled: absent, it is 0.75 * width
+    (the schema's 240 px is that at its 320 px), so a smaller camera by hand keeps its field
+    of view."""
+    params = filled("sim", params, skip=("focal_px",),
+                    extra={"stereo": "recording.stereo", "topics": "recording.topics"})
+    width, height = check_size(params["width"], params["height"])
     return SequenceSettings(
         width=width, height=height,
-        focal_px=get_number(params, "focal_px", None, minimum=1.0),
-        stereo=get_bool(params, "stereo", True),
-        baseline_m=get_number(params, "baseline_m", 0.12, minimum=0.0, strict_min=True),
-        noise=get_bool(params, "noise", True),
-        frames=get_number(params, "frames", None, minimum=2, integer=True),
+        focal_px=get_number(params, "focal_px", minimum=1.0, optional=True),
+        stereo=get_bool(params, "stereo"),
+        baseline_m=get_number(params, "baseline_m", minimum=0.0, strict_min=True),
+        noise=get_bool(params, "noise"),
+        frames=get_number(params, "frames", minimum=2, integer=True, optional=True),
         sensor=build_sensor(params),
         topics=Topics.from_json(params.get("topics"), key="topics"),
     )
 
 
 def check_levels(params: Mapping[str, Any]) -> tuple[float, ...]:
-    levels = params.get("levels", list(STATIC_LEVELS))
+    levels = params.get("levels", list(STATIC_LEVELS))  # STATIC_LEVELS: the schema's
     if not isinstance(levels, list) or not levels:
         raise ConfigError("levels", f"must be a non-empty list of levels, got {levels!r}")
     out = tuple(check_level(v, "levels") for v in levels)
@@ -87,7 +93,7 @@ def check_levels(params: Mapping[str, Any]) -> tuple[float, ...]:
 
 
 def check_buildings(params: Mapping[str, Any]) -> tuple[str, ...]:
-    names = params.get("buildings", [])
+    names = params.get("buildings", [])  # absent: none (the schema's default)
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
         raise ConfigError("buildings", f"must be a list of scenario names, got {names!r}")
     unknown = [n for n in names if n not in scenario_names()]
@@ -96,9 +102,9 @@ def check_buildings(params: Mapping[str, Any]) -> tuple[str, ...]:
     return tuple(dict.fromkeys(names))
 
 
-def _bounds(params: Mapping[str, Any], key: str, default: tuple[float, float],
-            low: float, high: float | None) -> tuple[float, float]:
-    value = params.get(key, list(default))
+def _bounds(params: Mapping[str, Any], key: str, low: float, high: float | None
+            ) -> tuple[float, float]:
+    value = params.get(key)
     if (not isinstance(value, list) or len(value) != 2
             or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value)
             or not low <= value[0] <= value[1] or (high is not None and value[1] >= high)
@@ -109,18 +115,17 @@ def _bounds(params: Mapping[str, Any], key: str, default: tuple[float, float],
     return float(value[0]), float(value[1])
 
 
-def still_source(params: Mapping[str, Any]) -> StillSource:
-    """The still source of the static / MIT generators from their ``--params``."""
+def still_source(params: Mapping[str, Any], block: str = "static") -> StillSource:
+    """The still source of the static / MIT generators from their ``--params``: the source
+    keys of the config's ``block`` (``static`` or ``mit``), each default the schema's."""
+    params = filled(block, params)
     buildings = check_buildings(params)
-    fraction = get_number(params, "building_fraction", 0.25 if buildings else 0.0,
-                          minimum=0.0, maximum=1.0)
+    fraction = get_number(params, "building_fraction", minimum=0.0, maximum=1.0)
     if fraction > 0 and not buildings:
         raise ConfigError("building_fraction", "is > 0 but 'buildings' is empty")
-    defaults = LightBalance()
-    balance = LightBalance(share=_bounds(params, "share", defaults.share, 0.0, 1.0),
-                           brightness=_bounds(params, "brightness", defaults.brightness, 0.0,
-                                              None))
-    distance = _bounds(params, "distance_m", StillSource.distance_m, 0.3, None)
+    balance = LightBalance(share=_bounds(params, "share", 0.0, 1.0),
+                           brightness=_bounds(params, "brightness", 0.0, None))
+    distance = _bounds(params, "distance_m", 0.3, None)
     return StillSource(buildings, fraction, distance, balance)
 
 

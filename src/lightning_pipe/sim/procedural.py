@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from lightning_pipe.params import defaults
 from lightning_pipe.sim.materials import LIBRARY, POSTER_PHOTOS
 from lightning_pipe.sim.raycast import PinholeCamera
 from lightning_pipe.sim.render import Renderer, render_views
@@ -56,12 +57,21 @@ PANELS = ("whiteboard", "calibration_board", "metal_door", "glazed_tiles", "wood
 METAL_TINTS = ((0.92, 0.94, 0.97), (0.97, 0.97, 0.98), (1.0, 0.72, 0.55), (1.0, 0.85, 0.55))
 
 
+# The still-source defaults are the config schema's (``static``; ``mit`` holds the same).
+_SOURCE = defaults("static")
+
+
+def _pair(key: str) -> tuple[float, float]:
+    low, high = _SOURCE[key]
+    return float(low), float(high)
+
+
 @dataclass(frozen=True)
 class LightBalance:
     """Target ambient share and brightness of each still's 50 % capture (see module doc)."""
 
-    share: tuple[float, float] = (0.003, 0.985)
-    brightness: tuple[float, float] = (0.02, 0.35)  # median linear luminance at level 0.5
+    share: tuple[float, float] = _pair("share")
+    brightness: tuple[float, float] = _pair("brightness")  # median luminance at level 0.5
     level: float = 0.5
 
     def __post_init__(self) -> None:
@@ -75,9 +85,9 @@ class LightBalance:
 class StillSource:
     """Where stills come from: procedural rooms and/or the listed ``buildings``."""
 
-    buildings: tuple[str, ...] = ()
-    building_fraction: float = 0.0     # share of stills taken in ``buildings``
-    distance_m: tuple[float, float] = (0.3, 5.0)
+    buildings: tuple[str, ...] = tuple(_SOURCE["buildings"])
+    building_fraction: float = _SOURCE["building_fraction"]  # share of stills in ``buildings``
+    distance_m: tuple[float, float] = _pair("distance_m")
     balance: LightBalance = LightBalance()
 
     def __post_init__(self) -> None:

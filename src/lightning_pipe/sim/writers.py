@@ -20,6 +20,7 @@ from lightning_pipe.atomic import atomic_path
 from lightning_pipe.formats.dng import write_dng
 from lightning_pipe.formats.exr import write_exr
 from lightning_pipe.formats.rosbag import SequenceBagWriter, Topics
+from lightning_pipe.params import defaults
 from lightning_pipe.sensor import SensorModel
 from lightning_pipe.sim.procedural import (
     StillSource,
@@ -32,17 +33,19 @@ from lightning_pipe.sim.robot import VirtualRobot, capture_dn, noise_rng
 
 log = logging.getLogger(__name__)
 
-STATIC_LEVELS = (0.0, 0.25, 0.5, 0.75, 1.0)
+STATIC_LEVELS: tuple[float, ...] = tuple(float(v) for v in defaults("static")["levels"])
+# The camera's defaults are the config schema's ``sim`` block; stereo is the recording's.
+_SIM = defaults("sim")
 
 
 @dataclass(frozen=True)
 class SequenceSettings:
-    width: int = 320
-    height: int = 240
-    focal_px: float | None = None     # None: 0.75 * width (240 px at 320 px)
-    stereo: bool = True
-    baseline_m: float = 0.12
-    noise: bool = True
+    width: int = _SIM["width"]
+    height: int = _SIM["height"]
+    focal_px: float | None = None     # None: 0.75 * width (the schema's 240 px at 320 px)
+    stereo: bool = defaults("recording")["stereo"]
+    baseline_m: float = _SIM["baseline_m"]
+    noise: bool = _SIM["noise"]
     frames: int | None = None         # None: the whole path
     sensor: SensorModel = field(default_factory=SensorModel)
     topics: Topics = field(default_factory=Topics)
