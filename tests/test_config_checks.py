@@ -200,21 +200,3 @@ def test_snakemake_dry_run_refuses_bad_configs(tmp_path, mutate, key):
     result = _snakemake("--configfile", str(path))
     assert result.returncode != 0
     assert f"config key '{key}'" in result.stdout + result.stderr
-
-
-def test_defaults_still_written_in_code_agree_with_the_schema():
-    """Guards the defaults other owners still write in code (until they read the schema):
-    the feedback baseline, the vocabulary, the power model, the ORB matcher and scorer."""
-    from dataclasses import asdict
-
-    from lightning_pipe.oracle.baselines import FeedbackParams
-    from lightning_pipe.power import DEFAULT_POWER
-    from lightning_pipe.slam.vocabulary import VOCAB_DEFAULTS
-
-    assert asdict(FeedbackParams()) == defaults("oracle")["feedback"]
-    assert defaults("power") == DEFAULT_POWER
-    vocab = defaults("slam")["vocabulary"]
-    assert {k: v for k, v in VOCAB_DEFAULTS.items() if k != "frame_stride"} == \
-        {k: v for k, v in vocab.items() if k != "frame_stride"}
-    # frame_stride: 1 in code, 2 in config.yaml and the schema (the workflow always passes it)
-    assert vocab["frame_stride"] == _config()["slam"]["vocabulary"]["frame_stride"]

@@ -34,7 +34,14 @@ from lightning_pipe.formats.rosbag import (
 )
 from lightning_pipe.frames import POSE_COLUMNS, frame_writer
 from lightning_pipe.ingest.params import build_sensor, file_fingerprint
-from lightning_pipe.params import defaults, filled, get_bool, get_choice, get_number, sensor_overrides
+from lightning_pipe.params import (
+    defaults,
+    filled,
+    get_bool,
+    get_choice,
+    get_number,
+    sensor_overrides,
+)
 from lightning_pipe.sensor import SensorModel
 from lightning_pipe.trajectory import write_tum
 

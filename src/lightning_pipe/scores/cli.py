@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 import logging
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from lightning_pipe.params import Params
 
 log = logging.getLogger(__name__)
 
@@ -36,9 +40,18 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     m.set_defaults(func=run_merge)
 
 
+def scores_params(text: str | None) -> Params:
+    """The ``--params`` JSON over the schema's defaults: the scores block, the master seed and
+    the levels (the keys the workflow passes)."""
+    from lightning_pipe.params import Params, parse_json_object
+
+    raw = Params(parse_json_object(text), "scores")
+    raw.check_known(SCORES_KEYS)
+    return Params.from_schema("scores", raw.data, extra={"levels": "levels", "seed": "seed"})
+
+
 def run_scores(args: argparse.Namespace) -> int:
     from lightning_pipe.capture import sensor_from_metadata
-    from lightning_pipe.params import Params, parse_json_object
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.scores.cache import (
         chunk_bounds,
@@ -50,10 +63,7 @@ def run_scores(args: argparse.Namespace) -> int:
     from lightning_pipe.scores.matching import build_matcher
     from lightning_pipe.scores.utility import build_scorer
 
-    raw = Params(parse_json_object(args.params), "scores")
-    raw.check_known(SCORES_KEYS)
-    # defaults from the schema: the scores block, the master seed and the levels
-    params = Params.from_schema("scores", raw.data, extra={"levels": "levels", "seed": "seed"})
+    params = scores_params(args.params)
     levels = params.levels()
     seed = params.integer("seed", minimum=0)
     batch = params.integer("batch_frames", minimum=1)
