@@ -12,9 +12,9 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 SCORES_KEYS = {"levels", "seed", "batch_frames", "scorer", "matcher"}
-PARAMS_HELP = ("the scores block as JSON: levels (list, default 0.0..1.0 step 0.1), seed (0), "
-               "batch_frames (4), scorer {name: stability|maps|r2d2, ...}, "
-               "matcher {name: orb|mast3r, ...}")
+PARAMS_HELP = ("the scores block as JSON: levels (list), seed, batch_frames, "
+               "scorer {name: stability|maps|r2d2, ...}, matcher {name: orb|mast3r, ...}; "
+               "absent keys take the config schema's defaults")
 
 
 def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
