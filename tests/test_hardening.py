@@ -160,9 +160,9 @@ def test_stereo_without_camera_info_needs_a_baseline(tmp_path):
     bag = _bag_without_camera_info(tmp_path, stereo=True)
     with pytest.raises(InputError, match="camera_info"):
         ingest_sequence(bag, tmp_path / "f.parquet", None,
-                        SequenceParams.from_json({"intrinsics": GIVEN}))
+                        SequenceParams.from_json({"stereo": True, "intrinsics": GIVEN}))
     plan = ingest_sequence(bag, tmp_path / "g.parquet", None, SequenceParams.from_json(
-        {"intrinsics": {**GIVEN, "baseline_m": 0.1}}))
+        {"stereo": True, "intrinsics": {**GIVEN, "baseline_m": 0.1}}))
     assert plan.stereo and plan.calibration.baseline_m == pytest.approx(0.1)
 
 
