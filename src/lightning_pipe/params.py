@@ -18,7 +18,7 @@ The value checkers below the schema functions (:class:`Params` for nested blocks
 of the candidates, a file that exists) and name the key the same way. They take no default:
 a block is first filled from its sub-schema (:meth:`Params.from_schema`, :func:`filled`), so a
 key the schema defaults is always there, and a missing key is an error ("is required"). A
-default written beside a getter would be a second copy that drifts (tests/test_config_checks.py
+default written beside a getter would be a second copy that drifts (tests/test_schema_defaults.py
 scans the package for one).
 """
 
