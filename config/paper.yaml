@@ -33,7 +33,7 @@ sequences:
 recording:
   capture_level: 0.5
   references: [0.0, 1.0]
-  stereo: false
+  stereo: true               # the robot's hardware-synced stereo pair (the SLAM's metric scale)
   association_tolerance_ms: 5.0
   topics:
     image: /cam0/image_raw
@@ -86,10 +86,11 @@ oracle:
   feedback: {target: 0.45, kp: 0.5, ki: 1.0, period_frames: 10, initial_level: 0.5}
   figure: {insets: 5}
 
-# SLAM: real ORB-SLAM3 (pyorbslam3), monocular like the paper's MASt3R-SLAM.
+# SLAM: real ORB-SLAM3 (pyorbslam3) on the stereo pair. Monocular ORB-SLAM3 at 320x240 lets the
+# map scale drift up to 30x within a 20 s sequence, which swamps the effect of light on WRMSE.
 slam:
   backend: orbslam3          # or external (MASt3R-SLAM-style: image folder + calib -> TUM)
-  mode: mono                 # stereo needs recording.stereo: true
+  mode: stereo               # mono: the paper's monocular setting (scale drifts; see docs/oracle.md)
   repeats: 5                 # runs of each headline condition (ORB-SLAM3 is not deterministic)
   sweep_repeats: 2           # runs of each other constant level (the level sweep)
   seed: 0

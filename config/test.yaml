@@ -6,7 +6,7 @@ sequences:
     source: sim
     scenario: darklab
     role: train
-    frames: 48             # monocular ORB-SLAM3 initialises only after ~26 frames here
+    frames: 48             # (monocular ORB-SLAM3 initialises only after ~26 frames here)
     seed: 1
   tiny_eval:
     source: sim
@@ -17,6 +17,7 @@ sequences:
 # 160x120: the smallest size at which the tiny sequences track (measured 2026-12-16, see
 # tests/test_e2e.py); at 96x72 no ORB-SLAM3 setting tried initialised within 24-100 frames.
 sim: {width: 160, height: 120, focal_px: 120.0}
+recording: {stereo: true}  # the default's stereo SLAM path, end to end
 static: {scenes: 6, width: 32, height: 24}
 mit: {scenes: 4, mip: 5}
 scores:
@@ -26,7 +27,7 @@ oracle:
   weights: tuned
 slam:
   backend: orbslam3
-  mode: mono
+  mode: stereo
   repeats: 1
   sweep_repeats: 1
   timeout_s: 60

@@ -58,3 +58,23 @@ def test_headline_equals_evo_ape_va_as(tmp_path):
     assert ours["ATE_per_map"] < 0.2 * ours["ATE"]
     assert ours["per_map"]["groups"] == 2
     assert ours["tracked_fraction"] == pytest.approx(90 / 120)
+
+
+def test_stereo_headline_equals_evo_ape_va_a(tmp_path):
+    """Stereo (metric scale): the same protocol with an SE(3) alignment, ``evo_ape -va -a``;
+    a scale error then counts in the ATE instead of being aligned away."""
+    from evo.core import metrics, sync
+    from evo.tools import file_interface
+
+    root = _fragmented(tmp_path)
+    ours = score_files(root / "gt.tum", root / "est.tum", "stereo", root / "states.csv",
+                       eval_params({}))
+    ref = file_interface.read_tum_trajectory_file(str(root / "gt.tum"))
+    est = file_interface.read_tum_trajectory_file(str(root / "est.tum"))
+    ref_sync, est_sync = sync.associate_trajectories(ref, est, max_diff=0.01)
+    est_sync.align(ref_sync, correct_scale=False)
+    ape = metrics.APE(metrics.PoseRelation.translation_part)
+    ape.process_data((ref_sync, est_sync))
+    c_evo = 1.0 - abs(est_sync.path_length - ref.path_length) / ref.path_length
+    assert ours["ATE"] == pytest.approx(ape.get_statistic(metrics.StatisticsType.rmse), rel=1e-6)
+    assert ours["C"] == pytest.approx(min(1.0, max(0.0, c_evo)), rel=1e-6)
