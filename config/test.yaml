@@ -34,7 +34,9 @@ slam:
   # Small frames: 4 pyramid levels (8 crashes ORB-SLAM3 at 96x72), more and weaker FAST
   # corners; with the defaults (1000 features, FAST 8/4) nothing initialised at 160x120.
   orb: {n_levels: 4, n_features: 2000, ini_th_fast: 4, min_th_fast: 2}
-  vocabulary: {branching: 4, depth: 2, frame_stride: 4}
+  # stereo tracks the reference keyframe by BoW matching: 16 words (4x2) lost it every other
+  # frame; 512 words (8x3) track all 48 frames of ref100 (measured 2026-12-16)
+  vocabulary: {branching: 8, depth: 3, frame_stride: 2}
 tuning: {trials: 2, workers: 1, startup_trials: 2}
 clid:
   model: {depth: 2, base_channels: 4}

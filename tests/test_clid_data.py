@@ -78,7 +78,10 @@ def test_static_table_loads_with_levels_and_ground_truth(tmp_path):
     assert scenes.images[0].shape == (5, H, W, 3)
     gt = scenes.ambient_gt["scene001"] + 0.5 * scenes.light_gt["scene001"]
     noisy = scenes.capture("scene001", 0.5)
-    assert np.abs(noisy - np.clip(gt, 0, 1)).mean() < 0.02  # captures are A + k·S plus noise
+    # captures are A + k·S plus noise and the demosaic's error at 24×32 (0.011–0.026 over
+    # seeds 0–4; a capture of another level or scene is off by far more)
+    assert np.abs(noisy - np.clip(gt, 0, 1)).mean() < 0.035
+    assert np.abs(scenes.capture("scene001", 1.0) - np.clip(gt, 0, 1)).mean() > 0.035
     sub = scenes.subset(["scene002"])
     assert sub.names == ["scene002"] and list(sub.ambient_gt) == ["scene002"]
 

@@ -80,10 +80,11 @@ def test_every_table_and_figure_is_built(pipeline):
 def test_slam_tracks_on_the_tiny_config(pipeline):
     """At least one tiny schedule tracked: C > 0 with a finite WRMSE (guards the SLAM path).
 
-    Measured for the settings in config/test.yaml (2026-12-16, not under the heavy lock):
-    tiny_train at 160x120, 48 frames, orb n_levels 4 / 2000 features / FAST 4-2 gave
-    C 0.45-0.89 (WRMSE 0.56-2.7 m) in 3 of 3 runs of the capture and C > 0 in 2 of 3 runs
-    of ref100; at 96x72 (24, 48 or 100 frames, n_levels 3, 4 or 8) no run initialised.
+    Measured for the settings in config/test.yaml (2026-12-16): stereo ORB-SLAM3 at 160x120,
+    48 frames, orb n_levels 4 / 2000 features / FAST 4-2 and a 512-word vocabulary tracked
+    all 48 frames of ref100 and 38 of the capture; with a 16-word vocabulary it lost the
+    reference keyframe every other frame (C 0 everywhere). Monocular at 96x72 never
+    initialised.
     """
     import json
     import math
