@@ -80,7 +80,7 @@ def clid_losses(model: CLIDNet, inputs: torch.Tensor, input_levels: torch.Tensor
     terms = {
         "rec": image_distance(relit, y, lin, gam),
         "amb": image_distance(a, amb, lin, gam),
-        "amb_log": log_distance(a, amb) if weights.get("amb_log", 0.0) > 0 else a.new_zeros(()),
+        "amb_log": log_distance(a, amb) if weights["amb_log"] > 0 else a.new_zeros(()),
     }
     a2, s2 = a.view(b, n_views, *a.shape[1:]), s.view(b, n_views, *s.shape[1:])
     flash = s2 * colour.view(1, 1, 3, 1, 1)
@@ -95,7 +95,7 @@ def clid_losses(model: CLIDNet, inputs: torch.Tensor, input_levels: torch.Tensor
     else:  # (the ambient_ratio head returns the k = 0 capture as A by construction)
         terms["zero"] = a.new_zeros(())
     terms["total"] = (weights["rec"] * terms["rec"] + weights["amb"] * terms["amb"]
-                      + weights.get("amb_log", 0.0) * terms["amb_log"]
+                      + weights["amb_log"] * terms["amb_log"]
                       + weights["aux"] * (weights["zero"] * terms["zero"]
                                           + weights["cons"] * terms["cons"]))
     return terms

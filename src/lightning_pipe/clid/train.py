@@ -202,8 +202,9 @@ def train_stage(stage: str, data_path: str | Path, out_path: str | Path, log_csv
             log.warning("fine-tuning without --init: training from random weights")
     try:
         sampler = BatchSampler(scenes, st["crop"], st["batch_size"], seed=seed + 1,
-                               targets=st.get("targets", 4),
-                               sensor_noise=bool(st.get("sensor_noise", False)),
+                               # (pre-training's mixing only: fine-tuning's stills are
+                               # captures, its block has no such keys)
+                               **{k: st[k] for k in ("targets", "sensor_noise") if k in st},
                                ambient_gain=st["ambient_gain"], light_gain=st["light_gain"])
     except ValueError as exc:
         raise InputError(data_path, str(exc)) from exc
@@ -215,7 +216,7 @@ def train_stage(stage: str, data_path: str | Path, out_path: str | Path, log_csv
     started = time.perf_counter()
     try:
         rows = fit(model, sampler, st["steps"], st["lr"], st["weights"], cfg["loss"], device, stage,
-                   monitor, st.get("curve_every", 0))
+                   monitor, st["curve_every"] if monitor is not None else 0)
     except FloatingPointError as exc:
         raise ConfigError(f"clid.{stage}.lr", f"training diverged ({exc}); lower the learning rate") from exc
     wall = time.perf_counter() - started
