@@ -9,6 +9,8 @@ pipeline's ``slam_real`` rule runs it, on simulated sequences ingested into fram
 - ``pace<N>``: this tree's code at N ms per frame (``slam.pace_ms``);
 - ``parallel<P>``: the ``--after`` pacing with P runs started together (seconds per run =
   batch wall / P: what the pipeline gains by giving SLAM more slots on 2 cores).
+- ``stereo`` (with ``--stereo``: the recordings then carry the right camera, and every other
+  setting runs them monocular as before): this tree's code in ``slam.mode: stereo``, unpaced.
 
 Each setting runs every sequence ``--repeats`` times; it prints seconds per run (the
 subprocess's wall clock: what a Snakemake job costs), where the child's time went (interpreter
@@ -18,6 +20,8 @@ sequence (mean ± sd over repeats), then one line per setting with C's change fr
 
     nice -n 10 flock /tmp/heavy.lock .venv/bin/python bench/bench_slam.py --work /tmp/lp-bench \\
         --paces 30 12 --after 30 --parallel 2 4 --repeats 3 --out /tmp/lp-bench/slam.json
+    nice -n 10 flock /tmp/heavy.lock .venv/bin/python bench/bench_slam.py --work /tmp/lp-bench \
+        --stereo --paces 30 --parallel --repeats 3 --out /tmp/lp-bench/slam_stereo.json
 """
 
 from __future__ import annotations
@@ -131,6 +135,8 @@ def summarise(result: dict, seq_names: list[str], before: dict | None) -> dict:
            "cli_outside_child_s": round(float(np.mean(wrapper)), 3), "child_phases_s": phases,
            "C_by_sequence": {s: _ms(v) for s, v in per_seq.items()},
            "C_mean": round(float(np.mean([r["C"] for r in runs])), 4),
+           "ATE_by_sequence": {s: _ms([r["ATE"] for r in runs if r["sequence"] == s])
+                               for s in seq_names},
            "runs_ok": sum(r["ok"] for r in runs), "runs": len(runs)}
     if before is not None:
         # change of each sequence's mean C, in units of before's repeat sd of that sequence
@@ -157,7 +163,8 @@ def main() -> None:
     ap.add_argument("--out", type=Path, help="also write everything as JSON here")
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
-    seqs = [sequence(args.work, s, args.frames, args.level) for s in args.scenarios]
+    seqs = [sequence(args.work, s, args.frames, args.level, stereo=args.stereo)
+            for s in args.scenarios]
     vocab = vocabulary(args.work, [s["table"] for s in seqs])
     names = [s["scenario"] for s in seqs]
     results = [run_setting("before", before_tree(args.before_rev, args.work), seqs, vocab,
@@ -169,6 +176,9 @@ def main() -> None:
     for p in args.parallel:
         results.append(run_setting(f"pace{args.after:g}_parallel{p}", here, seqs, vocab,
                                    args.work, args.repeats, {"pace_ms": args.after}, parallel=p))
+    if args.stereo:
+        results.append(run_setting("stereo", here, seqs, vocab, args.work, args.repeats,
+                                   {"mode": "stereo"}))
     summaries = [summarise(r, names, results[0] if i else None) for i, r in enumerate(results)]
     print(f"{args.frames} frames/run, {len(names)} sequences x {args.repeats} repeats, "
           f"{os.cpu_count()} CPUs; C as mean±sd over repeats")
@@ -181,6 +191,9 @@ def main() -> None:
               f"{s['frames_ok_mean']:6.1f} {s['C_mean']:7.3f}  "
               + "  ".join(f"{s['C_by_sequence'][n]:>16s}" for n in names)
               + f"  {s.get('dC_in_before_sd', '')}")
+    print("ATE (m) as mean±sd over repeats:")
+    for s in summaries:
+        print(f"  {s['setting']:22s} " + "  ".join(f"{n} {s['ATE_by_sequence'][n]}" for n in names))
     print("where the time goes (mean s per run; 'outside' = CLI process around the child):")
     for s in summaries:
         print(f"  {s['setting']:22s} outside {s['cli_outside_child_s']:.2f}  "

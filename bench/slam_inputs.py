@@ -37,20 +37,23 @@ def _run(argv: list[str], log: Path) -> float:
 
 
 def sequence(work: Path, scenario: str, frames: int, level: float,
-             sim_overrides: dict | None = None) -> dict:
-    """Simulate + ingest one sequence (skipped when present); returns paths and timings."""
-    tag = f"{scenario}_f{frames}_l{round(100 * level):03d}"
+             sim_overrides: dict | None = None, stereo: bool = False) -> dict:
+    """Simulate + ingest one sequence (skipped when present); returns paths and timings.
+
+    ``stereo``: record and ingest the right camera too (the table then runs mono or stereo).
+    """
+    tag = f"{scenario}_f{frames}_l{round(100 * level):03d}" + ("_stereo" if stereo else "")
     bag, table, gt = work / f"{tag}.mcap", work / f"{tag}.parquet", work / f"{tag}.tum"
     out: dict = {"scenario": scenario, "frames": frames, "level": level, "table": str(table),
                  "gt": str(gt), "bag": str(bag)}
     if not bag.exists():
-        params = {**SIM, **(sim_overrides or {}), "frames": frames}
+        params = {**SIM, **(sim_overrides or {}), "frames": frames, "stereo": stereo}
         out["simulate_s"] = _run(["simulate-sequence", "--scenario", scenario, "--seed",
                                   str(SEEDS.get(scenario, 0)), "--level", str(level), "--out",
                                   str(bag), "--params", json.dumps(params)],
                                  work / f"{tag}.sim.log")
     if not table.exists():
-        ingest = {"topics": SIM["topics"], "stereo": False, "association_tolerance_ms": 5.0,
+        ingest = {"topics": SIM["topics"], "stereo": stereo, "association_tolerance_ms": 5.0,
                   "capture_level": level}
         out["ingest_s"] = _run(["ingest-sequence", "--bag", str(bag), "--out", str(table),
                                 "--gt-tum", str(gt), "--params", json.dumps(ingest)],
@@ -76,6 +79,8 @@ def add_input_arguments(ap: argparse.ArgumentParser) -> None:
                                                         "corridor_window"])
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--level", type=float, default=0.5)
+    ap.add_argument("--stereo", action="store_true",
+                    help="stereo recordings (bench_slam.py then also runs the stereo mode)")
 
 
 def main() -> None:
@@ -83,7 +88,8 @@ def main() -> None:
     add_input_arguments(ap)
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
-    seqs = [sequence(args.work, s, args.frames, args.level) for s in args.scenarios]
+    seqs = [sequence(args.work, s, args.frames, args.level, stereo=args.stereo)
+            for s in args.scenarios]
     vocab = vocabulary(args.work, [s["table"] for s in seqs])
     print(json.dumps({"sequences": seqs, "vocab": str(vocab)}, indent=2))
 
