@@ -329,11 +329,15 @@ class Params:
 
     @classmethod
     def from_schema(cls, block: str, data: Mapping[str, Any] | None, prefix: str | None = None, *,
-                    extra: Mapping[str, str] | None = None, skip: Iterable[str] = ()) -> Params:
+                    known: Iterable[str] | None = None, extra: Mapping[str, str] | None = None,
+                    skip: Iterable[str] = ()) -> Params:
         """``data`` over the schema defaults of ``block`` (see :func:`filled`), keys named
-        under ``prefix`` (default: the block's dotted path)."""
-        return cls(filled(block, data, extra=extra, skip=skip),
-                   block if prefix is None else prefix)
+        under ``prefix`` (default: the block's dotted path). ``known``: the keys the caller
+        accepts; any other in ``data`` is refused, before the defaults are filled in."""
+        given = cls(data, block if prefix is None else prefix)
+        if known is not None:
+            given.check_known(known)
+        return cls(filled(block, given.data, extra=extra, skip=skip), given.prefix)
 
     def key(self, name: str) -> str:
         return f"{self.prefix}.{name}" if self.prefix else name

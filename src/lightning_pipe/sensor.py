@@ -49,10 +49,9 @@ class SensorModel:
         signal = np.clip(np.asarray(linear, dtype=np.float64), 0.0, None) * self.full_well_e
         if rng is None:
             return signal
-        # Poisson is exact but slow for large means; the normal approximation is
-        # indistinguishable above ~50 e- and keeps rendering vectorised.
-        # Poisson draws only where they are needed (a few % of photosites in most frames:
-        # drawing them everywhere took 60 % of a frame's capture time).
+        # Shot noise: the normal approximation, indistinguishable from Poisson above ~50 e-,
+        # then exact Poisson draws only on the photosites below that (a few % in most
+        # frames; drawing Poisson everywhere took 60 % of a frame's capture time).
         shot = signal + np.sqrt(signal) * rng.standard_normal(signal.shape)
         low = signal < 50.0
         shot[low] = rng.poisson(signal[low])

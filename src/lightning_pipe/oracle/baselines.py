@@ -45,8 +45,7 @@ class FeedbackParams:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any] | None, key: str = "feedback") -> FeedbackParams:
-        Params(data, key).check_known(set(cls.__dataclass_fields__))
-        p = Params.from_schema("oracle.feedback", data, key)
+        p = Params.from_schema("oracle.feedback", data, key, known=cls.__dataclass_fields__)
         return cls(target=p.number("target", minimum=0, maximum=1, strict_min=True),
                    kp=p.number("kp", minimum=0),
                    ki=p.number("ki", minimum=0),

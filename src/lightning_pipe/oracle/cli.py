@@ -83,11 +83,10 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
 def _params(text: str):
     from lightning_pipe.params import Params, parse_json_object
 
-    raw = Params(parse_json_object(text), "oracle")
-    raw.check_known(ORACLE_KEYS)
     # defaults from the schema (the oracle block, levels, power, seed); weights stay absent
     # unless given: absent means "--weights FILE" (the tuned weights)
-    return Params.from_schema("oracle", raw.data, skip=("weights",),
+    return Params.from_schema("oracle", parse_json_object(text), known=ORACLE_KEYS,
+                              skip=("weights",),
                               extra={"levels": "levels", "power": "power", "seed": "seed"})
 
 

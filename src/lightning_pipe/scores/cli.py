@@ -45,9 +45,8 @@ def scores_params(text: str | None) -> Params:
     the levels (the keys the workflow passes)."""
     from lightning_pipe.params import Params, parse_json_object
 
-    raw = Params(parse_json_object(text), "scores")
-    raw.check_known(SCORES_KEYS)
-    return Params.from_schema("scores", raw.data, extra={"levels": "levels", "seed": "seed"})
+    return Params.from_schema("scores", parse_json_object(text), known=SCORES_KEYS,
+                              extra={"levels": "levels", "seed": "seed"})
 
 
 def run_scores(args: argparse.Namespace) -> int:
