@@ -3,6 +3,9 @@
 import math
 
 import pandas as pd
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from lightning_pipe.evaluation.aggregate import spread, write_condition
 from lightning_pipe.report import slam_tables
@@ -14,7 +17,8 @@ def _cond(c_values, wrmse_values, light=0.5):
                         "ATE": spread([w * c * c for w, c in zip(wrmse_values, c_values, strict=True)]),
                         "length_ratio": spread(c_values)},
             "light_mean_percent": 100 * light, "power_w": 21.3636 * light + 9.5455,
-            "runs": [{}] * len(c_values), "runs_failed": 0}
+            "runs": [{"WRMSE": None if math.isinf(w) else w} for w in wrmse_values],
+            "runs_failed": 0}
 
 
 def test_cell_shows_median_and_spread_and_infinity():
@@ -60,3 +64,33 @@ def test_write_table_three_formats(tmp_path):
     csv, md, tex = write_table(df, tmp_path / "t", caption="50% → done")
     assert "1.235" in md.read_text() and r"a\_b" in tex.read_text()
     assert r"$\rightarrow$" in tex.read_text() and pd.read_csv(csv).loc[0, "value"] == 1.23456
+
+
+def test_oracle_table_reports_run_pair_shares():
+    conds = {"s": {"const000": _cond([0.5] * 3, [2.0, 3.0, math.inf], 0.0),
+                   "const100": _cond([0.9] * 3, [0.20, 0.30, 0.40], 1.0),
+                   "oracle": _cond([0.9] * 3, [0.25, 0.35, 0.45], 0.9)}}
+    row = slam_tables.oracle_table(conds, {"s": "eval"}, with_ilc=False).iloc[0]
+    assert row["OIS beats both"] == "no"           # medians 0.35 > 0.30
+    assert row["OIS < 0% (run pairs)"] == "100 %"   # a lost run (∞) loses to every run
+    assert row["OIS < 100% (run pairs)"] == "33 %"  # 3 of 9 pairs
+
+
+values = st.lists(st.floats(0.0, 10.0) | st.just(math.inf), min_size=1, max_size=6)
+
+
+@given(values, values)
+def test_share_better_is_complementary(a, b):
+    assert slam_tables.share_better(a, b) + slam_tables.share_better(b, a) == pytest.approx(1.0)
+
+
+@given(values)
+def test_share_better_against_itself_is_a_coin_flip(a):
+    assert slam_tables.share_better(a, a) == pytest.approx(0.5)
+
+
+def test_share_better_extremes_and_empty():
+    assert slam_tables.share_better([0.1, 0.2], [0.3, math.inf]) == 1.0
+    assert slam_tables.share_better([math.inf], [0.3]) == 0.0
+    with pytest.raises(ValueError):
+        slam_tables.share_better([], [1.0])

@@ -219,14 +219,22 @@ def corridor_condition(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("mode", ["mono", "stereo"])
-def test_orbslam3_tracks_the_corridor(corridor_condition, mode):
+@pytest.mark.parametrize("mode, prerendered", [("mono", False), ("stereo", False),
+                                               ("stereo", True)])
+def test_orbslam3_tracks_the_corridor(corridor_condition, mode, prerendered):
     tmp, dec, sched, gt, vocab = corridor_condition
-    out = tmp / f"run_{mode}"
+    out = tmp / f"run_{mode}_{prerendered}"
+    extra = []
+    if prerendered:     # the pipeline's way: slam-render once, every repeat reads it
+        rendered = tmp / f"rendered_{mode}"
+        assert main(["slam-render", "--decomposition", str(dec), "--schedule", str(sched),
+                     "--out", str(rendered), "--params", json.dumps({"mode": mode})]) == 0
+        extra = ["--rendered", str(rendered)]
     assert main(["slam-run", "--decomposition", str(dec), "--schedule", str(sched),
-                 "--vocab", str(vocab), "--out", str(out), "--repeat", "1",
+                 "--vocab", str(vocab), "--out", str(out), "--repeat", "1", *extra,
                  "--params", json.dumps({"mode": mode})]) == 0
     status = json.loads((out / "status.json").read_text())
+    assert ("rendered" in status) == prerendered
     assert status["ok"], status.get("log_tail")
     assert status["frames_fed"] == 50 and status["frames_ok"] >= 30
     assert status["pace_ms"] == (30.0 if mode == "mono" else 0.0)

@@ -22,6 +22,7 @@ PREQUOTED = {
     ("online_run", "params.controller"),
     ("online_figure", "params.traces"),
     ("tables", "params.ilc"),
+    ("slam_relit", "params.rendered"),
 }
 SAFE = {"threads"}  # an integer Snakemake sets
 FIELD = re.compile(r"(?<!\{)\{([^{}]+)\}(?!\})")

@@ -87,6 +87,7 @@ PATHS = SimpleNamespace(
     vocabulary="results/slam/vocabulary/orbvoc.txt",
     vocabulary_summary="results/slam/vocabulary/summary.json",
     slam_run="results/slam/{seq}/{cond}/run{r}",
+    slam_rendered="results/slam/{seq}/{cond}/rendered",
     slam_online_run="results/slam/online/{run}/{cond}/run{r}",
     eval_dir="results/eval",
     condition_eval="results/eval/{seq}/{cond}.json",
@@ -207,8 +208,10 @@ def oracle_weights_file():
 
 
 def slam_params():
+    """The slam block a run sees: not the repeat counts (how many runs there are is the DAG's
+    business; changing it adds or drops runs and reruns none), nor the vocabulary keys."""
     return {k: v for k, v in config["slam"].items()
-            if k not in ("vocabulary", "sweep_repeats", "vocabulary_path")}
+            if k not in ("vocabulary", "repeats", "sweep_repeats", "vocabulary_path")}
 
 
 def vocabulary_file():
@@ -244,6 +247,21 @@ def condition_repeats(cond):
     if cond.startswith("const") and cond not in ("const000", "const100"):
         return config["slam"]["sweep_repeats"]
     return config["slam"]["repeats"]
+
+
+def relit_run_inputs(wildcards):
+    """A relit run's inputs; the condition's rendered frames when it has several repeats."""
+    inputs = {"decomposition": fill(PATHS.relit, seq=wildcards.seq),
+              "schedule": fill(PATHS.schedule, seq=wildcards.seq, sched=wildcards.sched),
+              "vocab": vocabulary_file()}
+    if condition_repeats(wildcards.sched) > 1:
+        inputs["rendered"] = fill(PATHS.slam_rendered, seq=wildcards.seq, cond=wildcards.sched)
+    return inputs
+
+
+def rendered_arg(wildcards, input):
+    """``--rendered DIR`` (quoted) when the run reads pre-rendered frames, else nothing."""
+    return shell_words(["--rendered", input.rendered]) if "rendered" in input.keys() else ""
 
 
 def condition_inputs(wildcards):

@@ -23,17 +23,40 @@ rule slam_vocabulary:
         "--summary {output.summary:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
-rule slam_relit:
+# A condition with several repeats renders its frames once (all repeats see identical
+# images: the capture noise is seeded by frame and level, not by repeat); a one-run condition
+# renders inside its run.
+rule slam_render:
     input:
         decomposition=PATHS.relit,
         schedule=PATHS.schedule,
-        vocab=vocabulary_file(),
+    output:
+        temp(directory(fill(PATHS.slam_rendered, cond="{sched,const\\d{3}|feedback|oracle|ilc}"))),
+    params:
+        stage=as_json_arg(slam_params()),
+        code=code_version("slam"),
+    log:
+        "logs/slam/{seq}/{sched}/render.log",
+    benchmark:
+        "benchmarks/slam/{seq}/{sched}/render.tsv"
+    threads: 1
+    conda:
+        CONDA_ENV
+    shell:
+        "lightning-pipe slam-render --decomposition {input.decomposition:q} "
+        "--schedule {input.schedule:q} --out {output:q} --params {params.stage:q} > {log:q} 2>&1"
+
+
+rule slam_relit:
+    input:
+        unpack(relit_run_inputs),
     output:
         directory(
             fill(PATHS.slam_run, cond="{sched,const\\d{3}|feedback|oracle|ilc}", r="{r,\\d+}")
         ),
     params:
         stage=as_json_arg(slam_params()),
+        rendered=rendered_arg,
         code=code_version("slam"),
     log:
         "logs/slam/{seq}/{sched}/run{r}.log",
@@ -46,8 +69,8 @@ rule slam_relit:
         CONDA_ENV
     shell:
         "lightning-pipe slam-run --decomposition {input.decomposition:q} "
-        "--schedule {input.schedule:q} --vocab {input.vocab:q} --out {output:q} "
-        "--repeat {wildcards.r:q} --params {params.stage:q} > {log:q} 2>&1"
+        "--schedule {input.schedule:q} {params.rendered} --vocab {input.vocab:q} "
+        "--out {output:q} --repeat {wildcards.r:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule slam_real:

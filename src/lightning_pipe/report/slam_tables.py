@@ -63,6 +63,33 @@ def beats_both(conds: Mapping[str, Mapping[str, Any]], candidate: str,
     return w < _median(conds[low], "WRMSE") and w < _median(conds[high], "WRMSE")
 
 
+def run_wrmse(cond: Mapping[str, Any]) -> list[float]:
+    """Each repeat's WRMSE (+inf for a run with no usable trajectory)."""
+    return [math.inf if r.get("WRMSE") is None else float(r["WRMSE"]) for r in cond["runs"]]
+
+
+def share_better(candidate: Sequence[float], baseline: Sequence[float]) -> float:
+    """Share of (candidate run, baseline run) pairs in which the candidate's value is lower.
+
+    Ties count one half. It is the common-language effect size behind the Mann–Whitney U
+    test (U / (n·m)): 1 means every candidate run beat every baseline run, 0.5 a coin flip.
+    It tells a real difference from one the repeat spread makes, which a comparison of
+    medians cannot (OIS near 100 % light differs from the 100 % baseline by less than the
+    repeats spread).
+    """
+    if not candidate or not baseline:
+        raise ValueError("share_better needs at least one value on each side")
+    wins = sum((a < b) + 0.5 * (a == b) for a in candidate for b in baseline)
+    return float(wins) / (len(candidate) * len(baseline))
+
+
+def _share_cell(conds: Mapping[str, Mapping[str, Any]], candidate: str, baseline: str) -> str:
+    if candidate not in conds or baseline not in conds:
+        return "–"
+    share = share_better(run_wrmse(conds[candidate]), run_wrmse(conds[baseline]))
+    return f"{100.0 * share:.0f} %"
+
+
 def oracle_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
                  roles: Mapping[str, str], with_ilc: bool) -> pd.DataFrame:
     """Table II: per sequence, 0 % / OIS / 100 % (C, WRMSE), OIS light and power (+ ILC)."""
@@ -84,6 +111,8 @@ def oracle_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
         row["OIS power P (W)"] = f"{oracle['power_w']:.1f}" if oracle else "–"
         verdict = beats_both(c, "oracle")
         row["OIS beats both"] = {True: "yes", False: "no", None: "–"}[verdict]
+        row["OIS < 0% (run pairs)"] = _share_cell(c, "oracle", "const000")
+        row["OIS < 100% (run pairs)"] = _share_cell(c, "oracle", "const100")
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -157,10 +186,12 @@ def write_slam_tables(eval_dir: str | Path, out_dir: str | Path, sequences: Sequ
     out_dir = Path(out_dir)
     paths = write_table(oracle_table(conds, roles, with_ilc), out_dir / "oracle",
                         "Oracle-derived optimal intensity schedule (OIS): SLAM performance "
-                        "(median [min–max] over repeats). C, WRMSE: one Sim(3) alignment of the "
-                        "whole estimate (evo_ape -va -as), C from its path length; tracked: "
-                        "fraction of frames in sustained tracking (tells lost tracking from "
-                        "lost scale)")
+                        "(median [min–max] over repeats). C, WRMSE: one alignment of the "
+                        "whole estimate (stereo SE(3), evo_ape -va -a; mono Sim(3), -va -as), "
+                        "C from its path length; tracked: fraction of frames in sustained "
+                        "tracking (tells lost tracking from lost scale); run pairs: share of "
+                        "(OIS run, baseline run) pairs in which OIS has the lower WRMSE (ties "
+                        "count half; 50 % is a coin flip)")
     paths += write_table(sweep_table(conds, conditions), out_dir / "oracle_sweep",
                          "Every schedule: constant levels, brightness feedback, oracle, ILC, "
                          "and the real reference recordings")

@@ -1,4 +1,5 @@
-"""Subcommands ``slam-vocab`` (train an ORB vocabulary) and ``slam-run`` (one SLAM run)."""
+"""Subcommands ``slam-vocab`` (train an ORB vocabulary), ``slam-render`` (a condition's frames,
+once for all its repeats) and ``slam-run`` (one SLAM run)."""
 
 from __future__ import annotations
 
@@ -69,23 +70,45 @@ def cmd_vocab(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from lightning_pipe.slam.runner import run_slam
-    from lightning_pipe.slam.settings import slam_params
+def _source(args: argparse.Namespace):
+    """The run's frame source from --frames, or --decomposition with --schedule."""
     from lightning_pipe.slam.sources import open_source
 
-    params = slam_params(parse_json_object(args.params, "slam"))
     if (args.frames is None) == (args.decomposition is None):
         raise ConfigError("slam", "give --frames, or --decomposition with --schedule")
     if args.decomposition is not None and args.schedule is None:
         raise ConfigError("slam", "--decomposition needs --schedule")
     if args.frames is not None and args.schedule is not None:
         raise ConfigError("slam", "--frames plays a recording as it is: it takes no --schedule")
+    return open_source(frames=args.frames, decomposition=args.decomposition,
+                       schedule=args.schedule)
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from lightning_pipe.atomic import refuse_overwriting_inputs
+    from lightning_pipe.slam.runner import render_condition
+    from lightning_pipe.slam.settings import slam_params
+
+    params = slam_params(parse_json_object(args.params, "slam"))
+    source = _source(args)
+    refuse_overwriting_inputs([p for p in (args.frames, args.decomposition, args.schedule)
+                               if p is not None], [args.out], file_outputs=False)
+    frames = render_condition(source, args.out, params)
+    log.info("rendered %d frames (%s) into %s", len(source),
+             "stereo" if frames.right is not None else "left camera", args.out)
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from lightning_pipe.slam.runner import run_slam
+    from lightning_pipe.slam.settings import slam_params
+
+    params = slam_params(parse_json_object(args.params, "slam"))
     if args.repeat < 0:
         raise ConfigError("slam.repeats", "--repeat must be >= 0")
-    source = open_source(frames=args.frames, decomposition=args.decomposition,
-                         schedule=args.schedule)
-    status = run_slam(source, args.out, params, repeat=args.repeat, vocab=args.vocab)
+    source = _source(args)
+    status = run_slam(source, args.out, params, repeat=args.repeat, vocab=args.vocab,
+                      rendered=args.rendered)
     print(json.dumps({k: status[k] for k in ("ok", "reason", "frames_ok", "frames_total")}))
     return 0     # a failed run is a result (status.json), not a failed command
 
@@ -109,5 +132,17 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--out", required=True, type=Path,
                    help="run directory to write (results/slam/{seq}/{sched}/run{r})")
     p.add_argument("--repeat", type=int, default=0, help="repeat index r (recorded; seeds)")
+    p.add_argument("--rendered", type=Path,
+                   help="the condition's frames from slam-render (checked against the input)")
     p.add_argument("--params", help="slam block as a JSON object")
     p.set_defaults(func=cmd_run)
+
+    p = subparsers.add_parser("slam-render", parents=[common],
+                              help="render a condition's 8-bit frames once for all its repeats")
+    p.add_argument("--frames", type=Path, help="frame table played as recorded")
+    p.add_argument("--decomposition", type=Path, help="decomposition table (results/relit)")
+    p.add_argument("--schedule", type=Path, help="schedule Parquet driving the decomposition")
+    p.add_argument("--out", required=True, type=Path,
+                   help="directory to write (results/slam/{seq}/{sched}/rendered)")
+    p.add_argument("--params", help="slam block as a JSON object")
+    p.set_defaults(func=cmd_render)

@@ -28,6 +28,7 @@ from lightning_pipe import __version__
 from lightning_pipe.atomic import atomic_path
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.slam.process import clean_stale_temporaries, log_tail, run_with_timeout
+from lightning_pipe.slam.rendered import RenderedFrames, open_rendered, render_frames
 from lightning_pipe.slam.settings import pace_seconds, write_orbslam3_settings
 from lightning_pipe.slam.sources import FrameSource
 from lightning_pipe.slam.vocabulary import check_vocabulary_file
@@ -84,10 +85,36 @@ def _check_mode(source: FrameSource, params: Mapping[str, Any]) -> float | None:
     return source.baseline_m
 
 
+def capture_noise_seed(source: FrameSource, params: Mapping[str, Any]) -> int | None:
+    """Seed of the capture noise a run records relit frames with (None: none drawn).
+
+    It is the one capture model's (seed, frame, level) draw, the same for every repeat and
+    for the score caches: repeats differ only by the engine's threads.
+    """
+    if params["sensor_noise"] and source.kind == "decomposition":
+        return int(params["seed"])
+    return None
+
+
+def render_condition(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
+                     ) -> RenderedFrames:
+    """Render the frames every repeat of this condition sees (``slam-render``)."""
+    stereo = _check_mode(source, params) is not None
+    return render_frames(source, out_dir, stereo, capture_noise_seed(source, params))
+
+
 def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any],
-             repeat: int = 0, vocab: str | Path | None = None) -> dict[str, Any]:
-    """Run the configured backend once; returns the status written to ``status.json``."""
+             repeat: int = 0, vocab: str | Path | None = None,
+             rendered: str | Path | None = None) -> dict[str, Any]:
+    """Run the configured backend once; returns the status written to ``status.json``.
+
+    ``rendered``: a directory from :func:`render_condition` for this source and settings
+    (checked), so that repeats do not render the same frames again.
+    """
     baseline = _check_mode(source, params)
+    noise_seed = capture_noise_seed(source, params)
+    frames = None if rendered is None else open_rendered(rendered, source, baseline is not None,
+                                                          noise_seed)
     if params["backend"] == "orbslam3":
         if vocab is None:
             raise ConfigError("slam.vocabulary", "the orbslam3 backend needs a vocabulary file")
@@ -107,17 +134,19 @@ def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
         tmp.mkdir(parents=True)
         work = tmp / WORK_DIR
         work.mkdir()
-        # The capture noise is the one capture model's (seed, frame, level) draw, the same for
-        # every repeat and for the score caches: repeats differ only by the engine's threads.
-        noise_seed = (int(params["seed"]) if params["sensor_noise"]
-                      and source.kind == "decomposition" else None)
+        began = time.perf_counter()
+        if frames is None:
+            frames = _render(source, work, baseline is not None, noise_seed)
+        else:
+            status["rendered"] = str(rendered)
+        status["render_s"] = round(time.perf_counter() - began, 3)
         if params["backend"] == "orbslam3":
             assert vocab is not None  # checked above for this backend
             status.update(_run_orbslam3(source, tmp, work, Path(vocab), params, baseline,
-                                        noise_seed, timeout))
+                                        frames, timeout))
         else:
             name = "lp_" + hashlib.sha1(str(Path(out_dir).resolve()).encode()).hexdigest()[:12]
-            status.update(_run_external(source, tmp, work, params, noise_seed, timeout, name))
+            status.update(_run_external(source, tmp, work, params, frames, timeout, name))
         shutil.rmtree(work)
         status["total_s"] = round(time.perf_counter() - started, 3)
         (tmp / "status.json").write_text(json.dumps(status, indent=2) + "\n")
@@ -148,22 +177,21 @@ def worker_phases(timing: Mapping[str, Any], spawned: float, ended: float) -> di
 
 
 def _render(source: FrameSource, work: Path, stereo: bool, noise_seed: int | None
-            ) -> tuple[Path, Path | None, float]:
-    began = time.perf_counter()
+            ) -> RenderedFrames:
     left = source.render_gray8(work / "left.npy", noise_seed=noise_seed)
     right = source.render_gray8(work / "right.npy", right=True, noise_seed=noise_seed) \
         if stereo else None
-    return left, right, time.perf_counter() - began
+    return RenderedFrames(left, right)
 
 
 def _run_orbslam3(source: FrameSource, run_dir: Path, work: Path, vocab: Path,
                   params: Mapping[str, Any], baseline: float | None,
-                  noise_seed: int | None, timeout: float) -> dict[str, Any]:
+                  frames: RenderedFrames, timeout: float) -> dict[str, Any]:
     fps = int(params["fps"]) if params["fps"] is not None else source.fps()
     settings = run_dir / "orbslam3.yaml"
     write_orbslam3_settings(settings, source.intrinsics, source.width, source.height, fps,
                             params, baseline_m=baseline)
-    left, right, render_s = _render(source, work, baseline is not None, noise_seed)
+    left, right = frames.left, frames.right
     np.save(work / "timestamps.npy", source.timestamps_ns.astype(np.float64) * 1e-9)
     np.save(work / "frame_index.npy", source.frame_index.astype(np.int64))
     states, trajectory = run_dir / "states.csv", run_dir / "trajectory.tum"
@@ -188,7 +216,7 @@ def _run_orbslam3(source: FrameSource, run_dir: Path, work: Path, vocab: Path,
         "ok": finished,
         "reason": "finished" if finished else
         f"{outcome.describe()} after {fed} of {len(source)} frames",
-        "wall_s": round(outcome.wall_s, 3), "render_s": round(render_s, 3),
+        "wall_s": round(outcome.wall_s, 3),
         "frames_total": len(source), "frames_fed": fed, "frames_ok": _count_ok(states),
         "pace_ms": round(1000.0 * pace, 3), "fps_setting": fps,
         "vocabulary": str(vocab), "per_frame_states": True,
@@ -212,7 +240,7 @@ def _format_template(template: str, values: Mapping[str, str]) -> str:
 
 
 def _run_external(source: FrameSource, run_dir: Path, work: Path, params: Mapping[str, Any],
-                  noise_seed: int | None, timeout: float, name: str) -> dict[str, Any]:
+                  frames: RenderedFrames, timeout: float, name: str) -> dict[str, Any]:
     """An engine that reads an image folder + calibration YAML and writes a TUM file.
 
     The image folder's name (``{name}``, which MASt3R-SLAM uses for ``logs/{name}.txt``) is
@@ -237,11 +265,8 @@ def _run_external(source: FrameSource, run_dir: Path, work: Path, params: Mappin
         produced.unlink()        # a stale file from an earlier run must not pass as this one's
     images.mkdir()
     began = time.perf_counter()
-    row = 0
-    for _, gray in source.iter_gray8(noise_seed=noise_seed):
-        for img in gray:
-            cv2.imwrite(str(images / f"{row:06d}.png"), img)
-            row += 1
+    for row, img in enumerate(np.load(frames.left, mmap_mode="r")):
+        cv2.imwrite(str(images / f"{row:06d}.png"), np.asarray(img))
     render_s = time.perf_counter() - began
     intr = source.intrinsics
     calib.write_text(f"width: {source.width}\nheight: {source.height}\n"

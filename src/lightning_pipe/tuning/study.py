@@ -195,7 +195,7 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
     from lightning_pipe.oracle.solve import solve_sequence
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import Schedule, write_schedule
-    from lightning_pipe.slam.runner import run_slam
+    from lightning_pipe.slam.runner import render_condition, run_slam
     from lightning_pipe.slam.sources import open_source
 
     if ctx.calibration is None:
@@ -228,8 +228,11 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
                     "oracle", table.table.column("frame_index"), table.timestamps_ns, indices,
                     ctx.levels, parameters={"weights": weights.to_json(), "trial": trial_number}))
             source = open_source(decomposition=seq.decomposition, schedule=schedule_path)
+            rendered = trial_dir / "rendered"   # the repeats see identical frames: render once
+            if not rendered.is_dir():
+                render_condition(source, rendered, ctx.slam)
             run_dir = trial_dir / f"run{repeat}"
-            run_slam(source, run_dir, ctx.slam, repeat=repeat, vocab=ctx.vocab)
+            run_slam(source, run_dir, ctx.slam, repeat=repeat, vocab=ctx.vocab, rendered=rendered)
             m = score_run(run_dir, seq.gt, ctx.evaluation)
             run = {k: m.get(k) for k in ("C", "ATE", "WRMSE", "tracked_fraction", "C_per_map",
                                           "ATE_per_map")}
