@@ -10,7 +10,10 @@ pipeline's ``slam_real`` rule runs it, on simulated sequences ingested into fram
 - ``parallel<P>``: the ``--after`` pacing with P runs started together (seconds per run =
   batch wall / P: what the pipeline gains by giving SLAM more slots on 2 cores).
 - ``stereo`` (with ``--stereo``: the recordings then carry the right camera, and every other
-  setting runs them monocular as before): this tree's code in ``slam.mode: stereo``, unpaced.
+  setting runs them monocular as before): this tree's code in ``slam.mode: stereo``, unpaced;
+- ``stereo_rendered_once`` (with ``--stereo``): the same, with each sequence's frames rendered
+  once by ``slam-render`` and read by every repeat (``slam-run --rendered``), as the pipeline
+  runs a condition's repeats; the render's wall is spread over the repeats.
 
 Each setting runs every sequence ``--repeats`` times; it prints seconds per run (the
 subprocess's wall clock: what a Snakemake job costs), where the child's time went (interpreter
@@ -62,16 +65,32 @@ def before_tree(rev: str, work: Path) -> Path:
 
 
 def start_run(src: Path, table: str, vocab: Path, out: Path, repeat: int,
-              params: dict) -> tuple[subprocess.Popen, float]:
+              params: dict, rendered: Path | None = None) -> tuple[subprocess.Popen, float]:
     if out.exists():
         shutil.rmtree(out)
     env = {**os.environ, "PYTHONPATH": str(src), "OMP_NUM_THREADS": "1"}
+    extra = [] if rendered is None else ["--rendered", str(rendered)]
     proc = subprocess.Popen(
         [sys.executable, "-m", "lightning_pipe.cli", "slam-run", "--frames", table,
-         "--vocab", str(vocab), "--out", str(out), "--repeat", str(repeat),
+         "--vocab", str(vocab), "--out", str(out), "--repeat", str(repeat), *extra,
          "--params", json.dumps(params)],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return proc, time.perf_counter()
+
+
+def render_once(src: Path, seqs: list[dict], work: Path, params: dict) -> tuple[dict, float]:
+    """``slam-render`` each sequence once (as the pipeline does per condition); total wall."""
+    env = {**os.environ, "PYTHONPATH": str(src), "OMP_NUM_THREADS": "1"}
+    dirs, began = {}, time.perf_counter()
+    for s in seqs:
+        out = work / "rendered" / Path(s["table"]).stem
+        if out.exists():
+            shutil.rmtree(out)
+        subprocess.run([sys.executable, "-m", "lightning_pipe.cli", "slam-render", "--frames",
+                        s["table"], "--out", str(out), "--params", json.dumps(params)],
+                       env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        dirs[s["table"]] = out
+    return dirs, time.perf_counter() - began
 
 
 def finish_run(proc: subprocess.Popen, began: float, out: Path, gt: str) -> dict:
@@ -91,18 +110,28 @@ def finish_run(proc: subprocess.Popen, began: float, out: Path, gt: str) -> dict
 
 
 def run_setting(name: str, src: Path, seqs: list[dict], vocab: Path, work: Path,
-                repeats: int, params: dict, parallel: int = 1) -> dict:
-    """Every sequence × repeat, ``parallel`` at a time; returns runs and the batch walls."""
+                repeats: int, params: dict, parallel: int = 1,
+                prerender: bool = False) -> dict:
+    """Every sequence × repeat, ``parallel`` at a time; returns runs and the batch walls.
+
+    ``prerender``: render each sequence once first and let its repeats read it; that
+    render's wall counts into seconds per run (spread over the repeats).
+    """
     jobs = [(s, r) for r in range(repeats) for s in seqs]
     runs: list[dict] = []
     walls = []
+    rendered: dict = {}
+    if prerender:
+        rendered, render_wall = render_once(src, seqs, work, params)
+        walls.append(render_wall)
     for lo in range(0, len(jobs), parallel):
         batch = jobs[lo:lo + parallel]
         began = time.perf_counter()
         started = []
         for s, r in batch:
             out = work / "runs" / name / f"{Path(s['table']).stem}_r{r}"
-            started.append((s, r, out, *start_run(src, s["table"], vocab, out, r, params)))
+            started.append((s, r, out, *start_run(src, s["table"], vocab, out, r, params,
+                                                  rendered.get(s["table"]))))
         for s, r, out, proc, t0 in started:
             res = finish_run(proc, t0, out, s["gt"])
             runs.append({"sequence": s["scenario"], "repeat": r, **res})
@@ -179,6 +208,8 @@ def main() -> None:
     if args.stereo:
         results.append(run_setting("stereo", here, seqs, vocab, args.work, args.repeats,
                                    {"mode": "stereo"}))
+        results.append(run_setting("stereo_rendered_once", here, seqs, vocab, args.work,
+                                   args.repeats, {"mode": "stereo"}, prerender=True))
     summaries = [summarise(r, names, results[0] if i else None) for i, r in enumerate(results)]
     print(f"{args.frames} frames/run, {len(names)} sequences x {args.repeats} repeats, "
           f"{os.cpu_count()} CPUs; C as mean±sd over repeats")
