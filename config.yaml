@@ -113,7 +113,7 @@ slam:
   backend: orbslam3          # or external (MASt3R-SLAM-style: image folder + calib -> TUM)
   mode: stereo               # mono: the paper's monocular setting (scale drifts; see docs/oracle.md)
   repeats: 5                 # runs of each headline condition (ORB-SLAM3 is not deterministic)
-  sweep_repeats: 1           # runs of each other constant level (the level sweep)
+  sweep_repeats: 2           # runs of each other constant level (the level sweep; rendered once for both)
   seed: 0
   vocabulary:                # trained from the training sequences' frames (DBoW2 text format)
     branching: 10
