@@ -19,7 +19,9 @@ WRMSE makes a half-tracked run cost the same as a lost one, and identical inputs
 is far less noisy, and the median of ≥ 3 runs damps ORB-SLAM3's thread nondeterminism.
 
 SLAM results are cached by the hash of (decomposition, schedule, SLAM settings, repeat): a
-trial whose weights give a schedule that an earlier trial already ran reuses its runs.
+trial whose weights give a schedule that an earlier trial already ran reuses its runs. A
+trial records each schedule's frames once for all its repeats (``slam.rendered``): the
+capture noise does not depend on the repeat, so the repeats would render identical images.
 Evaluation sequences never take part. Workers share one study, so several jobs can run
 trials at once.
 """
