@@ -65,7 +65,7 @@ def captured_table(seq: str, level: float, settings: dict, config: dict, work: P
 
 
 def slam_condition(seq: str, kind: str, level: float, table: Path | None, slam: dict,
-                   repeats: int, work: Path) -> dict:
+                   power: dict, config_evaluation: dict, repeats: int, work: Path) -> dict:
     tag = level_tag(level)
     cond = work / "runs" / seq / f"{kind}{tag}"
     cond.mkdir(parents=True, exist_ok=True)
@@ -80,7 +80,7 @@ def slam_condition(seq: str, kind: str, level: float, table: Path | None, slam: 
             cond / f"run{r}.log")
         runs.append(str(out))
     result = cond / "condition.json"
-    evaluation = {"max_time_diff_s": 0.01, "min_run": 10, "power": {"slope": 1.0, "intercept": 0.0}}
+    evaluation = {**config_evaluation, "power": power}
     run([*LP, "evaluate-condition", "--gt", f"results/frames/{seq}/capture.tum", "--runs", *runs,
          "--schedule", schedule, "--out", str(result), "--params", json.dumps(evaluation)],
         cond / "evaluate.log")
@@ -117,8 +117,8 @@ def main() -> None:
         for level in args.levels:
             table = captured_table(seq, level, settings, config, args.work)
             for kind in ("captured", "relit"):
-                results.append(slam_condition(seq, kind, level, table, slam, args.repeats,
-                                              args.work))
+                results.append(slam_condition(seq, kind, level, table, slam, config["power"],
+                                              config["evaluation"], args.repeats, args.work))
     levels = [f"{round(k * 100)} %" for k in args.levels]
     print("| sequence | frames | " + " | ".join(levels) + " |")
     print("|---|---|" + "---|" * len(levels))

@@ -56,15 +56,22 @@ def render_record(source: FrameSource, stereo: bool, noise_seed: int | None) -> 
             "levels_sha1": _sha1(source.levels.astype(np.float64))}
 
 
+def render_cameras(source: FrameSource, directory: Path, stereo: bool,
+                   noise_seed: int | None) -> RenderedFrames:
+    """Write ``left.npy`` (and ``right.npy``) of ``source`` into an existing ``directory``."""
+    left = source.render_gray8(directory / "left.npy", noise_seed=noise_seed)
+    right = source.render_gray8(directory / "right.npy", right=True, noise_seed=noise_seed) \
+        if stereo else None
+    return RenderedFrames(left, right)
+
+
 def render_frames(source: FrameSource, out_dir: str | Path, stereo: bool,
                   noise_seed: int | None) -> RenderedFrames:
     """Render both cameras (or the left one) of ``source`` into ``out_dir``, atomically."""
     out_dir = Path(out_dir)
     with atomic_path(out_dir) as tmp:
         tmp.mkdir(parents=True)
-        source.render_gray8(tmp / "left.npy", noise_seed=noise_seed)
-        if stereo:
-            source.render_gray8(tmp / "right.npy", right=True, noise_seed=noise_seed)
+        render_cameras(source, tmp, stereo, noise_seed)
         record = render_record(source, stereo, noise_seed)
         (tmp / RECORD).write_text(json.dumps(record, indent=2) + "\n")
     return RenderedFrames(out_dir / "left.npy", out_dir / "right.npy" if stereo else None)

@@ -28,7 +28,12 @@ from lightning_pipe import __version__
 from lightning_pipe.atomic import atomic_path
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.slam.process import clean_stale_temporaries, log_tail, run_with_timeout
-from lightning_pipe.slam.rendered import RenderedFrames, open_rendered, render_frames
+from lightning_pipe.slam.rendered import (
+    RenderedFrames,
+    open_rendered,
+    render_cameras,
+    render_frames,
+)
 from lightning_pipe.slam.settings import pace_seconds, write_orbslam3_settings
 from lightning_pipe.slam.sources import FrameSource
 from lightning_pipe.slam.vocabulary import check_vocabulary_file
@@ -136,7 +141,7 @@ def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
         work.mkdir()
         began = time.perf_counter()
         if frames is None:
-            frames = _render(source, work, baseline is not None, noise_seed)
+            frames = render_cameras(source, work, baseline is not None, noise_seed)
         else:
             status["rendered"] = str(rendered)
         status["render_s"] = round(time.perf_counter() - began, 3)
@@ -174,14 +179,6 @@ def worker_phases(timing: Mapping[str, Any], spawned: float, ended: float) -> di
             "setup_other": round(timing["t_loop_end"] - timing["t_imported"] - load - loop, 3),
             "loop": round(loop, 3),
             "exit": round(ended - timing["t_loop_end"], 3)}
-
-
-def _render(source: FrameSource, work: Path, stereo: bool, noise_seed: int | None
-            ) -> RenderedFrames:
-    left = source.render_gray8(work / "left.npy", noise_seed=noise_seed)
-    right = source.render_gray8(work / "right.npy", right=True, noise_seed=noise_seed) \
-        if stereo else None
-    return RenderedFrames(left, right)
 
 
 def _run_orbslam3(source: FrameSource, run_dir: Path, work: Path, vocab: Path,

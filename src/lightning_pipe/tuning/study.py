@@ -218,6 +218,8 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
         schedule_path = trial_dir / "oracle.parquet"
         runs: list[dict[str, Any]] = []
         reused = 0
+        source = None          # opened, and its frames rendered, at the first uncached repeat
+        rendered = trial_dir / "rendered"
         for repeat in range(p["slam_repeats"]):
             key = run_key(ctx.decomposition_sha(seq), indices, ctx.slam, ctx.evaluation, repeat)
             cached = ctx.run_cache / f"{key}.json" if ctx.run_cache is not None else None
@@ -225,13 +227,11 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
                 runs.append(json.loads(cached.read_text()))
                 reused += 1
                 continue
-            if not schedule_path.is_file():
+            if source is None:   # the repeats see identical frames: render them once
                 write_schedule(schedule_path, Schedule(
                     "oracle", table.table.column("frame_index"), table.timestamps_ns, indices,
                     ctx.levels, parameters={"weights": weights.to_json(), "trial": trial_number}))
-            source = open_source(decomposition=seq.decomposition, schedule=schedule_path)
-            rendered = trial_dir / "rendered"   # the repeats see identical frames: render once
-            if not rendered.is_dir():
+                source = open_source(decomposition=seq.decomposition, schedule=schedule_path)
                 render_condition(source, rendered, ctx.slam)
             run_dir = trial_dir / f"run{repeat}"
             run_slam(source, run_dir, ctx.slam, repeat=repeat, vocab=ctx.vocab, rendered=rendered)
