@@ -12,11 +12,46 @@ from lightning_pipe.tuning import study as tuning
 
 
 def test_run_cost_caps_wrmse_and_charges_lost_tracking():
-    assert tuning.run_cost(0.5, 1.0, 5.0, 2.0) == pytest.approx(0.5)
-    assert tuning.run_cost(math.inf, 0.0, 5.0, 2.0) == pytest.approx(7.0)   # lost: cap + charge
-    assert tuning.run_cost(None, None, 3.0, 1.0) == pytest.approx(4.0)
+    lin = "linear"
+    assert tuning.run_cost(0.5, 1.0, 5.0, 2.0, lin) == pytest.approx(0.5)
+    assert tuning.run_cost(math.inf, 0.0, 5.0, 2.0, lin) == pytest.approx(7.0)  # cap + charge
+    assert tuning.run_cost(None, None, 3.0, 1.0, lin) == pytest.approx(4.0)
     # Half tracked with a good scale costs more than fully tracked with the same WRMSE.
-    assert tuning.run_cost(1.0, 0.5, 5.0, 2.0) > tuning.run_cost(1.0, 1.0, 5.0, 2.0)
+    assert tuning.run_cost(1.0, 0.5, 5.0, 2.0, lin) > tuning.run_cost(1.0, 1.0, 5.0, 2.0, lin)
+
+
+def test_log_cost_is_ln_of_the_capped_wrmse_plus_the_lost_charge():
+    assert tuning.run_cost(0.5, 1.0, 5.0, 2.0) == pytest.approx(math.log(0.5))
+    assert tuning.run_cost(math.inf, 0.0, 5.0, 2.0) == pytest.approx(math.log(5.0) + 2.0)
+    assert tuning.run_cost(None, None, 3.0, 1.0, "log") == pytest.approx(math.log(3.0) + 1.0)
+    assert tuning.run_cost(0.0, 1.0, 5.0, 2.0) == pytest.approx(math.log(tuning.WRMSE_FLOOR_M))
+    with pytest.raises(ConfigError, match="tuning.cost_scale"):
+        tuning.run_cost(0.5, 1.0, 5.0, 2.0, "sqrt")
+
+
+def test_log_cost_stops_a_capped_sequence_deciding_the_argmin():
+    """The measured case: weights A and B track the good sequences alike but A halves their
+    WRMSE; B is luckier at the capped one (4.4 m against the cap). In metres B wins on that
+    luck; in ln(WRMSE) the halving on two sequences outweighs it."""
+    a = [(0.10, 1.0), (0.12, 1.0), (6.6, 1.0)]
+    b = [(0.20, 1.0), (0.24, 1.0), (4.4, 1.0)]
+
+    def value(runs, scale):
+        return tuning.objective_value([tuning.run_cost(w, f, 5.0, 2.0, scale) for w, f in runs],
+                                      [1.0] * 3, 0.0)
+
+    assert value(b, "linear") < value(a, "linear")
+    assert value(a, "log") < value(b, "log")
+
+
+@given(st.floats(1e-3, 5.0), st.floats(1.0001, 10.0), st.floats(0, 1), st.floats(0, 5))
+def test_log_cost_depends_on_the_ratio_only(w, factor, f, lost):
+    """Scaling one sequence's WRMSE by a factor changes its log cost by ln(factor), whatever
+    that sequence's scale: each sequence counts by its relative change."""
+    cap = 1e6
+    d1 = tuning.run_cost(w * factor, f, cap, lost) - tuning.run_cost(w, f, cap, lost)
+    d2 = tuning.run_cost(10 * w * factor, f, cap, lost) - tuning.run_cost(10 * w, f, cap, lost)
+    assert d1 == pytest.approx(math.log(factor)) and d2 == pytest.approx(d1)
 
 
 def test_objective_adds_power():
@@ -27,11 +62,12 @@ def test_objective_adds_power():
 
 
 @given(st.lists(st.tuples(st.floats(0, 100), st.floats(0, 1)), min_size=1, max_size=5),
-       st.floats(0.1, 10), st.floats(0, 5))
-def test_objective_never_exceeds_cap_plus_charge_plus_power(runs, cap, lost):
-    costs = [tuning.run_cost(w, f, cap, lost) for w, f in runs]
+       st.floats(0.1, 10), st.floats(0, 5), st.sampled_from(["log", "linear"]))
+def test_objective_never_exceeds_cap_plus_charge_plus_power(runs, cap, lost, scale):
+    costs = [tuning.run_cost(w, f, cap, lost, scale) for w, f in runs]
     value = tuning.objective_value(costs, [1.0] * len(costs), 1.0)
-    assert value <= cap + lost + 1.0 + 1e-9
+    bound = math.log(cap) if scale == "log" else cap
+    assert value <= bound + lost + 1.0 + 1e-9
 
 
 def test_convergence_and_leave_one_out():
@@ -70,6 +106,7 @@ def test_worker_shares_add_up(n, workers):
     ({"slam_repeats": 0}, "tuning.slam_repeats"),
     ({"stability_seeds": [-1]}, "tuning.stability_seeds"),
     ({"lost_weight": -1}, "tuning.lost_weight"),
+    ({"cost_scale": "sqrt"}, "tuning.cost_scale"),
 ])
 def test_bad_params_name_the_key(raw, key):
     with pytest.raises(ConfigError) as err:

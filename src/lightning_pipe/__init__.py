@@ -1,10 +1,8 @@
 """lightning-pipe: task-aware active illumination for robot perception (Lightning)."""
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("lightning-pipe")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0+source"
+# The one place the version is written (pyproject.toml reads it). A literal, not
+# importlib.metadata: looking the installed distribution up cost every process 0.08 s,
+# paid twice by each SLAM run (the command and its ORB-SLAM3 child).
+__version__ = "0.1.0"
 
 __all__ = ["__version__"]

@@ -49,7 +49,10 @@ def schema_path() -> Path:
 @functools.cache
 def _schema() -> dict[str, Any]:
     with resources.files("lightning_pipe").joinpath(SCHEMA_RESOURCE).open("r") as fh:
-        return cast(dict[str, Any], yaml.safe_load(fh))
+        # libyaml's loader where PyYAML has it: the pure-Python one took 0.33 s to parse the
+        # schema, paid by every command (a SLAM run's ~5 s included) at argument parsing
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+        return cast(dict[str, Any], yaml.load(fh, Loader=loader))  # noqa: S506 - a safe loader
 
 
 def schema() -> dict[str, Any]:

@@ -148,6 +148,32 @@ class TensorTableWriter:
             self._ctx.__exit__(exc_type, exc, tb)
 
 
+_NUMPY_OF_ARROW = {pa.int8(): np.int8, pa.int16(): np.int16, pa.int32(): np.int32,
+                   pa.int64(): np.int64, pa.uint8(): np.uint8, pa.uint16(): np.uint16,
+                   pa.uint32(): np.uint32, pa.uint64(): np.uint64, pa.float32(): np.float32,
+                   pa.float64(): np.float64}
+
+
+def scalar_column_to_numpy(column: pa.ChunkedArray) -> np.ndarray:
+    """A numeric column as a numpy array, read from its Arrow buffers.
+
+    Why not ``to_numpy()``: pyarrow imports pandas for it (0.4 s), which every short-lived
+    command that opens a table paid, each SLAM run among them. Columns with nulls or of
+    other types take pyarrow's own conversion.
+    """
+    dtype = _NUMPY_OF_ARROW.get(column.type)
+    if dtype is None or column.null_count:
+        return np.asarray(column.to_numpy())
+    parts = []
+    for chunk in column.chunks:
+        data = chunk.buffers()[1]
+        itemsize = np.dtype(dtype).itemsize
+        parts.append(np.frombuffer(data, dtype=dtype, count=len(chunk),
+                                   offset=chunk.offset * itemsize) if data is not None and
+                     len(chunk) else np.empty(0, dtype))
+    return np.concatenate(parts) if parts else np.empty(0, dtype)
+
+
 class TensorTableReader:
     """Read a table written by :class:`TensorTableWriter`, checking what it claims to be."""
 
@@ -183,8 +209,7 @@ class TensorTableReader:
             raise ValueError(f"{name} is an array column; use iter_batches or take")
         if name not in self._file.schema_arrow.names:
             raise InputError(self.path, f"has no column '{name}'")
-        values: np.ndarray = self._file.read(columns=[name]).column(name).to_numpy()
-        return values
+        return scalar_column_to_numpy(self._file.read(columns=[name]).column(name))
 
     def _decode(self, name: str, values: pa.Array) -> np.ndarray:
         spec = self.arrays[name]

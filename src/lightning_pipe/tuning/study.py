@@ -6,9 +6,9 @@ The oracle's argmin is unchanged when every weight is scaled by the same factor,
 the very code of the ``oracle`` stage, on the calibrated terms) on every *training*
 sequence, runs SLAM ``slam_repeats`` times on each schedule and scores every run as
 
-    cost = min(WRMSE, wrmse_cap) + lost_weight · (1 − tracked_fraction)
+    cost = ln(min(WRMSE, wrmse_cap)) + lost_weight · (1 − tracked_fraction)
 
-and the trial's objective is
+(``cost_scale: log``; ``linear`` drops the logarithm) and the trial's objective is
 
     mean over training sequences of median(cost over runs)  +  power_weight · mean P(μ)/P(1).
 
@@ -17,6 +17,10 @@ C from its path length), so scale collapse and fragmented maps cost through C²;
 WRMSE makes a half-tracked run cost the same as a lost one, and identical inputs spread
 0.24–10.3 in WRMSE between runs. The tracked fraction charges lost tracking explicitly and
 is far less noisy, and the median of ≥ 3 runs damps ORB-SLAM3's thread nondeterminism.
+The logarithm makes every training sequence count by the relative change of its WRMSE: in
+metres, one sequence that sits at the cap (metal_door_entry, 4.4–6.7 m between identical
+runs, as it passes its door or not) moved the mean by more than every tracked sequence's
+whole range (0.06–0.3 m) and decided the argmin by its luck.
 
 SLAM results are cached by the hash of (decomposition, schedule, SLAM settings, repeat): a
 trial whose weights give a schedule that an earlier trial already ran reuses its runs. A
@@ -84,6 +88,9 @@ def tuning_params(raw: Mapping[str, Any] | None, prefix: str = "tuning.") -> dic
     v = params["slam_repeats"]
     if isinstance(v, bool) or not isinstance(v, int) or v < 1:
         raise ConfigError(f"{prefix}slam_repeats", f"must be an integer >= 1, got {v!r}")
+    if params["cost_scale"] not in ("log", "linear"):
+        raise ConfigError(f"{prefix}cost_scale",
+                          f"must be log or linear, got {params['cost_scale']!r}")
     for key in ("wrmse_cap", "power_weight", "lost_weight"):
         v = params[key]
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
@@ -91,12 +98,24 @@ def tuning_params(raw: Mapping[str, Any] | None, prefix: str = "tuning.") -> dic
     return params
 
 
+WRMSE_FLOOR_M = 1e-3
+"""The smallest WRMSE the log cost tells apart (1 mm: far below any run's spread)."""
+
+
 def run_cost(wrmse: float | None, tracked_fraction: float | None, wrmse_cap: float,
-             lost_weight: float) -> float:
-    """The cost of one SLAM run (see the module docstring); a missing value is the worst."""
+             lost_weight: float, scale: str = "log") -> float:
+    """The cost of one SLAM run (see the module docstring); a missing value is the worst.
+
+    ``scale="log"`` charges ln(capped WRMSE), so a sequence's cost moves with the *relative*
+    change of its WRMSE; ``"linear"`` charges the capped WRMSE in metres.
+    """
     w = wrmse_cap if wrmse is None or not math.isfinite(wrmse) else min(float(wrmse), wrmse_cap)
     f = 0.0 if tracked_fraction is None or not math.isfinite(tracked_fraction) \
         else min(1.0, max(0.0, float(tracked_fraction)))
+    if scale == "log":
+        w = math.log(max(w, WRMSE_FLOOR_M))
+    elif scale != "linear":
+        raise ConfigError("tuning.cost_scale", f"must be log or linear, got {scale!r}")
     return w + lost_weight * (1.0 - f)
 
 
@@ -241,8 +260,8 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
             runs.append(run)
             if cached is not None:
                 write_text_atomic(cached, json.dumps(run) + "\n")
-        costs = [run_cost(r["WRMSE"], r["tracked_fraction"], p["wrmse_cap"], p["lost_weight"])
-                 for r in runs]
+        costs = [run_cost(r["WRMSE"], r["tracked_fraction"], p["wrmse_cap"], p["lost_weight"],
+                          p["cost_scale"]) for r in runs]
         mean_level = float(np.mean(ctx.levels[indices]))
 
         def median(key: str, runs: list[dict[str, Any]] = runs) -> float | None:
@@ -252,6 +271,8 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
 
         per_seq[seq.name] = {
             "cost": float(np.median(costs)), "costs": costs, "runs_reused": reused,
+            # each run's raw metrics, so the objective can be recomputed under other costs
+            "run_metrics": [{k: r.get(k) for k in ("WRMSE", "tracked_fraction")} for r in runs],
             "C": median("C"), "WRMSE": median("WRMSE"), "ATE": median("ATE"),
             "tracked_fraction": median("tracked_fraction"),
             "mean_level": mean_level,
