@@ -65,13 +65,14 @@ def captured_table(seq: str, level: float, settings: dict, config: dict, work: P
 
 
 def slam_condition(seq: str, kind: str, level: float, table: Path | None, slam: dict,
-                   power: dict, config_evaluation: dict, repeats: int, work: Path) -> dict:
+                   power: dict, config_evaluation: dict, repeats: int, work: Path,
+                   decompositions: Path = Path("results/relit")) -> dict:
     tag = level_tag(level)
     cond = work / "runs" / seq / f"{kind}{tag}"
     cond.mkdir(parents=True, exist_ok=True)
     schedule = f"results/schedules/{seq}/const{tag}.parquet"
     source = (["--frames", str(table)] if kind == "captured" else
-              ["--decomposition", f"results/relit/{seq}.parquet", "--schedule", schedule])
+              ["--decomposition", str(decompositions / f"{seq}.parquet"), "--schedule", schedule])
     runs = []
     for r in range(repeats):
         out = cond / f"run{r}"
@@ -103,8 +104,17 @@ def main() -> None:
     ap.add_argument("--levels", type=float, nargs="+", default=[0.2, 0.5, 0.8, 1.0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--work", type=Path, default=Path("/tmp/lp-relit-vs-captured"))
+    ap.add_argument("--variant", action="append", default=[], metavar="NAME=DIR",
+                    help="also run relit frames of the decompositions DIR/{seq}.parquet "
+                         "(e.g. another relighting setting), labelled NAME")
     ap.add_argument("--out", type=Path, help="also write the runs as JSON here")
     args = ap.parse_args()
+    kinds = {"captured": Path(), "relit": Path("results/relit")}
+    for spec in args.variant:
+        name, _, directory = spec.partition("=")
+        if not name or not directory or name in kinds:
+            sys.exit(f"--variant {spec!r}: expected a new NAME=DIR")
+        kinds[name] = Path(directory)
     config = yaml.safe_load(args.config.read_text())
     slam = {k: v for k, v in config["slam"].items()
             if k not in ("vocabulary", "repeats", "sweep_repeats", "vocabulary_path")}
@@ -116,14 +126,15 @@ def main() -> None:
         settings = {**config["recording"], **entry}
         for level in args.levels:
             table = captured_table(seq, level, settings, config, args.work)
-            for kind in ("captured", "relit"):
+            for kind, directory in kinds.items():
                 results.append(slam_condition(seq, kind, level, table, slam, config["power"],
-                                              config["evaluation"], args.repeats, args.work))
+                                              config["evaluation"], args.repeats, args.work,
+                                              directory))
     levels = [f"{round(k * 100)} %" for k in args.levels]
     print("| sequence | frames | " + " | ".join(levels) + " |")
     print("|---|---|" + "---|" * len(levels))
     for seq in args.sequences:
-        for kind in ("captured", "relit"):
+        for kind in kinds:
             row = [cell(r) for r in results if r["sequence"] == seq and r["frames"] == kind]
             print(f"| {seq} | {kind} | " + " | ".join(row) + " |")
     if args.out:

@@ -21,9 +21,6 @@ H, W = 24, 32
 MODEL = {"depth": 2, "base_channels": 4, "light_channels": 1}
 
 
-MODEL = {"depth": 2, "base_channels": 4, "light_channels": 1}
-
-
 def params(**blocks):
     """The clid params for the fixture's model (relight refuses another architecture)."""
     return parse_params({"model": MODEL, **blocks})
@@ -74,6 +71,28 @@ def test_right_camera_only_when_asked(setup, tmp_path):
     relight_sequence(d / "model.pt", paths["capture"], tmp_path / "mono.parquet",
                      params(relight={"right": False}))
     assert not DecompositionTable(tmp_path / "mono.parquet").stereo
+
+
+def test_stereo_consistent_split_keeps_the_right_capture_and_the_left_split(setup, tmp_path):
+    d, model, paths = setup
+    plain, consistent = tmp_path / "plain.parquet", tmp_path / "consistent.parquet"
+    relight_sequence(d / "model.pt", paths["capture"], plain, params())
+    summary = relight_sequence(d / "model.pt", paths["capture"], consistent, params(
+        relight={"stereo_consistent": {"enabled": True, "max_disparity": 16, "block": 3}}))
+    a, b = DecompositionTable(plain), DecompositionTable(consistent)
+    assert b.metadata["stereo_consistent"] == {"max_disparity": 16, "block": 3}
+    assert a.metadata["stereo_consistent"] is None
+    assert set(summary["stereo_consistent"]) == {"matched_fraction", "share_disagreement_median"}
+    colour = a.light_colour
+    for right in (False, True):
+        (_, a_amb, a_light), = a.iter_components(batch_size=7, right=right)
+        (_, b_amb, b_light), = b.iter_components(batch_size=7, right=right)
+        if not right:   # the left split is the model's, untouched
+            np.testing.assert_array_equal(a_amb, b_amb)
+            np.testing.assert_array_equal(a_light, b_light)
+        # the capture each split reconstructs is the same (float16 storage)
+        np.testing.assert_allclose(b_amb + 0.5 * b_light * colour, a_amb + 0.5 * a_light * colour,
+                                   atol=5e-3, rtol=5e-3)
 
 
 def _frames(path, images):

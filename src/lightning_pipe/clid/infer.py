@@ -21,9 +21,11 @@ from lightning_pipe.clid.checkpoint import file_sha256, load_model
 from lightning_pipe.clid.config import model_config
 from lightning_pipe.clid.denoise import denoise_decomposition
 from lightning_pipe.clid.model import CLIDNet
+from lightning_pipe.clid.stereo import StereoMatch, consistent_right, right_view_disparity
 from lightning_pipe.clid.train import resolve_device
 from lightning_pipe.errors import InputError
 from lightning_pipe.frames import FrameTable
+from lightning_pipe.imaging import linear_to_gray8
 from lightning_pipe.relight import decomposition_writer
 from lightning_pipe.sensor import SensorModel
 
@@ -129,8 +131,14 @@ def match_training_resolution(model: CLIDNet, meta: Mapping[str, Any], height: i
 
 def iter_decomposed(model: CLIDNet, frames: FrameTable, batch_size: int, device: torch.device,
                     right: bool = False, keep_images: bool = False,
-                    denoise: Denoise | None = None) -> Iterator[dict[str, np.ndarray]]:
-    """Stream {frame_index, timestamp_ns, level, ambient, light[, *_right][, image]} per batch."""
+                    denoise: Denoise | None = None, consistent: StereoMatch | None = None,
+                    stats: list[dict[str, float]] | None = None
+                    ) -> Iterator[dict[str, np.ndarray]]:
+    """Stream {frame_index, timestamp_ns, level, ambient, light[, *_right][, image]} per batch.
+
+    ``consistent``: re-split each right frame with the left one's flash share
+    (:mod:`lightning_pipe.clid.stereo`); its per-frame diagnostics go to ``stats``.
+    """
     names = ["frame_index", "timestamp_ns", "level", "image"] + (["image_right"] if right else [])
     for batch in frames.table.iter_batches(names, batch_size):
         for name in names[3:]:
@@ -146,7 +154,29 @@ def iter_decomposed(model: CLIDNet, frames: FrameTable, batch_size: int, device:
         if right:
             out["ambient_right"], out["light_right"] = decompose(
                 model, batch["image_right"], batch["level"], device, denoise)
+            if consistent is not None:
+                make_right_consistent(out, batch["image"], batch["image_right"],
+                                      model.light_colour.detach().cpu().numpy(), consistent,
+                                      stats)
         yield out
+
+
+def make_right_consistent(out: dict[str, np.ndarray], left: np.ndarray, right: np.ndarray,
+                          colour: np.ndarray, match: StereoMatch,
+                          stats: list[dict[str, float]] | None = None) -> None:
+    """Replace the batch's right decomposition by its left-right consistent split, in place
+    (frames captured without onboard light have no flash share and stay as they are)."""
+    left8, right8 = linear_to_gray8(left), linear_to_gray8(right)
+    for i, level in enumerate(np.asarray(out["level"], np.float64)):
+        if level <= 0:
+            continue
+        disparity = right_view_disparity(left8[i], right8[i], match)
+        a, s, frame_stats = consistent_right(out["ambient"][i], out["light"][i],
+                                             out["ambient_right"][i], out["light_right"][i],
+                                             colour, float(level), disparity)
+        out["ambient_right"][i], out["light_right"][i] = a, s
+        if stats is not None:
+            stats.append(frame_stats)
 
 
 def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: str | Path,
@@ -161,6 +191,9 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
     check_image_size(frames.path, frames.height, frames.width, meta)
     scale = match_training_resolution(model, meta, frames.height)
     denoise = denoise_setting(cfg, frames.metadata, frames.path)
+    consistent_cfg = cfg["relight"]["stereo_consistent"]
+    consistent = StereoMatch(int(consistent_cfg["max_disparity"]), int(consistent_cfg["block"])) \
+        if right and consistent_cfg["enabled"] else None
     colour = [float(c) for c in model.light_colour.detach().cpu()]
     metadata = {k: v for k, v in frames.metadata.items() if k not in _RESERVED_METADATA}
     capture_level = frames.metadata.get("capture_level")
@@ -172,13 +205,17 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
         "capture_level": capture_level,
         "clid_input_scale": scale,
         "clid_denoise_window": denoise[1] if denoise else None,
+        "stereo_consistent": None if consistent is None else
+        {"max_disparity": consistent.max_disparity, "block": consistent.block},
         "frames_source": {"path": str(frames_path), "sha256": file_sha256(frames_path)},
     })
     batch_size = int(cfg["relight"]["batch_size"])
     with decomposition_writer(out_path, frames.height, frames.width, metadata, stereo=right,
                               light_channels=model.config.light_channels) as writer, \
             tqdm(total=len(frames), desc="clid relight", unit="frame", leave=False) as bar:
-        for out in iter_decomposed(model, frames, batch_size, device, right, denoise=denoise):
+        stats: list[dict[str, float]] = []
+        for out in iter_decomposed(model, frames, batch_size, device, right, denoise=denoise,
+                                   consistent=consistent, stats=stats):
             for name in ("ambient", "light", "ambient_right", "light_right"):
                 if name in out:
                     out[name] = np.clip(out[name], 0.0, FLOAT16_MAX)
@@ -187,4 +224,13 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
             bar.update(len(out["frame_index"]))
     log.info("%s: %d frames decomposed%s -> %s", frames_path, len(frames),
              " (stereo)" if right else "", out_path)
-    return {"frames": len(frames), "stereo": right, "light_colour": colour}
+    summary: dict[str, Any] = {"frames": len(frames), "stereo": right, "light_colour": colour}
+    if stats:
+        summary["stereo_consistent"] = {
+            key: float(np.nanmedian([s[key] for s in stats]))
+            for key in ("matched_fraction", "share_disagreement_median")}
+        log.info("left-right consistent split: median %.0f %% of right pixels matched; the "
+                 "views' flash shares disagreed there by %.3f (median)",
+                 100 * summary["stereo_consistent"]["matched_fraction"],
+                 summary["stereo_consistent"]["share_disagreement_median"])
+    return summary

@@ -437,6 +437,18 @@ properties:
         properties:
           batch_size: {type: integer, minimum: 1, default: 8}
           right: {type: boolean, default: true, description: also decompose the right camera}
+          stereo_consistent:
+            type: object
+            default: {}
+            additionalProperties: false
+            description: >-
+              Re-split each right frame with the left frame's flash share, carried over by
+              block matching (clid/stereo.py): both views then relight alike, as real cameras
+              record alike.
+            properties:
+              enabled: {type: boolean, default: false}
+              max_disparity: {type: integer, minimum: 16, maximum: 512, multipleOf: 16, default: 64, description: "pixels (f * baseline / nearest depth; the matcher leaves this many columns at the right edge of the right view unmatched)"}
+              block: {type: integer, minimum: 1, maximum: 15, default: 5, description: odd block size of the matcher}
       eval:
         type: object
         default: {}
