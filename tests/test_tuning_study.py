@@ -146,3 +146,42 @@ def test_best_of_empty_study_is_a_clear_error(tmp_path):
     optuna.create_study(study_name="e", storage=tuning.open_storage(storage))
     with pytest.raises(InputError, match="no completed trial"):
         tuning.best_weights(str(storage), "e")
+
+
+def test_recheck_replaces_a_lucky_winner_with_the_better_trial(tmp_path, monkeypatch):
+    """Trial 'lucky' won the study on few runs; with more runs its true cost shows, and the
+    recheck picks the trial that is better on all its runs. The study's best stays on record."""
+    truth = {1.0: 0.5, 2.0: 0.2}          # lambda_D -> true cost per run
+    study_cost = {1.0: 0.1, 2.0: 0.3}     # what the study saw (1.0 was lucky)
+    seen = []
+
+    def fake_evaluate(weights, ctx, trial_number):
+        seen.append(ctx.params["slam_repeats"])
+        return {"s": {"cost": truth[weights.lambda_D], "power_norm": 0.0}}
+
+    monkeypatch.setattr(tuning, "evaluate_weights", fake_evaluate)
+    best = {"weights": {}, "objective": 0.1, "trial": 0, "trials": [
+        {"number": n, "value": study_cost[d], "lambda_D": d, "lambda_P": 1.0, "lambda_S": 1.0}
+        for n, d in enumerate((1.0, 2.0))] + [
+        {"number": 2, "value": 9.0, "lambda_D": 3.0, "lambda_P": 1.0, "lambda_S": 1.0}]}
+    params = tuning.tuning_params({"slam_repeats": 3, "power_weight": 0.0,
+                                   "recheck": {"trials": 2, "repeats": 4}})
+    ctx = tuning.TrialContext([], np.linspace(0, 1, 3), {}, {}, {}, None, tmp_path, params)
+    out = tuning.recheck_best(best, ctx)
+    assert seen == [7, 7]                                 # only the 2 best, 3 + 4 runs each
+    assert out["trial"] == 1 and out["weights"]["lambda_D"] == 2.0
+    assert out["objective"] == pytest.approx(0.2)
+    assert out["study_best"] == {"trial": 0, "objective": 0.1}
+    assert [r["trial"] for r in out["recheck"]] == [0, 1]
+
+
+@pytest.mark.parametrize(("raw", "key"), [
+    ({"recheck": {"trials": -1}}, "tuning.recheck.trials"),
+    ({"recheck": {"repeats": 0}}, "tuning.recheck.repeats"),
+    ({"recheck": {"bogus": 1}}, "tuning.recheck.bogus"),
+    ({"recheck": 3}, "tuning.recheck"),
+])
+def test_bad_recheck_names_the_key(raw, key):
+    with pytest.raises(ConfigError) as err:
+        tuning.tuning_params(raw)
+    assert err.value.key == key

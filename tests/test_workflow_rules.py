@@ -19,6 +19,7 @@ PREQUOTED = {
     ("policy_tuples", "params.sequences"),
     ("relight_eval", "params.sequences"),
     ("tune_worker", "params.sequences"),
+    ("tune_best", "params.sequences"),
     ("online_run", "params.controller"),
     ("online_figure", "params.traces"),
     ("tables", "params.ilc"),

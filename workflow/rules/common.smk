@@ -78,6 +78,7 @@ PATHS = SimpleNamespace(
     study_storage="results/tuning/study.sqlite",
     tuning_worker="results/tuning/seed{s}/worker{w}.json",
     tuning_work_dir="results/tuning/seed{s}/work{w}",
+    tuning_recheck_dir="results/tuning/seed{s}/recheck",
     tuning_run_cache="results/tuning/slam_cache",
     tuned_weights="results/tuning/seed{s}/weights.yaml",
     tuning_tables="results/eval/tuning/tuning",

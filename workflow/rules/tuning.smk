@@ -63,20 +63,39 @@ rule tune_worker:
 
 rule tune_best:
     input:
+        unpack(tuning_inputs),
         study=rules.tune_init.output.study,
+        calibration=PATHS.calibration,
         workers=expand(PATHS.tuning_worker, w=range(config["tuning"]["workers"]),
                        allow_missing=True),
     output:
         PATHS.tuned_weights,
     params:
+        sequences=tuning_sequence_args,
+        work_dir=PATHS.tuning_recheck_dir,
+        run_cache=f"{PATHS.tuning_run_cache}/{TUNING_CODE}",
+        levels=as_json(LEVELS),
+        power=as_json(config["power"]),
+        stage=lambda wc: as_json(tuning_params_for(int(wc.s))),
+        slam=as_json_arg({**slam_params(), "repeats": 1}),
+        evaluation=as_json_arg(config["evaluation"]),
         code=TUNING_CODE,
     log:
         "logs/tuning/seed{s}/best.log",
+    benchmark:
+        "benchmarks/tuning/seed{s}/best.tsv"
     threads: 1
+    resources:
+        slam_slots=1,
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe tune-best --study-file {input.study:q} --out {output:q} > {log:q} 2>&1"
+        "lightning-pipe tune-best --study-file {input.study:q} "
+        "{params.sequences} --levels {params.levels:q} --power {params.power:q} "
+        "--vocab {input.vocab:q} --work-dir {params.work_dir:q} "
+        "--calibration {input.calibration:q} --run-cache {params.run_cache:q} "
+        "--params {params.stage:q} --slam-params {params.slam:q} "
+        "--eval-params {params.evaluation:q} --out {output:q} > {log:q} 2>&1"
 
 
 rule tune_report:

@@ -348,6 +348,17 @@ properties:
       lost_weight: {type: number, minimum: 0, default: 2.0, description: "cost of a run that tracks no frame, times (1 - tracked fraction)"}
       storage: {type: string, default: "", description: "'' = the SQLite file; journal:PATH or a *.journal path = Optuna journal file (works across nodes on a shared FS); or an RDB URL (${VAR} expanded from the environment)"}
       slam_repeats: {type: integer, minimum: 1, default: 3, description: SLAM runs per training sequence and trial (the median counts)}
+      recheck:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: >-
+          After the study, its best `trials` run `repeats` more SLAM runs per training
+          sequence each, and the best objective over all their runs wins (0 trials: the
+          study's minimum wins, luck included).
+        properties:
+          trials: {type: integer, minimum: 0, default: 0}
+          repeats: {type: integer, minimum: 1, default: 3}
       stability_seeds:
         type: array
         items: {type: integer, minimum: 0}

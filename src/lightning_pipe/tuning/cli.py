@@ -68,31 +68,31 @@ def cmd_weights_file(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_worker(args: argparse.Namespace) -> int:
+def _trial_context(args: argparse.Namespace, params: dict):
+    """The trials' context (sequences, SLAM and evaluation settings, caches) from the flags."""
     import numpy as np
 
-    from lightning_pipe.atomic import write_text_atomic
     from lightning_pipe.evaluation.aggregate import eval_params
+    from lightning_pipe.oracle.solve import read_calibration
     from lightning_pipe.slam.settings import slam_params
-    from lightning_pipe.tuning.study import (
-        TrialContext,
-        parse_sequence_arg,
-        run_worker,
-        tuning_params,
-        worker_share,
-    )
+    from lightning_pipe.tuning.study import TrialContext, parse_sequence_arg
 
-    params = tuning_params(_tuning_raw(args)[0])
     levels = np.asarray(json.loads(args.levels), np.float64)
     sequences = [parse_sequence_arg(s) for s in args.sequence]
-    from lightning_pipe.oracle.solve import read_calibration
+    return TrialContext(sequences, levels, parse_json_object(args.power, "power"),
+                        slam_params(parse_json_object(args.slam_params, "slam")),
+                        eval_params(parse_json_object(args.eval_params, "evaluation")),
+                        Path(args.vocab) if args.vocab else None,
+                        Path(args.work_dir), params, read_calibration(args.calibration),
+                        Path(args.run_cache) if args.run_cache else None)
 
-    ctx = TrialContext(sequences, levels, parse_json_object(args.power, "power"),
-                       slam_params(parse_json_object(args.slam_params, "slam")),
-                       eval_params(parse_json_object(args.eval_params, "evaluation")),
-                       Path(args.vocab) if args.vocab else None,
-                       Path(args.work_dir), params, read_calibration(args.calibration),
-                       Path(args.run_cache) if args.run_cache else None)
+
+def cmd_worker(args: argparse.Namespace) -> int:
+    from lightning_pipe.atomic import write_text_atomic
+    from lightning_pipe.tuning.study import run_worker, tuning_params, worker_share
+
+    params = tuning_params(_tuning_raw(args)[0])
+    ctx = _trial_context(args, params)
     n = worker_share(params["trials"], params["workers"], args.worker)
     storage, study = _study_of(args)
     ran = run_worker(storage, study, ctx, args.worker, n) if n else 0
@@ -102,12 +102,24 @@ def cmd_worker(args: argparse.Namespace) -> int:
 
 
 def cmd_best(args: argparse.Namespace) -> int:
+    """The best trial's weights; with ``tuning.recheck.trials`` > 0, the best of the study's
+    top trials after each ran ``recheck.repeats`` more SLAM runs per training sequence."""
     import yaml
 
     from lightning_pipe.atomic import write_text_atomic
-    from lightning_pipe.tuning.study import best_weights
+    from lightning_pipe.errors import ConfigError
+    from lightning_pipe.tuning.study import best_weights, recheck_best, tuning_params
 
-    best = best_weights(*_study_of(args))
+    params = tuning_params(_tuning_raw(args)[0])
+    storage, study = _study_of(args)
+    best = best_weights(storage, study)
+    if params["recheck"]["trials"] > 0:
+        missing = [f"--{n.replace('_', '-')}" for n in ("sequence", "levels", "work_dir",
+                                                         "calibration")
+                   if getattr(args, n) is None]
+        if missing:
+            raise ConfigError("tuning.recheck", f"rechecking trials needs {', '.join(missing)}")
+        best = recheck_best(best, _trial_context(args, params))
     write_text_atomic(args.out, yaml.safe_dump(best, sort_keys=False))
     return 0
 
@@ -210,17 +222,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
                               help="run this worker's share of the Optuna trials")
     _study_arguments(p)
     p.add_argument("--worker", type=int, default=0)
-    p.add_argument("--sequence", action="append", required=True,
-                   help="name=scores.npz,decomposition.parquet,gt.tum (training sequences only)")
-    p.add_argument("--levels", required=True, help="JSON list of the candidate levels")
-    p.add_argument("--power", help="JSON power model {slope, intercept}")
-    p.add_argument("--vocab", help="ORB vocabulary for the orbslam3 backend")
-    p.add_argument("--work-dir", required=True, help="scratch for the trials' runs")
-    p.add_argument("--params", help="JSON tuning params")
-    p.add_argument("--slam-params", help="JSON SLAM params")
-    p.add_argument("--eval-params", help="JSON evaluation params")
-    p.add_argument("--calibration", required=True, help="results/oracle/calibration.json")
-    p.add_argument("--run-cache", help="directory of SLAM results keyed by schedule hash")
+    _trial_arguments(p, required=True)
     p.add_argument("--out", required=True, help="marker JSON written when the worker is done")
     p.set_defaults(func=cmd_worker)
 
@@ -239,10 +241,26 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     r.set_defaults(func=cmd_report)
 
     b = subparsers.add_parser("tune-best", parents=[common],
-                              help="write the best trial's weights (YAML)")
+                              help="write the best trial's weights (YAML), rechecked if asked")
     _study_arguments(b)
+    _trial_arguments(b, required=False)
     b.add_argument("--out", required=True)
     b.set_defaults(func=cmd_best)
+
+
+def _trial_arguments(p: argparse.ArgumentParser, required: bool) -> None:
+    """What running trials takes (tune-worker; tune-best when it rechecks trials)."""
+    p.add_argument("--sequence", action="append", required=required,
+                   help="name=scores.npz,decomposition.parquet,gt.tum (training sequences only)")
+    p.add_argument("--levels", required=required, help="JSON list of the candidate levels")
+    p.add_argument("--power", help="JSON power model {slope, intercept}")
+    p.add_argument("--vocab", help="ORB vocabulary for the orbslam3 backend")
+    p.add_argument("--work-dir", required=required, help="scratch for the trials' runs")
+    p.add_argument("--params", help="JSON tuning params")
+    p.add_argument("--slam-params", help="JSON SLAM params")
+    p.add_argument("--eval-params", help="JSON evaluation params")
+    p.add_argument("--calibration", required=required, help="results/oracle/calibration.json")
+    p.add_argument("--run-cache", help="directory of SLAM results keyed by schedule hash")
 
 
 def _study_arguments(p: argparse.ArgumentParser) -> None:

@@ -57,7 +57,8 @@ def tuning_params(raw: Mapping[str, Any] | None, prefix: str = "tuning.") -> dic
     ``storage`` is not a parameter of the trials (the CLI opens the storage it names), so it
     is not in the result.
     """
-    params = {**DEFAULTS, "space": {k: list(v) for k, v in DEFAULTS["space"].items()}}
+    params = {**DEFAULTS, "space": {k: list(v) for k, v in DEFAULTS["space"].items()},
+              "recheck": dict(DEFAULTS["recheck"])}
     params.pop("storage", None)
     for key, value in (raw or {}).items():
         if key == "storage":
@@ -74,6 +75,18 @@ def tuning_params(raw: Mapping[str, Any] | None, prefix: str = "tuning.") -> dic
                         or not 0 < bounds[0] < bounds[1]):
                     raise ConfigError(f"{prefix}space.{name}", "must be [low, high], 0 < low < high")
                 params["space"][name] = [float(b) for b in bounds]
+        elif key == "recheck":
+            if not isinstance(value, Mapping):
+                raise ConfigError(f"{prefix}recheck", "must be a mapping {trials, repeats}")
+            for name, v in value.items():
+                if name not in DEFAULTS["recheck"]:
+                    raise ConfigError(f"{prefix}recheck.{name}", "unknown key (known: "
+                                      f"{', '.join(DEFAULTS['recheck'])})")
+                lo = 0 if name == "trials" else 1
+                if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                    raise ConfigError(f"{prefix}recheck.{name}",
+                                      f"must be an integer >= {lo}, got {v!r}")
+                params["recheck"][name] = v
         else:
             params[key] = value
     for key, lo in (("trials", 1), ("workers", 1), ("startup_trials", 0), ("seed", 0)):
@@ -354,6 +367,42 @@ def best_weights(storage: str, study_name: str) -> dict[str, Any]:
                                    (t.user_attrs.get("sequences") or {}).items()}}
                    for t in sorted(complete, key=lambda t: t.number)],
     }
+
+
+def recheck_best(best: Mapping[str, Any], ctx: TrialContext) -> dict[str, Any]:
+    """Choose among the study's ``recheck.trials`` best trials after more SLAM runs.
+
+    Why: a trial's objective is the median of a few SLAM runs per sequence, and the study
+    keeps the minimum of many such noisy values: the winner is, on average, luckier than it
+    is good. Each of the top trials runs ``slam_repeats + recheck.repeats`` times per training
+    sequence (its first ``slam_repeats`` runs come from the run cache), and the lowest
+    objective over all those runs wins. The study's own best stays on record.
+    """
+    from dataclasses import replace
+
+    from lightning_pipe.oracle.energy import Weights
+
+    p = ctx.params
+    top = sorted(best["trials"], key=lambda t: (t["value"], t["number"]))[:p["recheck"]["trials"]]
+    more = replace(ctx, params={**p, "slam_repeats": p["slam_repeats"] + p["recheck"]["repeats"]})
+    rows = []
+    for t in top:
+        weights = Weights(lambda_D=t["lambda_D"], lambda_P=t["lambda_P"], lambda_M=1.0,
+                          lambda_S=t["lambda_S"])
+        per_seq = evaluate_weights(weights, more, t["number"])
+        value = objective_value([v["cost"] for v in per_seq.values()],
+                                [v["power_norm"] for v in per_seq.values()], p["power_weight"])
+        rows.append({"trial": t["number"], "study_value": t["value"], "value": value,
+                     "weights": weights.to_json(), "sequences": per_seq})
+        log.info("recheck trial %d: study %.4f -> %.4f over %d runs per sequence", t["number"],
+                 t["value"], value, more.params["slam_repeats"])
+    chosen = min(rows, key=lambda r: (r["value"], r["trial"]))
+    return {**best, "weights": chosen["weights"], "objective": chosen["value"],
+            "trial": chosen["trial"], "sequences": chosen["sequences"],
+            "selected_by": f"recheck of the {len(rows)} best trials with "
+                           f"{more.params['slam_repeats']} SLAM runs per sequence",
+            "study_best": {"trial": best["trial"], "objective": best["objective"]},
+            "recheck": [{k: v for k, v in r.items() if k != "sequences"} for r in rows]}
 
 
 def convergence(trials: Sequence[Mapping[str, Any]]) -> list[tuple[int, float, float]]:
