@@ -133,11 +133,10 @@ tuning:
   seed: 0
   startup_trials: 6
   wrmse_cap: 5.0
-  cost_scale: log            # a run costs ln(capped WRMSE): each sequence counts by its relative change
-  # per unit of P/P(100 %), in ln(WRMSE): the linear cost's 0.1 m at the ~0.2 m WRMSE of a
-  # tracked stereo run (d ln W = dW / W), so power still decides only between levels SLAM
-  # cannot tell apart
-  power_weight: 0.5
+  # linear: a run costs its capped WRMSE in metres. `log` (ln WRMSE) was measured to make the
+  # winner less stable on the training sequences (docs/oracle.md, "The log cost").
+  cost_scale: linear
+  power_weight: 0.1          # per unit of P/P(100 %): stereo WRMSE moves ~0.05-0.1 between 20 % and 100 %
   lost_weight: 2.0           # cost of a run that tracks no frame, beyond the WRMSE cap
   slam_repeats: 3            # SLAM runs per training sequence and trial; the median counts
   # The calibrated terms all live in [0, 1], so the weights' ranges can be alike (λ_M = 1).

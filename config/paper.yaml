@@ -113,6 +113,7 @@ tuning:
   seed: 0
   startup_trials: 10
   wrmse_cap: 5.0
+  cost_scale: linear         # config.yaml says why
   power_weight: 0.1          # per unit of P/P(100 %): stereo WRMSE moves ~0.05-0.1 between 20 % and 100 %
   lost_weight: 2.0           # cost of a run that tracks no frame, beyond the WRMSE cap
   slam_repeats: 3            # SLAM runs per training sequence and trial; the median counts

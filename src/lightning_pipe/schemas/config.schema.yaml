@@ -343,8 +343,8 @@ properties:
       seed: {type: integer, minimum: 0, default: 0}
       startup_trials: {type: integer, minimum: 0, default: 4, description: random trials before TPE}
       wrmse_cap: {type: number, minimum: 0, default: 5.0, description: cost of a failed run (metres)}
-      cost_scale: {type: string, enum: [log, linear], default: log, description: "log: a run costs ln(capped WRMSE), so every training sequence counts by the relative change of its WRMSE; linear: the capped WRMSE in metres"}
-      power_weight: {type: number, minimum: 0, default: 0.5}
+      cost_scale: {type: string, enum: [log, linear], default: linear, description: "log: a run costs ln(capped WRMSE), so every training sequence counts by the relative change of its WRMSE; linear: the capped WRMSE in metres"}
+      power_weight: {type: number, minimum: 0, default: 0.1, description: "cost per unit of P/P(100 %), in the units of the run cost"}
       lost_weight: {type: number, minimum: 0, default: 2.0, description: "cost of a run that tracks no frame, times (1 - tracked fraction)"}
       storage: {type: string, default: "", description: "'' = the SQLite file; journal:PATH or a *.journal path = Optuna journal file (works across nodes on a shared FS); or an RDB URL (${VAR} expanded from the environment)"}
       slam_repeats: {type: integer, minimum: 1, default: 3, description: SLAM runs per training sequence and trial (the median counts)}
