@@ -90,25 +90,38 @@ def load_trials(study_file: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]
     return trials, tuning_params({k: v for k, v in info["params"].items()})
 
 
+def study_or_given(given: float | None, scale: str, params: dict[str, Any],
+                   fallback: float) -> float:
+    """The power_weight to score ``scale`` with: the one asked for, else the study's own when
+    the study used that scale (so its own winner is recomputed exactly), else ``fallback``."""
+    if given is not None:
+        return given
+    return float(params["power_weight"]) if params["cost_scale"] == scale else fallback
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--study", type=Path, required=True, help="results/tuning/seed0/study.json")
     ap.add_argument("--draws", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--linear-power-weight", type=float, default=0.1,
-                    help="power_weight of the linear cost (its value before the log cost)")
-    ap.add_argument("--log-power-weight", type=float, default=0.5,
-                    help="power_weight of the log cost")
+    ap.add_argument("--linear-power-weight", type=float,
+                    help="power_weight of the linear cost (default: the study's own if it "
+                         "used the linear cost, else 0.1)")
+    ap.add_argument("--log-power-weight", type=float,
+                    help="power_weight of the log cost (default: the study's own if it used "
+                         "the log cost, else 0.5)")
     ap.add_argument("--out", type=Path, help="also write the rows as JSON")
     args = ap.parse_args()
     trials, params = load_trials(args.study)
     if len(trials) < 2:
         print(f"{args.study}: fewer than 2 trials with stored runs", file=sys.stderr)
         return 2
+    weights = {scale: study_or_given(given, scale, params, fallback)
+               for scale, given, fallback in (("log", args.log_power_weight, 0.5),
+                                              ("linear", args.linear_power_weight, 0.1))}
     rows = [selection_noise(trials, {**params, "power_weight": weight}, scale, args.draws,
                             args.seed)
-            for scale, weight in (("log", args.log_power_weight),
-                                  ("linear", args.linear_power_weight))]
+            for scale, weight in weights.items()]
     print(f"{len(trials)} trials, {args.draws} bootstrap draws of each trial's SLAM repeats; "
           f"study's own cost: {params['cost_scale']}, power_weight {params['power_weight']}")
     print(f"{'scale':7s} {'winner':>6s} {'value':>8s} {'lead':>8s} {'boot sd':>8s} "
@@ -119,7 +132,7 @@ def main() -> int:
               f"{r['lead_on_runner_up']:8.3f} {r['winner_boot_sd']:8.3f} "
               f"{r['noise_to_gap']:8.2f} {r['same_winner_share']:6.2f} "
               f"{r['winner_mean_level']:6.2f} {lo:10.2f} – {hi:.2f}")
-    print(f"power_weight: log {args.log_power_weight}, linear {args.linear_power_weight}; "
+    print(f"power_weight: log {weights['log']}, linear {weights['linear']}; "
           "'same': share of resamples whose winner is the full data's")
     if args.out:
         args.out.write_text(json.dumps(rows, indent=2) + "\n")

@@ -41,3 +41,10 @@ def test_clear_winner_survives_and_tie_does_not():
              _trial(1, [0.3, 0.1, 0.2], [0.2, 0.2, 0.2])]
     row = tuning_noise.selection_noise(lucky, PARAMS, "log", 400, 0)
     assert 0.2 < row["same_winner_share"] < 0.8
+
+
+def test_power_weight_is_the_studys_own_for_its_scale_unless_given():
+    linear = tuning_params({"cost_scale": "linear", "power_weight": 0.2})
+    assert tuning_noise.study_or_given(None, "linear", linear, 0.1) == 0.2
+    assert tuning_noise.study_or_given(None, "log", linear, 0.5) == 0.5
+    assert tuning_noise.study_or_given(0.3, "linear", linear, 0.1) == 0.3
