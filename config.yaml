@@ -163,6 +163,7 @@ policy:
   online:
     frame_rate_hz: 10
     control_hz: 1
-    runs:                      # scenarios kept out of the offline sequences
+    runs:                      # buildings no training sequence, still or policy tuple comes from
       kitchen_loop: {scenario: kitchen_loop, seed: 21}
       dark_hall: {scenario: dark_hall, seed: 22}
+      tunnel_online: {scenario: tunnel_in, seed: 23}

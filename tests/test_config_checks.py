@@ -200,3 +200,27 @@ def test_snakemake_dry_run_refuses_bad_configs(tmp_path, mutate, key):
     result = _snakemake("--configfile", str(path))
     assert result.returncode != 0
     assert f"config key '{key}'" in result.stdout + result.stderr
+
+
+def test_repeated_real_capture_runs_decode_their_frames_once(tmp_path):
+    """Every repeat of a real-capture condition (reference, own recording, replay, online)
+    reads one decoding of its frames (``slam-render --frames``) instead of decoding them
+    itself; a one-run condition decodes inside its run."""
+    targets = ["results/slam/darklab/real100/run1", "results/slam/darklab/recording/run2",
+               "results/slam/darklab/captured_oracle/run0",
+               "results/slam/online/dark_hall/ilc/run1"]
+    # -F: plan every job of the targets, whatever the working tree already holds
+    dry = _snakemake("-p", "-F", "--", *targets)
+    assert dry.returncode == 0, dry.stderr[-2000:]
+    runs = [line for line in dry.stdout.splitlines() if "lightning-pipe slam-run" in line]
+    assert len(runs) == len(targets)
+    assert all("--rendered results/slam/" in line for line in runs), runs
+    renders = [line for line in dry.stdout.splitlines() if "lightning-pipe slam-render --frames" in line]
+    assert len(renders) == len(targets)
+    single = _config("config.yaml")
+    single["slam"]["repeats"] = 1
+    path = tmp_path / "one.yaml"
+    path.write_text(yaml.safe_dump(single))
+    dry = _snakemake("-p", "-F", "--configfile", str(path), "--", targets[0])
+    assert dry.returncode == 0, dry.stderr[-2000:]
+    assert "--rendered" not in dry.stdout and "slam-render" not in dry.stdout

@@ -55,8 +55,8 @@ def pipeline(tmp_path_factory):
 def test_every_table_and_figure_is_built(pipeline):
     workdir, _ = pipeline
     tables = workdir / "results/tables"
-    for stem in ("oracle", "oracle_sweep", "best_fixed_level", "online", "relighting",
-                 "relighting_sequences"):
+    for stem in ("oracle", "oracle_captured", "oracle_sweep", "best_fixed_level", "online",
+                 "relighting", "relighting_sequences"):
         for ext in (".csv", ".md", ".tex"):
             assert (tables / f"{stem}{ext}").is_file(), f"{stem}{ext} missing"
     oracle = pd.read_csv(tables / "oracle.csv")
@@ -64,7 +64,7 @@ def test_every_table_and_figure_is_built(pipeline):
     assert {"0% C", "OIS WRMSE", "100% WRMSE", "ILC C", "OIS power P (W)"} <= set(oracle.columns)
     sweep = pd.read_csv(tables / "oracle_sweep.csv")
     assert {"const000", "const050", "const100", "feedback", "oracle", "ilc", "real000",
-            "real100"} <= set(sweep["Schedule"])
+            "real100", "recording", "captured_oracle"} <= set(sweep["Schedule"])
     online = pd.read_csv(tables / "online.csv")
     assert list(online["Run"]) == ["tiny_online"]
     relighting = pd.read_csv(tables / "relighting.csv")

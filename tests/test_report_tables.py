@@ -37,6 +37,28 @@ def test_oracle_table_verdict():
     assert df.loc[0, "OIS light μ (%)"] == "40"
 
 
+def test_captured_table_judges_real_captures_only():
+    # The relit baselines lose, the captured ones do not: the captured verdict must not
+    # look at a relit condition.
+    conds = {"s": {"const000": _cond([0.5], [9.0], 0.0), "const100": _cond([0.6], [9.0], 1.0),
+                   "oracle": _cond([0.9], [0.5], 0.8),
+                   "real000": _cond([0.4, 0.5], [3.0, 4.0], 0.0),
+                   "recording": _cond([0.99, 0.99], [0.10, 0.30], 0.5),
+                   "captured_oracle": _cond([0.99, 0.99], [0.20, 0.20], 0.8),
+                   "real100": _cond([0.99, 0.99], [0.12, 0.14], 1.0)},
+             "t": {"captured_oracle": _cond([0.9], [0.5], 0.4)}}
+    df = slam_tables.captured_table(conds, {"s": "eval", "t": "train"}).set_index("Sequence")
+    s = df.loc["s"]
+    assert s["OIS beats both"] == "no"                 # 0.20 vs real100's 0.13
+    assert s["OIS beats capture level"] == "no"        # 0.20 vs the recording's median 0.20
+    assert s["OIS < 0% (run pairs)"] == "100 %" and s["OIS < 100% (run pairs)"] == "0 %"
+    assert s["OIS < capture level (run pairs)"] == "50 %"
+    assert s["capture level (%)"] == "50" and s["OIS light μ (%)"] == "80"
+    assert s["capture level WRMSE"] == "0.200 [0.100–0.300]"
+    # a sequence without reference recordings gets dashes, not a verdict
+    assert df.loc["t", "OIS beats both"] == "–" and df.loc["t", "0% C"] == "–"
+
+
 def test_best_fixed_level_ranks():
     conds = {"a": {"const000": _cond([1], [3.0]), "const050": _cond([1], [1.0]),
                    "const100": _cond([1], [2.0])},

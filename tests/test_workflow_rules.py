@@ -24,6 +24,7 @@ PREQUOTED = {
     ("online_figure", "params.traces"),
     ("tables", "params.ilc"),
     ("slam_relit", "params.rendered"),
+    ("slam_real", "params.rendered"),
 }
 SAFE = {"threads"}  # an integer Snakemake sets
 FIELD = re.compile(r"(?<!\{)\{([^{}]+)\}(?!\})")

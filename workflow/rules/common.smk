@@ -43,7 +43,7 @@ wildcard_constraints:
     ref=r"ref\d{3}",
     rec=r"capture|ref\d{3}|replay_oracle|replay_ilc",
     run="|".join(re.escape(r) for r in ONLINE_RUNS) if ONLINE_RUNS else "NONE",
-    cond=r"const\d{3}|feedback|oracle|ilc|real\d{3}|fixed\d{3}|captured_oracle|captured_ilc",
+    cond=r"const\d{3}|feedback|oracle|ilc|real\d{3}|recording|fixed\d{3}|captured_oracle|captured_ilc",
 
 
 # Every artefact of the workflow, once. Templates keep their wildcards; fill() sets some.
@@ -90,6 +90,7 @@ PATHS = SimpleNamespace(
     slam_run="results/slam/{seq}/{cond}/run{r}",
     slam_rendered="results/slam/{seq}/{cond}/rendered",
     slam_online_run="results/slam/online/{run}/{cond}/run{r}",
+    slam_online_rendered="results/slam/online/{run}/{cond}/rendered",
     eval_dir="results/eval",
     condition_eval="results/eval/{seq}/{cond}.json",
     online_eval_dir="results/eval/online",
@@ -233,9 +234,10 @@ def relit_conditions(seq):
 
 
 def real_conditions(seq):
-    """Real captures: the fixed-level reference recordings and, for simulated sequences,
-    the oracle's (and ILC's) schedules replayed on the virtual robot's camera."""
-    names = [level_tag("real", k) for k in seq_settings(seq)["references"]]
+    """Real captures: the sequence's own recording (at its capture level), the fixed-level
+    reference recordings and, for simulated sequences, the oracle's (and ILC's) schedules
+    replayed on the virtual robot's camera."""
+    names = ["recording", *(level_tag("real", k) for k in seq_settings(seq)["references"])]
     if seq_settings(seq)["source"] == "sim":
         names.append("captured_oracle")
         if config["policy"]["enabled"]:
@@ -260,16 +262,62 @@ def relit_run_inputs(wildcards):
     return inputs
 
 
+def recorded_condition(wildcards):
+    """The condition name of a real-capture run's wildcards (``real{percent}``, ``recording``,
+    ``captured_{sched}``)."""
+    if "cond" in wildcards.keys():
+        return wildcards.cond
+    if "percent" in wildcards.keys():
+        return f"real{wildcards.percent}"
+    if "sched" in wildcards.keys():
+        return f"captured_{wildcards.sched}"
+    return "recording"
+
+
+def recorded_frames(wildcards):
+    """The frame table a real-capture condition of an offline sequence plays as recorded."""
+    return fill(PATHS.frames, seq=wildcards.seq,
+                rec=recording_of_condition(recorded_condition(wildcards)))
+
+
+def recorded_run_inputs(wildcards):
+    """A real-capture run's inputs; the condition's decoded frames when it has several repeats."""
+    cond = recorded_condition(wildcards)
+    inputs = {"frames": recorded_frames(wildcards), "vocab": vocabulary_file()}
+    if condition_repeats(cond) > 1:
+        inputs["rendered"] = fill(PATHS.slam_rendered, seq=wildcards.seq, cond=cond)
+    return inputs
+
+
+def online_run_inputs(wildcards):
+    """An online run's SLAM inputs; its decoded frames when it has several repeats."""
+    inputs = {"frames": fill(PATHS.online_frames, run=wildcards.run, cond=wildcards.cond),
+              "vocab": vocabulary_file()}
+    if config["slam"]["repeats"] > 1:
+        inputs["rendered"] = fill(PATHS.slam_online_rendered, run=wildcards.run,
+                                  cond=wildcards.cond)
+    return inputs
+
+
 def rendered_arg(wildcards, input):
     """``--rendered DIR`` (quoted) when the run reads pre-rendered frames, else nothing."""
     return shell_words(["--rendered", input.rendered]) if "rendered" in input.keys() else ""
 
 
+def recording_of_condition(cond):
+    """The frame table (``rec``) a real-capture condition plays as recorded."""
+    if cond == "recording":
+        return "capture"
+    if cond.startswith("real"):
+        return f"ref{cond[4:]}"
+    return f"replay_{cond[len('captured_'):]}"
+
+
 def condition_inputs(wildcards):
     seq, cond = wildcards.seq, wildcards.cond
     runs = [fill(PATHS.slam_run, seq=seq, cond=cond, r=r) for r in range(condition_repeats(cond))]
-    if cond.startswith("real") or cond.startswith("captured_"):
-        rec = f"ref{cond[4:]}" if cond.startswith("real") else f"replay_{cond[9:]}"
+    if cond == "recording" or cond.startswith("real") or cond.startswith("captured_"):
+        rec = recording_of_condition(cond)
         return {"runs": runs, "gt": fill(PATHS.gt, seq=seq, rec=rec),
                 "levels": fill(PATHS.frames, seq=seq, rec=rec)}
     return {"runs": runs, "gt": fill(PATHS.gt, seq=seq, rec="capture"),

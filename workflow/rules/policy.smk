@@ -164,10 +164,20 @@ use rule ingest_sequence as ingest_online with:
         "benchmarks/online/{run}/{cond}_ingest.tsv"
 
 
-use rule slam_real as slam_online with:
+use rule slam_render_recorded as slam_render_online with:
     input:
         frames=rules.ingest_online.output.frames,
-        vocab=vocabulary_file(),
+    output:
+        temp(directory(PATHS.slam_online_rendered)),
+    log:
+        "logs/slam/online/{run}/{cond}/render.log",
+    benchmark:
+        "benchmarks/slam/online/{run}/{cond}/render.tsv"
+
+
+use rule slam_real as slam_online with:
+    input:
+        unpack(online_run_inputs),
     output:
         directory(fill(PATHS.slam_online_run, r="{r,\\d+}")),
     log:

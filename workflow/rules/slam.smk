@@ -73,14 +73,41 @@ rule slam_relit:
         "--out {output:q} --repeat {wildcards.r:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
+# Real captures are decoded to the engine's 8-bit frames once per condition too (no noise
+# is drawn for them, so every repeat sees the same images).
+rule slam_render_recorded:
+    input:
+        frames=recorded_frames,
+    output:
+        temp(
+            directory(
+                fill(PATHS.slam_rendered,
+                     cond="{cond,real\\d{3}|recording|captured_oracle|captured_ilc}")
+            )
+        ),
+    params:
+        stage=as_json_arg(slam_params()),
+        code=code_version("slam"),
+    log:
+        "logs/slam/{seq}/{cond}/render.log",
+    benchmark:
+        "benchmarks/slam/{seq}/{cond}/render.tsv"
+    threads: 1
+    conda:
+        CONDA_ENV
+    shell:
+        "lightning-pipe slam-render --frames {input.frames:q} --out {output:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"
+
+
 rule slam_real:
     input:
-        frames=fill(PATHS.frames, rec="ref{percent}"),
-        vocab=vocabulary_file(),
+        unpack(recorded_run_inputs),
     output:
         directory(fill(PATHS.slam_run, cond="real{percent,\\d{3}}", r="{r,\\d+}")),
     params:
         stage=as_json_arg(slam_params()),
+        rendered=rendered_arg,
         code=code_version("slam"),
     log:
         "logs/slam/{seq}/real{percent}/run{r}.log",
@@ -92,14 +119,27 @@ rule slam_real:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe slam-run --frames {input.frames:q} --vocab {input.vocab:q} "
-        "--out {output:q} --repeat {wildcards.r:q} --params {params.stage:q} > {log:q} 2>&1"
+        "lightning-pipe slam-run --frames {input.frames:q} {params.rendered} "
+        "--vocab {input.vocab:q} --out {output:q} --repeat {wildcards.r:q} "
+        "--params {params.stage:q} > {log:q} 2>&1"
+
+
+# The sequence's own recording, played as recorded: the fixed capture level on the real
+# camera (for a recorded bag, the only real-capture baseline it has).
+use rule slam_real as slam_recording with:
+    input:
+        unpack(recorded_run_inputs),
+    output:
+        directory(fill(PATHS.slam_run, cond="recording", r="{r,\\d+}")),
+    log:
+        "logs/slam/{seq}/recording/run{r}.log",
+    benchmark:
+        "benchmarks/slam/{seq}/recording/run{r}.tsv"
 
 
 use rule slam_real as slam_captured with:
     input:
-        frames=fill(PATHS.frames, rec="replay_{sched}"),
-        vocab=vocabulary_file(),
+        unpack(recorded_run_inputs),
     output:
         directory(fill(PATHS.slam_run, cond="captured_{sched,oracle|ilc}", r="{r,\\d+}")),
     log:

@@ -54,13 +54,23 @@ def load_conditions(eval_dir: str | Path, names: Sequence[str], conditions: Sequ
     return out
 
 
+def beats_all(conds: Mapping[str, Mapping[str, Any]], candidate: str,
+              baselines: Sequence[str]) -> bool | None:
+    """Whether ``candidate``'s median WRMSE is below every baseline's (None: one is missing)."""
+    if not all(c in conds for c in (candidate, *baselines)):
+        return None
+    w = _median(conds[candidate], "WRMSE")
+    return all(w < _median(conds[b], "WRMSE") for b in baselines)
+
+
 def beats_both(conds: Mapping[str, Mapping[str, Any]], candidate: str,
                low: str = "const000", high: str = "const100") -> bool | None:
     """Whether ``candidate``'s median WRMSE is below both fixed baselines' (None: missing)."""
-    if not all(c in conds for c in (candidate, low, high)):
-        return None
-    w = _median(conds[candidate], "WRMSE")
-    return w < _median(conds[low], "WRMSE") and w < _median(conds[high], "WRMSE")
+    return beats_all(conds, candidate, (low, high))
+
+
+def _verdict(value: bool | None) -> str:
+    return {True: "yes", False: "no", None: "–"}[value]
 
 
 def run_wrmse(cond: Mapping[str, Any]) -> list[float]:
@@ -109,10 +119,43 @@ def oracle_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
         oracle = c.get("oracle")
         row["OIS light μ (%)"] = f"{oracle['light_mean_percent']:.0f}" if oracle else "–"
         row["OIS power P (W)"] = f"{oracle['power_w']:.1f}" if oracle else "–"
-        verdict = beats_both(c, "oracle")
-        row["OIS beats both"] = {True: "yes", False: "no", None: "–"}[verdict]
+        row["OIS beats both"] = _verdict(beats_both(c, "oracle"))
         row["OIS < 0% (run pairs)"] = _share_cell(c, "oracle", "const000")
         row["OIS < 100% (run pairs)"] = _share_cell(c, "oracle", "const100")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+# Table II's comparison made again on real captures only: the fixed levels recorded by the
+# camera (the reference runs and the sequence's own recording at its capture level) against
+# the oracle's schedule re-recorded by the camera. No frame here went through CLID.
+CAPTURED_CONDITIONS = (("0%", "real000"), ("capture level", "recording"),
+                       ("OIS", "captured_oracle"), ("100%", "real100"))
+
+
+def captured_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
+                   roles: Mapping[str, str]) -> pd.DataFrame:
+    """Table II on real captures: 0 % / capture level / OIS / 100 %, all recorded, no relighting.
+
+    It tells whether the oracle's win over the relit baselines holds where none of the four
+    conditions went through CLID (relit frames lose accuracy with their distance from the
+    capture level, so relit fixed levels far from it are handicapped).
+    """
+    rows = []
+    for seq, c in conds.items():
+        row: dict[str, Any] = {"Sequence": seq, "Role": roles.get(seq, "")}
+        for label, name in CAPTURED_CONDITIONS:
+            row[f"{label} C"] = _cell(c.get(name), "C", 2)
+            row[f"{label} WRMSE"] = _cell(c.get(name), "WRMSE", 3)
+            row[f"{label} tracked"] = _cell(c.get(name), "tracked_fraction", 2)
+        recording, oracle = c.get("recording"), c.get("captured_oracle")
+        row["capture level (%)"] = f"{recording['light_mean_percent']:.0f}" if recording else "–"
+        row["OIS light μ (%)"] = f"{oracle['light_mean_percent']:.0f}" if oracle else "–"
+        row["OIS beats both"] = _verdict(beats_both(c, "captured_oracle", "real000", "real100"))
+        row["OIS beats capture level"] = _verdict(beats_all(c, "captured_oracle", ["recording"]))
+        for label, name in CAPTURED_CONDITIONS:
+            if name != "captured_oracle":
+                row[f"OIS < {label} (run pairs)"] = _share_cell(c, "captured_oracle", name)
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -192,6 +235,11 @@ def write_slam_tables(eval_dir: str | Path, out_dir: str | Path, sequences: Sequ
                         "tracking (tells lost tracking from lost scale); run pairs: share of "
                         "(OIS run, baseline run) pairs in which OIS has the lower WRMSE (ties "
                         "count half; 50 % is a coin flip)")
+    paths += write_table(captured_table(conds, roles), out_dir / "oracle_captured",
+                         "OIS against the fixed levels on real captures only (the virtual "
+                         "camera re-records the oracle's schedule; 0 % and 100 % are the "
+                         "reference recordings, 'capture level' the sequence's own "
+                         "recording): median [min–max] over repeats, no frame relit")
     paths += write_table(sweep_table(conds, conditions), out_dir / "oracle_sweep",
                          "Every schedule: constant levels, brightness feedback, oracle, ILC, "
                          "and the real reference recordings")
