@@ -417,7 +417,7 @@ def mit_root():
 
 
 def all_conditions():
-    """Every condition evaluated on the offline sequences (relit schedules, real refs)."""
+    """Every condition evaluated on the offline sequences (relit schedules, real captures)."""
     names = relit_conditions(None)
     refs = sorted({c for s in SEQUENCES for c in real_conditions(s)})
     return names + refs

@@ -125,7 +125,7 @@ rule slam_real:
 
 
 # The sequence's own recording, played as recorded: the fixed capture level on the real
-# camera (for a recorded bag, the only real-capture baseline it has).
+# camera (for a recorded bag without reference runs, its only real-capture condition).
 use rule slam_real as slam_recording with:
     input:
         unpack(recorded_run_inputs),

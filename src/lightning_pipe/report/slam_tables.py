@@ -1,7 +1,8 @@
 """The paper's SLAM tables from condition files (``results/eval/…/{cond}.json``).
 
-Table II (oracle vs the fixed baselines, per offline sequence), the level sweep with the
-feedback controller and real reference recordings, and Table III (online closed-loop runs).
+Table II (oracle vs the fixed baselines, per offline sequence), the same comparison on real
+captures only (``oracle_captured``), the level sweep with the feedback controller and the
+real captures, and Table III (online closed-loop runs).
 Every cell is the median over repeats; the spread (min–max) is shown beside it.
 """
 
@@ -242,7 +243,8 @@ def write_slam_tables(eval_dir: str | Path, out_dir: str | Path, sequences: Sequ
                          "recording): median [min–max] over repeats, no frame relit")
     paths += write_table(sweep_table(conds, conditions), out_dir / "oracle_sweep",
                          "Every schedule: constant levels, brightness feedback, oracle, ILC, "
-                         "and the real reference recordings")
+                         "and the real captures (reference recordings, the sequence's own "
+                         "recording, the replayed schedules)")
     constants = [c for c in conditions if c.startswith("const")]
     paths += write_table(best_fixed_level(conds, constants), out_dir / "best_fixed_level",
                          "Is there a best fixed level? Mean WRMSE rank over sequences",
