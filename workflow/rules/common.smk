@@ -38,6 +38,11 @@ CLID_GPUS = 1 if str(config["clid"]["device"]).startswith("cuda") else 0
 localrules: tune_init, tune_best, fixed_weights, schedule_constant, score_merge, evaluate_condition, evaluate_online, policy_export, oracle_figure, online_figure, tables, figures  # cheap: not worth a cluster job (profiles/slurm)
 
 
+# The real-capture conditions of an offline sequence (played as recorded, not relit).
+RECORDED_COND_PATTERN = r"real\d{3}|recording|captured_oracle|captured_ilc"
+RECORDED_COND = f"{{cond,{RECORDED_COND_PATTERN}}}"
+
+
 wildcard_constraints:
     seq="|".join(re.escape(s) for s in SEQUENCES) if SEQUENCES else "NONE",
     ref=r"ref\d{3}",
@@ -262,27 +267,14 @@ def relit_run_inputs(wildcards):
     return inputs
 
 
-def recorded_condition(wildcards):
-    """The condition name of a real-capture run's wildcards (``real{percent}``, ``recording``,
-    ``captured_{sched}``)."""
-    if "cond" in wildcards.keys():
-        return wildcards.cond
-    if "percent" in wildcards.keys():
-        return f"real{wildcards.percent}"
-    if "sched" in wildcards.keys():
-        return f"captured_{wildcards.sched}"
-    return "recording"
-
-
 def recorded_frames(wildcards):
     """The frame table a real-capture condition of an offline sequence plays as recorded."""
-    return fill(PATHS.frames, seq=wildcards.seq,
-                rec=recording_of_condition(recorded_condition(wildcards)))
+    return fill(PATHS.frames, seq=wildcards.seq, rec=recording_of_condition(wildcards.cond))
 
 
 def recorded_run_inputs(wildcards):
     """A real-capture run's inputs; the condition's decoded frames when it has several repeats."""
-    cond = recorded_condition(wildcards)
+    cond = wildcards.cond
     inputs = {"frames": recorded_frames(wildcards), "vocab": vocabulary_file()}
     if condition_repeats(cond) > 1:
         inputs["rendered"] = fill(PATHS.slam_rendered, seq=wildcards.seq, cond=cond)
@@ -316,7 +308,7 @@ def recording_of_condition(cond):
 def condition_inputs(wildcards):
     seq, cond = wildcards.seq, wildcards.cond
     runs = [fill(PATHS.slam_run, seq=seq, cond=cond, r=r) for r in range(condition_repeats(cond))]
-    if cond == "recording" or cond.startswith("real") or cond.startswith("captured_"):
+    if re.fullmatch(RECORDED_COND_PATTERN, cond):
         rec = recording_of_condition(cond)
         return {"runs": runs, "gt": fill(PATHS.gt, seq=seq, rec=rec),
                 "levels": fill(PATHS.frames, seq=seq, rec=rec)}

@@ -73,18 +73,16 @@ rule slam_relit:
         "--out {output:q} --repeat {wildcards.r:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
-# Real captures are decoded to the engine's 8-bit frames once per condition too (no noise
-# is drawn for them, so every repeat sees the same images).
+# Real captures, played as recorded: the fixed-level reference recordings (real{percent}),
+# the sequence's own recording at its capture level (recording; for a recorded bag without
+# reference runs, its only real-capture condition) and the schedules re-recorded by the
+# virtual camera (captured_{sched}). A condition with several repeats decodes its frames to
+# the engine's 8-bit images once (no noise is drawn for them: every repeat sees the same).
 rule slam_render_recorded:
     input:
         frames=recorded_frames,
     output:
-        temp(
-            directory(
-                fill(PATHS.slam_rendered,
-                     cond="{cond,real\\d{3}|recording|captured_oracle|captured_ilc}")
-            )
-        ),
+        temp(directory(fill(PATHS.slam_rendered, cond=RECORDED_COND))),
     params:
         stage=as_json_arg(slam_params()),
         code=code_version("slam"),
@@ -104,15 +102,15 @@ rule slam_real:
     input:
         unpack(recorded_run_inputs),
     output:
-        directory(fill(PATHS.slam_run, cond="real{percent,\\d{3}}", r="{r,\\d+}")),
+        directory(fill(PATHS.slam_run, cond=RECORDED_COND, r="{r,\\d+}")),
     params:
         stage=as_json_arg(slam_params()),
         rendered=rendered_arg,
         code=code_version("slam"),
     log:
-        "logs/slam/{seq}/real{percent}/run{r}.log",
+        "logs/slam/{seq}/{cond}/run{r}.log",
     benchmark:
-        "benchmarks/slam/{seq}/real{percent}/run{r}.tsv"
+        "benchmarks/slam/{seq}/{cond}/run{r}.tsv"
     threads: 1
     resources:
         slam_slots=1,
@@ -122,30 +120,6 @@ rule slam_real:
         "lightning-pipe slam-run --frames {input.frames:q} {params.rendered} "
         "--vocab {input.vocab:q} --out {output:q} --repeat {wildcards.r:q} "
         "--params {params.stage:q} > {log:q} 2>&1"
-
-
-# The sequence's own recording, played as recorded: the fixed capture level on the real
-# camera (for a recorded bag without reference runs, its only real-capture condition).
-use rule slam_real as slam_recording with:
-    input:
-        unpack(recorded_run_inputs),
-    output:
-        directory(fill(PATHS.slam_run, cond="recording", r="{r,\\d+}")),
-    log:
-        "logs/slam/{seq}/recording/run{r}.log",
-    benchmark:
-        "benchmarks/slam/{seq}/recording/run{r}.tsv"
-
-
-use rule slam_real as slam_captured with:
-    input:
-        unpack(recorded_run_inputs),
-    output:
-        directory(fill(PATHS.slam_run, cond="captured_{sched,oracle|ilc}", r="{r,\\d+}")),
-    log:
-        "logs/slam/{seq}/captured_{sched}/run{r}.log",
-    benchmark:
-        "benchmarks/slam/{seq}/captured_{sched}/run{r}.tsv"
 
 
 rule evaluate_condition:
