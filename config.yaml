@@ -117,7 +117,7 @@ slam:
   seed: 0
   vocabulary:                # trained from the training sequences' frames (DBoW2 text format)
     branching: 10
-    depth: 5
+    depth: 4                 # <= 10^4 words: 0.07 s to load against 0.5-0.7 s at 5, same WRMSE (docs/oracle.md)
     frame_stride: 2
     seed: 0
 

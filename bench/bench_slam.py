@@ -14,6 +14,9 @@ pipeline's ``slam_real`` rule runs it, on simulated sequences ingested into fram
 - ``stereo_rendered_once`` (with ``--stereo``): the same, with each sequence's frames rendered
   once by ``slam-render`` and read by every repeat (``slam-run --rendered``), as the pipeline
   runs a condition's repeats; the render's wall is spread over the repeats.
+- ``stereo_once_vocab_L5`` (with ``--stereo``): the same with the 'before' config's deeper
+  vocabulary (L = 5), so the vocabulary's share of the cut shows on its own. 'before' always
+  reads the L = 5 vocabulary it was configured with; this tree's settings the schema default.
 
 Each setting runs every sequence ``--repeats`` times; it prints seconds per run (the
 subprocess's wall clock: what a Snakemake job costs), where the child's time went (interpreter
@@ -45,6 +48,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 
 from slam_inputs import add_input_arguments, sequence, vocabulary  # noqa: E402
+
+# The vocabulary depth of the 'before' code's default config (f26bbed: k = 10, L = 5); this
+# tree's settings use the config schema's default (L = 4 since the vocabulary cut).
+BEFORE_VOCAB_DEPTH = 5
 
 from lightning_pipe.evaluation.aggregate import eval_params, score_run  # noqa: E402
 
@@ -194,10 +201,12 @@ def main() -> None:
     args.work.mkdir(parents=True, exist_ok=True)
     seqs = [sequence(args.work, s, args.frames, args.level, stereo=args.stereo)
             for s in args.scenarios]
-    vocab = vocabulary(args.work, [s["table"] for s in seqs])
+    tables = [s["table"] for s in seqs]
+    vocab = vocabulary(args.work, tables)
+    vocab_before = vocabulary(args.work, tables, BEFORE_VOCAB_DEPTH)
     names = [s["scenario"] for s in seqs]
-    results = [run_setting("before", before_tree(args.before_rev, args.work), seqs, vocab,
-                           args.work, args.repeats, {})]
+    results = [run_setting("before", before_tree(args.before_rev, args.work), seqs,
+                           vocab_before, args.work, args.repeats, {})]
     here = ROOT / "src"
     for pace in args.paces:
         results.append(run_setting(f"pace{pace:g}", here, seqs, vocab, args.work, args.repeats,
@@ -210,6 +219,9 @@ def main() -> None:
                                    {"mode": "stereo"}))
         results.append(run_setting("stereo_rendered_once", here, seqs, vocab, args.work,
                                    args.repeats, {"mode": "stereo"}, prerender=True))
+        results.append(run_setting(f"stereo_once_vocab_L{BEFORE_VOCAB_DEPTH}", here, seqs,
+                                   vocab_before, args.work, args.repeats, {"mode": "stereo"},
+                                   prerender=True))
     summaries = [summarise(r, names, results[0] if i else None) for i, r in enumerate(results)]
     print(f"{args.frames} frames/run, {len(names)} sequences x {args.repeats} repeats, "
           f"{os.cpu_count()} CPUs; C as mean±sd over repeats")

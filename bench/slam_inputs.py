@@ -61,14 +61,18 @@ def sequence(work: Path, scenario: str, frames: int, level: float,
     return out
 
 
-def vocabulary(work: Path, tables: list[str]) -> Path:
-    """The default config's vocabulary (k = 10, L = 5, every 2nd frame) of these tables."""
-    vocab = work / "orbvoc.txt"
+def vocabulary(work: Path, tables: list[str], depth: int | None = None) -> Path:
+    """A vocabulary of these tables (k = 10, every 2nd frame) with ``depth`` levels; None:
+    the config schema's default depth (what this tree's pipeline trains)."""
+    if depth is None:
+        from lightning_pipe.params import defaults
+        depth = int(defaults("slam")["vocabulary"]["depth"])
+    vocab = work / f"orbvoc_L{depth}.txt"
     if not vocab.exists():
         _run(["slam-vocab", "--frames", *tables, "--out", str(vocab), "--summary",
-              str(work / "orbvoc.json"), "--params",
-              json.dumps({"branching": 10, "depth": 5, "frame_stride": 2, "seed": 0})],
-             work / "orbvoc.log")
+              str(work / f"orbvoc_L{depth}.json"), "--params",
+              json.dumps({"branching": 10, "depth": depth, "frame_stride": 2, "seed": 0})],
+             work / f"orbvoc_L{depth}.log")
     return vocab
 
 
