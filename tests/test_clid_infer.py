@@ -21,9 +21,17 @@ H, W = 24, 32
 MODEL = {"depth": 2, "base_channels": 4, "light_channels": 1}
 
 
+# The fixture's frames are 32 px wide: a block matcher that fits them (the default 64 px
+# of disparity needs wider frames; test_too_narrow_frames_for_the_stereo_matcher_are_refused).
+NARROW_MATCH = {"max_disparity": 16, "block": 3}
+
+
 def params(**blocks):
     """The clid params for the fixture's model (relight refuses another architecture)."""
-    return parse_params({"model": MODEL, **blocks})
+    relight = blocks.pop("relight", {})
+    relight = {**relight, "stereo_consistent": {**NARROW_MATCH,
+                                                **relight.get("stereo_consistent", {})}}
+    return parse_params({"model": MODEL, "relight": relight, **blocks})
 
 
 @pytest.fixture(scope="module")
@@ -66,6 +74,16 @@ def test_every_frame_decomposed_with_metadata(setup, tmp_path):
         relit[:, 1], relight(stored_a[:2], stored_s[:2], table.light_colour, 1.0), atol=1e-6)
 
 
+def test_too_narrow_frames_for_the_stereo_matcher_are_refused(setup, tmp_path):
+    d, _, paths = setup
+    out = tmp_path / "relit.parquet"
+    wide = parse_params({"model": MODEL})          # the default matcher: 64 px of disparity
+    assert wide["relight"]["stereo_consistent"]["enabled"]
+    with pytest.raises(InputError, match="too narrow for clid.relight.stereo_consistent"):
+        relight_sequence(d / "model.pt", paths["capture"], out, wide)
+    assert not out.exists()
+
+
 def test_right_camera_only_when_asked(setup, tmp_path):
     d, _, paths = setup
     relight_sequence(d / "model.pt", paths["capture"], tmp_path / "mono.parquet",
@@ -76,7 +94,8 @@ def test_right_camera_only_when_asked(setup, tmp_path):
 def test_stereo_consistent_split_keeps_the_right_capture_and_the_left_split(setup, tmp_path):
     d, model, paths = setup
     plain, consistent = tmp_path / "plain.parquet", tmp_path / "consistent.parquet"
-    relight_sequence(d / "model.pt", paths["capture"], plain, params())
+    relight_sequence(d / "model.pt", paths["capture"], plain,
+                     params(relight={"stereo_consistent": {"enabled": False}}))
     summary = relight_sequence(d / "model.pt", paths["capture"], consistent, params(
         relight={"stereo_consistent": {"enabled": True, "max_disparity": 16, "block": 3}}))
     a, b = DecompositionTable(plain), DecompositionTable(consistent)

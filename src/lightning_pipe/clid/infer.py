@@ -194,6 +194,11 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
     consistent_cfg = cfg["relight"]["stereo_consistent"]
     consistent = StereoMatch(int(consistent_cfg["max_disparity"]), int(consistent_cfg["block"])) \
         if right and consistent_cfg["enabled"] else None
+    if consistent is not None and frames.width - consistent.max_disparity <= consistent.block // 2:
+        raise InputError(frames.path, f"is {frames.width} px wide, too narrow for "
+                                      f"clid.relight.stereo_consistent.max_disparity "
+                                      f"{consistent.max_disparity} (block {consistent.block}): "
+                                      "lower it or set enabled: false")
     colour = [float(c) for c in model.light_colour.detach().cpu()]
     metadata = {k: v for k, v in frames.metadata.items() if k not in _RESERVED_METADATA}
     capture_level = frames.metadata.get("capture_level")

@@ -457,7 +457,7 @@ properties:
               block matching (clid/stereo.py): both views then relight alike, as real cameras
               record alike.
             properties:
-              enabled: {type: boolean, default: false}
+              enabled: {type: boolean, default: true}
               max_disparity: {type: integer, minimum: 16, maximum: 512, multipleOf: 16, default: 64, description: "pixels (f * baseline / nearest depth; the matcher leaves this many columns at the right edge of the right view unmatched)"}
               block: {type: integer, minimum: 1, maximum: 15, default: 5, description: odd block size of the matcher}
       eval:
