@@ -49,11 +49,11 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from slam_inputs import add_input_arguments, sequence, vocabulary  # noqa: E402
 
+from lightning_pipe.evaluation.aggregate import eval_params, score_run  # noqa: E402
+
 # The vocabulary depth of the 'before' code's default config (f26bbed: k = 10, L = 5); this
 # tree's settings use the config schema's default (L = 4 since the vocabulary cut).
 BEFORE_VOCAB_DEPTH = 5
-
-from lightning_pipe.evaluation.aggregate import eval_params, score_run  # noqa: E402
 
 
 def before_tree(rev: str, work: Path) -> Path:

@@ -62,17 +62,18 @@ def sequence(work: Path, scenario: str, frames: int, level: float,
 
 
 def vocabulary(work: Path, tables: list[str], depth: int | None = None) -> Path:
-    """A vocabulary of these tables (k = 10, every 2nd frame) with ``depth`` levels; None:
-    the config schema's default depth (what this tree's pipeline trains)."""
-    if depth is None:
-        from lightning_pipe.params import defaults
-        depth = int(defaults("slam")["vocabulary"]["depth"])
-    vocab = work / f"orbvoc_L{depth}.txt"
+    """The vocabulary of these tables that the config schema's defaults train (what this
+    tree's pipeline uses), with ``depth`` levels instead of the default's when given."""
+    from lightning_pipe.params import defaults
+
+    params = dict(defaults("slam")["vocabulary"])
+    if depth is not None:
+        params["depth"] = depth
+    tag = f"orbvoc_L{params['depth']}"
+    vocab = work / f"{tag}.txt"
     if not vocab.exists():
         _run(["slam-vocab", "--frames", *tables, "--out", str(vocab), "--summary",
-              str(work / f"orbvoc_L{depth}.json"), "--params",
-              json.dumps({"branching": 10, "depth": depth, "frame_stride": 2, "seed": 0})],
-             work / f"orbvoc_L{depth}.log")
+              str(work / f"{tag}.json"), "--params", json.dumps(params)], work / f"{tag}.log")
     return vocab
 
 

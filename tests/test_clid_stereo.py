@@ -107,3 +107,11 @@ def test_bad_settings_name_the_key():
     with pytest.raises(ValueError):
         stereo.consistent_right(*(np.ones((2, 2, 3), np.float32),) * 4, COLOUR, 0.0,
                                 np.zeros((2, 2), np.float32))
+
+
+def test_matcher_refuses_frames_narrower_than_its_disparity_range():
+    match = stereo.StereoMatch(max_disparity=64, block=5)
+    assert match.fits(67) and not match.fits(66)   # OpenCV needs width - 64 > 5 // 2
+    narrow = np.zeros((24, 66), np.uint8)
+    with pytest.raises(ValueError, match="too narrow"):
+        stereo.right_view_disparity(narrow, narrow, match)

@@ -194,7 +194,7 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
     consistent_cfg = cfg["relight"]["stereo_consistent"]
     consistent = StereoMatch(int(consistent_cfg["max_disparity"]), int(consistent_cfg["block"])) \
         if right and consistent_cfg["enabled"] else None
-    if consistent is not None and frames.width - consistent.max_disparity <= consistent.block // 2:
+    if consistent is not None and not consistent.fits(frames.width):
         raise InputError(frames.path, f"is {frames.width} px wide, too narrow for "
                                       f"clid.relight.stereo_consistent.max_disparity "
                                       f"{consistent.max_disparity} (block {consistent.block}): "

@@ -46,6 +46,11 @@ class StereoMatch:
         if self.block < 1 or self.block % 2 == 0:
             raise ConfigError(f"{key}.block", f"must be a positive odd number, got {self.block}")
 
+    def fits(self, width: int) -> bool:
+        """Whether frames ``width`` px wide leave the matcher columns to search (OpenCV's
+        StereoSGBM asserts width - max_disparity > block / 2)."""
+        return width - self.max_disparity > self.block // 2
+
 
 def _sgbm(left8: np.ndarray, right8: np.ndarray, match: StereoMatch) -> np.ndarray:
     import cv2
@@ -70,6 +75,9 @@ def right_view_disparity(left8: np.ndarray, right8: np.ndarray,
     """
     if left8.shape != right8.shape or left8.ndim != 2:
         raise ValueError(f"need two (H, W) grey images, got {left8.shape} and {right8.shape}")
+    if not match.fits(left8.shape[1]):
+        raise ValueError(f"{left8.shape[1]} px is too narrow for {match.max_disparity} px of "
+                         f"disparity (block {match.block})")
     mirrored = _sgbm(right8[:, ::-1], left8[:, ::-1], match)
     return np.ascontiguousarray(mirrored[:, ::-1])
 
