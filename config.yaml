@@ -18,12 +18,13 @@ sequences:
   # Training sequences (oracle-weight tuning, the energy calibration, policy tuples) come from
   # three buildings; the evaluation sequences and the online runs from buildings that no
   # training sequence, CLID scene or policy tuple comes from. `frames` covers each path up
-  # to its glass-fronted display (the glare stretch), where the sequence has one.
+  # to its glass-fronted display (the glare stretch), where the sequence has one; darklab and
+  # office_loop stop 3 s in front of theirs mid-path (an inspection stop, ~55 frames).
   darklab:
     source: sim
     scenario: darklab
     role: train
-    frames: 200
+    frames: 265
     seed: 11
   corridor_window:
     source: sim
@@ -41,7 +42,7 @@ sequences:
     source: sim
     scenario: office_loop
     role: eval
-    frames: 230
+    frames: 295
     seed: 14
   tunnel_in:
     source: sim

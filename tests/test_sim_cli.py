@@ -162,4 +162,7 @@ def test_mit_pairs(tmp_path: Path):
 def test_scenario_listing(capsys):
     assert main(["simulate-scenarios"]) == 0
     rows = json.loads(capsys.readouterr().out)
-    assert len(rows) >= 7 and all(150 <= r["frames"] <= 250 for r in rows)
+    assert len(rows) >= 7
+    # 15-25 s of walking, plus each inspection stop's time and its braking (<= 2.5 s).
+    assert all(150 <= r["frames"] <= 250 + sum(10 * s + 25 for s in r["stops_s"]) for r in rows)
+    assert sum(bool(r["stops_s"]) for r in rows) >= 2

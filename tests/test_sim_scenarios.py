@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from lightning_pipe.imaging import LUMA
-from lightning_pipe.sim.motion import PathSpec, chaikin, pose7_to_matrix, walk
+from lightning_pipe.sim.motion import PathSpec, Stop, chaikin, pose7_to_matrix, walk
 from lightning_pipe.sim.raycast import PinholeCamera
 from lightning_pipe.sim.render import EXPOSURE_PER_NIT, Renderer, render_views
 from lightning_pipe.sim.scenarios import build_scenario, scenario_names
@@ -27,11 +27,14 @@ def test_registry_has_at_least_seven_distinct_scenarios():
 def test_trajectory_walks_at_walking_speed_at_10hz(name):
     scenario = build_scenario(name, 0)
     traj = scenario.trajectory()
-    assert 150 <= len(traj) <= 250
+    assert 150 <= len(traj) <= 250 + 70 * len(scenario.path.stops)
     assert 15.0 <= traj.length_m <= 25.0
     assert np.all(np.diff(traj.stamps_ns) == 100_000_000)
     speed = np.linalg.norm(np.diff(traj.positions, axis=0), axis=1) / 0.1
-    assert speed.min() >= 0.45 and speed.max() <= 1.25
+    assert speed.max() <= 1.25
+    # Walking speed everywhere except while braking for, and standing at, a stop.
+    halted = speed < 0.45
+    assert halted.sum() <= sum(10 * stop.duration_s + 25 for stop in scenario.path.stops)
     assert traj.positions[:, 2].min() >= 0.6 and traj.positions[:, 2].max() <= 1.0
     # Camera-to-world in the optical frame: z forward, nearly horizontal; y down.
     forward, down = traj.matrices[:, :3, 2], traj.matrices[:, :3, 1]
@@ -63,6 +66,40 @@ def test_walk_is_deterministic_and_validates():
         PathSpec(((0.0, 0.0),))
     with pytest.raises(ValueError):
         PathSpec(((0.0, 0.0), (1.0, 0.0)), cruise_mps=2.0)
+
+
+def test_an_inspection_stop_halts_faces_the_target_and_walks_on():
+    stop = Stop(at=(3.0, 0.0), look_at=(3.0, -2.0), hold_s=3.0, turn_s=1.0, brake_m=0.3)
+    plain = PathSpec(((0.0, 0.0), (6.0, 0.0), (6.0, 4.0)))
+    stopping = PathSpec(plain.waypoints, stops=(stop,))
+    a, b = walk(plain, np.random.default_rng(1)), walk(stopping, np.random.default_rng(1))
+    speed = np.linalg.norm(np.diff(b.positions[:, :2], axis=0), axis=1) / 0.1
+    still = np.flatnonzero(speed < 1e-6)
+    # It stands still for the whole stop (turns and hold), in one stretch, at the stop.
+    assert len(still) >= 10 * stop.duration_s - 2 and np.all(np.diff(still) == 1)
+    np.testing.assert_allclose(b.positions[still, :2], [[3.0, 0.0]] * len(still), atol=0.02)
+    # Halfway through the hold it faces the target (-y) and neither bobs nor sways.
+    mid = still[len(still) // 2]
+    forward = b.matrices[mid, :3, 2]
+    assert np.degrees(np.arccos(-forward[1] / np.linalg.norm(forward[:2]))) < 1.0
+    np.testing.assert_allclose(b.positions[still[15:-15], 2], stopping.height_m, atol=1e-6)
+    # It walks on afterwards and covers the same path, one stop's time later.
+    def floor_length(t):  # the gait's vertical bob goes on while braking: compare on the floor
+        return np.linalg.norm(np.diff(t.positions[:, :2], axis=0), axis=1).sum()
+    assert abs(floor_length(a) - floor_length(b)) < 0.1  # the last 10 Hz sample differs
+    assert len(a) + 10 * stop.duration_s <= len(b) <= len(a) + 10 * stop.duration_s + 15
+    yaw = np.unwrap(np.arctan2(b.matrices[:, 1, 2], b.matrices[:, 0, 2]))
+    assert np.abs(np.diff(yaw)).max() < np.radians(16)
+    with pytest.raises(ValueError):
+        Stop(at=(0.0, 0.0), look_at=(1.0, 0.0), hold_s=-1.0)
+
+
+def test_stops_leave_a_path_without_stops_unchanged():
+    # The gait model of stop-free paths is bit for bit what it was before stops existed.
+    spec = PathSpec(((0.0, 0.0), (4.0, 0.0), (4.0, 3.0)))
+    with_none = PathSpec(spec.waypoints, stops=())
+    np.testing.assert_array_equal(walk(spec, np.random.default_rng(3)).matrices,
+                                  walk(with_none, np.random.default_rng(3)).matrices)
 
 
 def test_same_seed_same_scene_and_path():

@@ -144,6 +144,7 @@ def _run_list(args: argparse.Namespace) -> int:
         trajectory = scenario.trajectory()
         rows.append({"name": name, "seed": args.seed, "frames": len(trajectory),
                      "length_m": round(trajectory.length_m, 2),
+                     "stops_s": [round(stop.duration_s, 2) for stop in scenario.path.stops],
                      "description": scenario.description})
     text = json.dumps(rows, indent=1) + "\n"
     if args.out:

@@ -5,6 +5,11 @@ the control polygon, so it cannot swing into a wall), parametrised by arc length
 speed that slows in turns, and sampled in time. The camera rides at a fixed height with
 the small pitch/roll/height bob of a legged robot's gait. Poses are camera-to-world in
 the OpenCV optical frame (x right, y down, z forward) with world z up.
+
+A path may hold inspection stops: the robot slows to a halt at the path point nearest a
+floor point, turns to face a target (a display, a gauge), holds still and turns back before
+walking on. That is what a patrol robot does in front of what it inspects, and the one
+place where a fixed camera sees the same glossy surface frontally for seconds.
 """
 
 from __future__ import annotations
@@ -17,6 +22,34 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 START_STAMP_NS = 1_700_000_000_000_000_000  # a fixed, plausible epoch for recordings
+
+
+@dataclass(frozen=True)
+class Stop:
+    """An inspection stop: halt at the path point nearest ``at`` (x, y), turn over
+    ``turn_s`` to face ``look_at`` (x, y), hold still for ``hold_s``, turn back, walk on."""
+
+    at: tuple[float, float]
+    look_at: tuple[float, float]
+    hold_s: float
+    turn_s: float = 1.0
+    brake_m: float = 0.5             # the speed falls as sqrt(distance) within this of the stop
+
+    def __post_init__(self) -> None:
+        if self.hold_s < 0 or self.turn_s <= 0 or self.brake_m <= 0:
+            raise ValueError("a stop needs hold_s >= 0, turn_s > 0 and brake_m > 0")
+
+    @property
+    def duration_s(self) -> float:
+        return 2 * self.turn_s + self.hold_s
+
+    def facing(self, elapsed_s: np.ndarray) -> np.ndarray:
+        """How far the robot has turned toward the target (0 walking, 1 facing it) at
+        ``elapsed_s`` since it halted: half-cosine turns either side of the hold."""
+        t = np.asarray(elapsed_s, dtype=np.float64)
+        up = np.clip(t / self.turn_s, 0.0, 1.0)
+        down = np.clip((self.duration_s - t) / self.turn_s, 0.0, 1.0)
+        return 0.5 - 0.5 * np.cos(np.pi * np.minimum(up, down))
 
 
 @dataclass(frozen=True)
@@ -38,6 +71,7 @@ class PathSpec:
     sway_hz: float = 0.3
     heading_smooth_m: float = 0.25   # extra smoothing of the heading along the path
     rate_hz: float = 10.0
+    stops: tuple[Stop, ...] = ()
 
     def __post_init__(self) -> None:
         if len(self.waypoints) < 2:
@@ -134,16 +168,41 @@ def walk(spec: PathSpec, rng: np.random.Generator) -> Trajectory:
     curvature = gaussian_filter1d(curvature, 0.3 / step, mode="nearest")
     speed = np.clip(spec.cruise_mps / (1.0 + spec.turn_slowdown_m * curvature),
                     spec.min_mps, spec.max_mps)
+    stop_at = [int(np.argmin(np.linalg.norm(xy - np.asarray(stop.at), axis=1)))
+               for stop in spec.stops]
+    for stop, i in zip(spec.stops, stop_at, strict=True):
+        brake = np.sqrt(np.clip(np.abs(s - s[i]) / stop.brake_m, 0.0, 1.0))
+        speed = speed * np.maximum(brake, 0.15)
     elapsed = np.concatenate([[0.0], np.cumsum(np.diff(s) * 2 / (speed[1:] + speed[:-1]))])
-    times = np.arange(0.0, elapsed[-1], 1.0 / spec.rate_hz)
-    s_t = np.interp(times, elapsed, s)
+    knots_t, knots_s = elapsed, s
+    halts: list[tuple[float, Stop, int]] = []
+    for stop, i in sorted(zip(spec.stops, stop_at, strict=True), key=lambda p: p[1]):
+        # A stop is a pause in time at one arc length: the same s at two knot times.
+        shift = sum(h[1].duration_s for h in halts)
+        halts.append((float(elapsed[i]) + shift, stop, i))
+    for _, stop, i in reversed(halts):  # later stops first: earlier indices stay valid
+        j = int(np.searchsorted(knots_s, s[i], side="right"))
+        knots_t = np.concatenate([knots_t[:j], [knots_t[j - 1] + stop.duration_s],
+                                  knots_t[j:] + stop.duration_s])
+        knots_s = np.concatenate([knots_s[:j], [s[i]], knots_s[j:]])
+    times = np.arange(0.0, knots_t[-1], 1.0 / spec.rate_hz)
+    s_t = np.interp(times, knots_t, knots_s)
     x, y = np.interp(s_t, s, xy[:, 0]), np.interp(s_t, s, xy[:, 1])
     yaw = np.interp(s_t, s, heading)
+    walking = np.ones_like(times)
+    for t_halt, stop, i in halts:
+        face = stop.facing(times - t_halt)
+        target = np.arctan2(stop.look_at[1] - xy[i, 1], stop.look_at[0] - xy[i, 0])
+        turn = (target - heading[i] + np.pi) % (2 * np.pi) - np.pi
+        yaw = yaw + face * turn
+        walking = walking * (1.0 - face)
 
     phase_gait, phase_sway = rng.uniform(0, 2 * np.pi, size=2)
     gait = np.sin(2 * np.pi * spec.gait_hz * times + phase_gait)
     gait2 = np.sin(2 * np.pi * spec.gait_hz * 0.5 * times + phase_gait + 1.0)
     sway = np.sin(2 * np.pi * spec.sway_hz * times + phase_sway)
+    if spec.stops:  # a robot standing still neither bobs nor sways
+        gait, gait2, sway = gait * walking, gait2 * walking, sway * walking
     z = spec.height_m + spec.bob_height_m * gait
     yaw = yaw + np.radians(spec.sway_yaw_deg) * sway
     pitch = np.radians(spec.pitch_deg) + np.radians(spec.bob_pitch_deg) * gait

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lightning_pipe.sim.materials import GLASS_PHOTOS, LIBRARY, POSTER_PHOTOS
-from lightning_pipe.sim.motion import PathSpec, Trajectory, walk
+from lightning_pipe.sim.motion import PathSpec, Stop, Trajectory, walk
 from lightning_pipe.sim.scene import Opening, PointLight, Scene, SceneBuilder
 
 TUNGSTEN_K, WARM_LED_K, NEUTRAL_K, DAYLIGHT_K = 2700.0, 3200.0, 4000.0, 6500.0
@@ -63,11 +63,14 @@ class _Design:
         self._posters.append(photo)
         return f"{'glossy' if glossy else 'poster'}_{photo}"
 
-    def path(self, waypoints: list[tuple[float, float]], **gait: float) -> PathSpec:
+    def path(self, waypoints: list[tuple[float, float]], stops: tuple[Stop, ...] = (),
+             **gait: float) -> PathSpec:
+        """The path through jittered ``waypoints``; ``stops`` stay where they are put (a
+        stop halts at the path point nearest its ``at``, wherever the jitter moved it)."""
         pts = np.asarray(waypoints, dtype=np.float64)
         pts[1:-1] += self.rng.normal(0.0, 0.05, size=pts[1:-1].shape)
         cruise = gait.pop("cruise_mps", 1.0) * float(self.rng.uniform(0.92, 1.08))
-        return PathSpec(tuple(map(tuple, pts)), cruise_mps=cruise, **gait)
+        return PathSpec(tuple(map(tuple, pts)), cruise_mps=cruise, stops=stops, **gait)
 
     def lamp(self, x: float, y: float, height: float, cd: float, cct: float,
              zones: list[str], size: float = 0.6, on: bool = True) -> None:
@@ -102,6 +105,17 @@ def _rng(name: str, seed: int, purpose: str) -> np.random.Generator:
 
 
 # --------------------------------------------------------------------------- scenarios
+def INSPECT(at: tuple[float, float], look_at: tuple[float, float]) -> Stop:  # noqa: N802
+    """The inspection stop every mid-path glass display gets: 3 s facing it from 1.0 m.
+
+    The distance was chosen on the training sequence darklab alone, from rendered frames
+    at the stop: at 0.8 m even 50 % clips 77 % of the view and loses stereo tracking, at
+    1.2 m 100 % keeps 150 ORB keypoints; at 1.0 m 100 % keeps about 30 and 50 % about 240
+    (docs/oracle.md, "Inspection stops"). Other sequences get the same distance by
+    geometry, without looking at their results."""
+    return Stop(at=at, look_at=look_at, hold_s=3.0, turn_s=1.2, brake_m=0.3)
+
+
 def _darklab(d: _Design) -> tuple[str, PathSpec]:
     b = d.b
     room = ((0.0, 9.0), (0.0, 7.0))
@@ -127,11 +141,13 @@ def _darklab(d: _Design) -> tuple[str, PathSpec]:
     b.lights.append(_glow((0.5, 3.5, 0.98), (1.0, 0.0, 0.0), 0.6 * 0.35 * 120.0, ["lab"]))
     b.box((7.9, 9.0), (0.0, 0.7), (0.0, 0.9), "wood")
     b.lights.append(_spot((8.4, 0.4, 1.5), 35.0 * d.lamp_factor(), TUNGSTEN_K, ["lab"]))
-    path = d.path([(0.9, 1.4), (7.0, 1.4), (8.1, 1.4), (8.0, 2.3), (7.7, 4.3), (5.2, 4.4), (4.6, 6.1), (2.0, 6.0),
-                   (1.3, 4.8), (1.4, 1.9)], height_m=0.9)
+    path = d.path([(0.9, 1.4), (7.0, 1.4), (8.17, 1.4), (8.0, 2.3), (7.7, 4.3), (5.2, 4.4), (4.6, 6.1),
+                   (2.0, 6.0), (1.3, 4.8), (1.4, 1.9)], height_m=0.9,
+                  stops=(INSPECT(at=(8.17, 1.4), look_at=(9.0, 1.5)),))
     return ("Dark lab, lights off: only a monitor glow and a desk lamp. 0 % starves "
-            "features almost everywhere; the frontal approach to the glossy whiteboard "
-            "(~1 m) and a laminated poster blow out at 100 %."), path
+            "features almost everywhere; the robot stops 3 s facing the glass display case "
+            "from 1.0 m, and it, the glossy whiteboard (~1 m) and a laminated poster blow "
+            "out at 100 %."), path
 
 
 def _corridor_window(d: _Design) -> tuple[str, PathSpec]:
@@ -264,11 +280,13 @@ def _office_loop(d: _Design) -> tuple[str, PathSpec]:
     b.box((10.6, 12.0), (7.4, 9.0), (0.0, 0.74), "wood")
     b.box((0.0, 1.2), (7.6, 9.0), (0.0, 1.9), "lacquer_cabinet")
     b.box((0.0, 0.6), (0.0, 1.6), (0.0, 1.2), "wood")
-    path = d.path([(3.2, 2.0), (9.7, 2.1), (10.0, 6.7), (3.0, 6.8), (1.2, 6.8), (1.5, 5.6),
-                   (1.9, 3.4), (2.2, 1.5)], height_m=0.85, cruise_mps=1.05)
+    path = d.path([(3.2, 2.0), (9.7, 2.1), (10.0, 6.7), (3.0, 6.8), (0.75, 6.8), (1.3, 5.5),
+                   (1.9, 3.4), (2.2, 1.5)], height_m=0.85, cruise_mps=1.05,
+                  stops=(INSPECT(at=(0.75, 6.8), look_at=(0.0, 6.6)),))
     return ("Open office loop: the east half is lit by windows and lamps, the west half is "
-            "dark (lamps off); four 90 degree turns: in the dark half the robot walks up to a "
-            "glass-fronted display (~1.2 m) and later faces a glossy whiteboard from ~1.5 m."), path
+            "dark (lamps off); four 90 degree turns: in the dark half the robot stops 3 s "
+            "facing a glass-fronted display from 1.0 m and later faces a glossy whiteboard "
+            "from ~1.5 m."), path
 
 
 def _kitchen_loop(d: _Design) -> tuple[str, PathSpec]:
