@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """How much of the view survives each light level at an inspection stop, by distance.
 
-The inspection stops of the default world (``lightning_pipe.sim.scenarios.INSPECT``) face a
+The inspection stops of the default world (``lightning_pipe.sim.scenarios.inspection_stop``) face a
 glass-fronted display for 3 s. Whether a light level keeps stereo tracking there depends on
 how close the robot stands. For every scenario with a stop this takes the pose halfway
 through the hold, moves it back or forth along the view direction to each ``--distances``

@@ -105,7 +105,7 @@ def _rng(name: str, seed: int, purpose: str) -> np.random.Generator:
 
 
 # --------------------------------------------------------------------------- scenarios
-def INSPECT(at: tuple[float, float], look_at: tuple[float, float]) -> Stop:  # noqa: N802
+def inspection_stop(at: tuple[float, float], look_at: tuple[float, float]) -> Stop:
     """The inspection stop every mid-path glass display gets: 3 s facing it from 1.0 m.
 
     The distance was chosen on the training sequence darklab alone, from rendered frames
@@ -143,7 +143,7 @@ def _darklab(d: _Design) -> tuple[str, PathSpec]:
     b.lights.append(_spot((8.4, 0.4, 1.5), 35.0 * d.lamp_factor(), TUNGSTEN_K, ["lab"]))
     path = d.path([(0.9, 1.4), (7.0, 1.4), (8.17, 1.4), (8.0, 2.3), (7.7, 4.3), (5.2, 4.4), (4.6, 6.1),
                    (2.0, 6.0), (1.3, 4.8), (1.4, 1.9)], height_m=0.9,
-                  stops=(INSPECT(at=(8.17, 1.4), look_at=(9.0, 1.5)),))
+                  stops=(inspection_stop(at=(8.17, 1.4), look_at=(9.0, 1.5)),))
     return ("Dark lab, lights off: only a monitor glow and a desk lamp. 0 % starves "
             "features almost everywhere; the robot stops 3 s facing the glass display case "
             "from 1.0 m, and it, the glossy whiteboard (~1 m) and a laminated poster blow "
@@ -282,7 +282,7 @@ def _office_loop(d: _Design) -> tuple[str, PathSpec]:
     b.box((0.0, 0.6), (0.0, 1.6), (0.0, 1.2), "wood")
     path = d.path([(3.2, 2.0), (9.7, 2.1), (10.0, 6.7), (3.0, 6.8), (0.75, 6.8), (1.3, 5.5),
                    (1.9, 3.4), (2.2, 1.5)], height_m=0.85, cruise_mps=1.05,
-                  stops=(INSPECT(at=(0.75, 6.8), look_at=(0.0, 6.6)),))
+                  stops=(inspection_stop(at=(0.75, 6.8), look_at=(0.0, 6.6)),))
     return ("Open office loop: the east half is lit by windows and lamps, the west half is "
             "dark (lamps off); four 90 degree turns: in the dark half the robot stops 3 s "
             "facing a glass-fronted display from 1.0 m and later faces a glossy whiteboard "
