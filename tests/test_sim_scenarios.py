@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from lightning_pipe.imaging import LUMA
 from lightning_pipe.sim.motion import PathSpec, Stop, chaikin, pose7_to_matrix, walk
@@ -92,6 +94,22 @@ def test_an_inspection_stop_halts_faces_the_target_and_walks_on():
     assert np.abs(np.diff(yaw)).max() < np.radians(16)
     with pytest.raises(ValueError):
         Stop(at=(0.0, 0.0), look_at=(1.0, 0.0), hold_s=-1.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(where=st.floats(1.0, 5.0), hold=st.floats(0.0, 4.0), turn=st.floats(0.3, 2.0),
+       bearing=st.floats(-3.0, 3.0))
+def test_any_stop_stands_still_for_its_duration_where_it_was_put(where, hold, turn, bearing):
+    stop = Stop(at=(where, 0.0), look_at=(where + np.cos(bearing), np.sin(bearing)),
+                hold_s=hold, turn_s=turn, brake_m=0.3)
+    traj = walk(PathSpec(((0.0, 0.0), (6.0, 0.0)), stops=(stop,)), np.random.default_rng(0))
+    still = np.flatnonzero(np.linalg.norm(np.diff(traj.positions[:, :2], axis=0), axis=1) < 1e-9)
+    # One stretch of standing at the stop, as long as the stop (to a frame either side).
+    assert abs(len(still) - 10 * stop.duration_s) <= 2 and np.all(np.diff(still) == 1)
+    np.testing.assert_allclose(traj.positions[still, :2], [[where, 0.0]] * len(still), atol=0.01)
+    # Never a jump in heading, whatever the target's bearing.
+    yaw = np.unwrap(np.arctan2(traj.matrices[:, 1, 2], traj.matrices[:, 0, 2]))
+    assert np.abs(np.diff(yaw)).max() <= np.pi / 2 * 0.1 / turn * abs(bearing) + np.radians(2)
 
 
 def test_stops_leave_a_path_without_stops_unchanged():
