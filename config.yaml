@@ -19,7 +19,7 @@ sequences:
   # three buildings; the evaluation sequences and the online runs from buildings that no
   # training sequence, CLID scene or policy tuple comes from. `frames` covers each path up
   # to its glass-fronted display (the glare stretch), where the sequence has one; darklab and
-  # office_loop stop 3 s in front of theirs mid-path (an inspection stop, ~55 frames).
+  # office_loop stop 3 s in front of theirs mid-path (an inspection stop: 65 more frames).
   darklab:
     source: sim
     scenario: darklab

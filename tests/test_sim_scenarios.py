@@ -112,12 +112,31 @@ def test_any_stop_stands_still_for_its_duration_where_it_was_put(where, hold, tu
     assert np.abs(np.diff(yaw)).max() <= np.pi / 2 * 0.1 / turn * abs(bearing) + np.radians(2)
 
 
+# walk() of ce9cc63, the last commit before stops existed, on the path below with
+# default_rng(3): frame -> (camera position, view direction), printed to full precision.
+BEFORE_STOPS = {
+    0: ([0.0, 0.0, 0.8041003839872322],
+        [0.9975844687155542, 0.02603297692997855, -0.0644011792568182]),
+    30: ([2.3415065009545017, 0.01194878024646997, 0.7947340256672698],
+         [0.9919185648227141, 0.10111989407878914, -0.07663111496997509]),
+    61: ([3.882205443106631, 0.8599622469899193, 0.7934017515690396],
+         [0.3937000890025732, 0.9158921401834662, -0.07836981223351179]),
+    91: ([4.0, 2.984901761819481, 0.7936588129533508],
+         [0.005403415715043767, 0.9969360276829744, -0.07803435016902568]),
+}
+
+
 def test_stops_leave_a_path_without_stops_unchanged():
-    # The gait model of stop-free paths is bit for bit what it was before stops existed.
+    # The gait model of stop-free paths is what it was before stops existed (ce9cc63's walk,
+    # recorded above), and an explicit empty tuple of stops is the same as none.
     spec = PathSpec(((0.0, 0.0), (4.0, 0.0), (4.0, 3.0)))
     with_none = PathSpec(spec.waypoints, stops=())
-    np.testing.assert_array_equal(walk(spec, np.random.default_rng(3)).matrices,
-                                  walk(with_none, np.random.default_rng(3)).matrices)
+    traj = walk(spec, np.random.default_rng(3))
+    np.testing.assert_array_equal(traj.matrices, walk(with_none, np.random.default_rng(3)).matrices)
+    assert len(traj) == 92
+    for frame, (position, forward) in BEFORE_STOPS.items():
+        np.testing.assert_allclose(traj.positions[frame], position, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(traj.matrices[frame, :3, 2], forward, rtol=1e-12, atol=1e-12)
 
 
 def test_same_seed_same_scene_and_path():

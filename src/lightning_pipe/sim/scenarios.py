@@ -109,9 +109,9 @@ def inspection_stop(at: tuple[float, float], look_at: tuple[float, float]) -> St
     """The inspection stop every mid-path glass display gets: 3 s facing it from 1.0 m.
 
     The distance was chosen on the training sequence darklab alone, from rendered frames
-    at the stop: at 0.8 m even 50 % clips 77 % of the view and loses stereo tracking, at
-    1.2 m 100 % keeps 150 ORB keypoints; at 1.0 m 100 % keeps about 30 and 50 % about 240
-    (docs/oracle.md, "Inspection stops"). Other sequences get the same distance by
+    at the stop (``bench/inspection_stop.py``): at 0.8 m even 50 % clips 77 % of the view and
+    loses stereo tracking, at 1.2 m 100 % keeps about 220 ORB keypoints; at 1.0 m 100 % keeps
+    about 40 and 50 % about 270 (docs/oracle.md, "Inspection stops"). Other sequences get the same distance by
     geometry, without looking at their results."""
     return Stop(at=at, look_at=look_at, hold_s=3.0, turn_s=1.2, brake_m=0.3)
 
