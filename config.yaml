@@ -164,7 +164,10 @@ policy:
   online:
     frame_rate_hz: 10
     control_hz: 1
-    runs:                      # buildings no training sequence, still or policy tuple comes from
+    # Buildings no training sequence, still or policy tuple comes from. Each run walks its whole
+    # path; kitchen_loop and dark_hall stop 3 s in front of their mid-path glass displays, as
+    # darklab and office_loop do (the same inspection_stop, 1.0 m).
+    runs:
       kitchen_loop: {scenario: kitchen_loop, seed: 21}
       dark_hall: {scenario: dark_hall, seed: 22}
       tunnel_online: {scenario: tunnel_in, seed: 23}

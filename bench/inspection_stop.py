@@ -29,7 +29,8 @@ from lightning_pipe.sim.render import render_views
 from lightning_pipe.sim.robot import VirtualRobot, capture_dn, decode, noise_rng
 from lightning_pipe.sim.scenarios import build_scenario, scenario_names
 
-DEFAULT_SEEDS = {"darklab": 11, "office_loop": 14}  # the default config's seeds
+# The default config's seeds (sequences, then online runs).
+DEFAULT_SEEDS = {"darklab": 11, "office_loop": 14, "kitchen_loop": 21, "dark_hall": 22}
 
 
 def stop_pose(robot: VirtualRobot) -> tuple[np.ndarray, int]:

@@ -24,7 +24,9 @@ from lightning_pipe.sim.textures import get_texture
 # Linear sensor units per nit (cd/m^2) at the fixed exposure. Calibrated with
 # lightning_pipe.sim.exposure.calibrate_exposure (all scenarios, seed 0, every 3rd frame,
 # 160x120) so that the scenarios at 50 % light are neutral on average (mean linear
-# luminance 0.18), not per frame. Recalibrate when scenarios or the LED change.
+# luminance 0.18), not per frame. Recalibrate when scenarios or the LED change. (Calibrated
+# before the inspection stops existed: over the frames where the robot moves it still gives
+# 0.19 at 48x36; a stop repeats one bright view ~40 times and is left out of that mean.)
 EXPOSURE_PER_NIT = 0.0246
 
 

@@ -310,11 +310,13 @@ def _kitchen_loop(d: _Design) -> tuple[str, PathSpec]:
     b.panel("x0", *room, 1.3, 1.8, 0.3, 2.2, d.poster(glass=True))  # glass-fronted cabinet
     b.panel("y0", *room, 1.4, 0.7, 1.0, 1.7, d.poster(glossy=True))
     b.panel("y0", *room, 6.6, 0.7, 1.0, 1.7, d.poster())
-    path = d.path([(2.0, 1.3), (2.0, 4.2), (5.8, 4.3), (6.3, 2.2), (3.5, 1.2), (1.0, 1.3),
-                   (1.0, 3.0), (1.7, 4.2)], height_m=0.95, cruise_mps=0.9)
+    path = d.path([(2.0, 1.3), (2.0, 4.2), (5.8, 4.3), (6.3, 2.2), (3.5, 1.2), (0.62, 1.3),
+                   (1.0, 3.0), (1.7, 4.2)], height_m=0.95, cruise_mps=0.9,
+                  stops=(inspection_stop(at=(0.62, 1.3), look_at=(0.0, 1.3)),))
     return ("Dim kitchen loop lit by a warm lamp and a dusk window: the robot faces the "
-            "glazed backsplash and the wall cabinets at ~1.4 m, where 100 % blows out, and "
-            "turns through darker corners where 0 % starves."), path
+            "glazed backsplash and the wall cabinets at ~1.4 m, where 100 % blows out, stops "
+            "3 s facing the glass-fronted cabinet from 1.0 m, and turns through darker "
+            "corners where 0 % starves."), path
 
 
 def _dark_hall(d: _Design) -> tuple[str, PathSpec]:
@@ -338,11 +340,13 @@ def _dark_hall(d: _Design) -> tuple[str, PathSpec]:
     b.box((9.4, 11.6), (11.5, 12.0), (0.0, 2.0), "steel_appliance")   # metal lockers
     b.quad(1, 11.49, (9.6, 0.3), (11.4, 1.9), -1, d.poster(glass=True))  # notice board on them
     b.panel("y1", *hall, 8.3, 0.8, 1.0, 1.9, d.poster(glossy=True))
-    path = d.path([(2.5, 2.0), (8.0, 2.3), (12.0, 4.8), (10.5, 8.8), (10.5, 10.4), (9.0, 9.9),
-                   (5.0, 9.3), (3.6, 7.4)], height_m=0.75, cruise_mps=1.1)
+    path = d.path([(2.5, 2.0), (8.0, 2.3), (12.0, 4.8), (10.5, 8.8), (10.5, 11.02), (9.0, 9.9),
+                   (5.0, 9.3), (3.6, 7.4)], height_m=0.75, cruise_mps=1.1,
+                  stops=(inspection_stop(at=(10.5, 11.02), look_at=(10.5, 11.49)),))
     return ("Large dark hall (5 m ceiling, 0.7 lux), lit by an exit sign and one high lamp: "
-            "far walls stay dark even at 100 %; crates passed at 1-2 m and a row of metal "
-            "lockers faced from ~1.6 m flare at full power."), path
+            "far walls stay dark even at 100 %; crates passed at 1-2 m, and a row of metal "
+            "lockers that flares at full power, where the robot stops 3 s facing the glass "
+            "notice board on them from 1.0 m."), path
 
 
 def _spot(position: tuple[float, float, float], cd: float, cct: float,
