@@ -10,9 +10,15 @@ This reads a finished main job and prints, per sequence:
 - per condition: median WRMSE, tracked fraction, and the share of standing frames each run
   tracked (from its ``states.csv``).
 
+``--online RUN`` does the same for an online run (Table III): the standing frames of its
+ground truth, ILC's commanded level there and elsewhere, and per condition (fixed 0 %, ILC,
+fixed 100 %) the median C and WRMSE, the tracked fraction and each run's tracked share of
+the standing frames.
+
 It runs nothing and writes nothing. Run it in the main job's directory:
 
-    .venv/bin/python bench/stop_analysis.py --sequence darklab --sequence office_loop
+    .venv/bin/python bench/stop_analysis.py --sequence darklab --sequence office_loop \
+        --online kitchen_loop --online dark_hall
 """
 
 from __future__ import annotations
@@ -49,6 +55,52 @@ def tracked_share(states_csv: Path, frames: np.ndarray) -> float:
     return float(ok[on].mean()) if on.any() else float("nan")
 
 
+def condition_lines(root: Path, eval_dir: Path, slam_dir: Path, frames: np.ndarray,
+                    conditions: list[str] | None = None) -> list[str]:
+    """Per condition (an evaluation JSON in ``eval_dir``): median C and WRMSE, median tracked
+    fraction, and each run's tracked share of ``frames`` (``slam_dir/{cond}/run{r}``)."""
+    paths = ([eval_dir / f"{c}.json" for c in conditions] if conditions
+             else sorted(eval_dir.glob("*.json")))
+    out = []
+    for path in paths:
+        runs = json.loads(path.read_text()).get("runs", []) if path.is_file() else []
+        if not runs:
+            continue
+
+        def median(key: str) -> float:
+            values = [r[key] for r in runs if r.get(key) is not None]
+            return float(np.median(values)) if values else float("nan")
+
+        shares = [tracked_share(p, frames) for r in range(len(runs))
+                  if (p := slam_dir / path.stem / f"run{r}" / "states.csv").is_file()]
+        out.append(f"  {path.stem:16s} C {median('C'):.2f}  WRMSE {median('WRMSE'):.3f}"
+                   f"  tracked {median('tracked_fraction'):.2f}"
+                   f"  standing tracked [{' '.join(f'{s:.2f}' for s in shares)}]")
+    return out
+
+
+def online_report(root: Path, run: str, still: float) -> list[str]:
+    """The standing frames of online run ``run``, ILC's level there, and SLAM per condition."""
+    base = root / f"results/online/{run}"
+    _, poses = read_tum(base / "ilc.tum", what="ground truth")
+    standing = standing_frames(poses[:, :3], still)
+    frames = np.flatnonzero(standing)
+    out = [f"## online {run}: {standing.sum()} of {len(standing)} frames standing"]
+    if not frames.size:
+        return out
+    table = np.genfromtxt(base / "ilc_levels.csv", delimiter=",", names=True)
+    level = np.asarray(table["level"], dtype=float)[: len(standing)]
+    mask = standing[: len(level)]
+    counts = Counter(np.round(level[mask], 1).tolist())
+    hist = ", ".join(f"{k:.0%}: {n}" for k, n in sorted(counts.items()))
+    out.append(f"  ilc: {level[mask].mean():.0%} standing, {level[~mask].mean():.0%} elsewhere"
+               f" ({hist})")
+    out += condition_lines(root, root / f"results/eval/online/{run}",
+                           root / f"results/slam/online/{run}", frames,
+                           ["fixed000", "ilc", "fixed100"])
+    return out
+
+
 def report(root: Path, seq: str, still: float) -> list[str]:
     _, poses = read_tum(root / f"results/frames/{seq}/capture.tum", what="ground truth")
     standing = standing_frames(poses[:, :3], still)
@@ -70,29 +122,25 @@ def report(root: Path, seq: str, still: float) -> list[str]:
     diag = [float(scores.M[pairs, k, k].mean()) for k in range(len(scores.levels))]
     out.append("  M(k,k) standing: " + " ".join(f"{lv:.0%} {m:.3f}"
                                                 for lv, m in zip(scores.levels, diag, strict=True)))
-    for path in sorted((root / f"results/eval/{seq}").glob("*.json")):
-        runs = json.loads(path.read_text()).get("runs", [])
-        if not runs:
-            continue
-        wrmse = [r["WRMSE"] for r in runs if r.get("WRMSE") is not None]
-        tracked = [r["tracked_fraction"] for r in runs if r.get("tracked_fraction") is not None]
-        shares = [tracked_share(p, frames) for r in range(len(runs))
-                  if (p := root / f"results/slam/{seq}/{path.stem}/run{r}/states.csv").is_file()]
-        out.append(f"  {path.stem:16s} WRMSE {np.median(wrmse) if wrmse else float('nan'):.3f}"
-                   f"  tracked {np.median(tracked) if tracked else float('nan'):.2f}"
-                   f"  standing tracked [{' '.join(f'{s:.2f}' for s in shares)}]")
+    out += condition_lines(root, root / f"results/eval/{seq}", root / f"results/slam/{seq}",
+                           frames)
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--root", type=Path, default=Path("."), help="the main job's directory")
-    parser.add_argument("--sequence", action="append", required=True)
+    parser.add_argument("--sequence", action="append", default=[])
+    parser.add_argument("--online", action="append", default=[], help="an online run's name")
     parser.add_argument("--still", type=float, default=0.2,
                         help="standing: step below this share of the median step")
     args = parser.parse_args(argv)
+    if not args.sequence and not args.online:
+        parser.error("name at least one --sequence or --online run")
     for seq in args.sequence:
         print("\n".join(report(args.root, seq, args.still)))
+    for run in args.online:
+        print("\n".join(online_report(args.root, run, args.still)))
     return 0
 
 
