@@ -55,6 +55,12 @@ def tracked_share(states_csv: Path, frames: np.ndarray) -> float:
     return float(ok[on].mean()) if on.any() else float("nan")
 
 
+def run_median(runs: list[dict], key: str) -> float:
+    """Median of ``key`` over the runs that have it; NaN when none has."""
+    values = [r[key] for r in runs if r.get(key) is not None]
+    return float(np.median(values)) if values else float("nan")
+
+
 def condition_lines(root: Path, eval_dir: Path, slam_dir: Path, frames: np.ndarray,
                     conditions: list[str] | None = None) -> list[str]:
     """Per condition (an evaluation JSON in ``eval_dir``): median C and WRMSE, median tracked
@@ -67,14 +73,11 @@ def condition_lines(root: Path, eval_dir: Path, slam_dir: Path, frames: np.ndarr
         if not runs:
             continue
 
-        def median(key: str) -> float:
-            values = [r[key] for r in runs if r.get(key) is not None]
-            return float(np.median(values)) if values else float("nan")
-
         shares = [tracked_share(p, frames) for r in range(len(runs))
                   if (p := slam_dir / path.stem / f"run{r}" / "states.csv").is_file()]
-        out.append(f"  {path.stem:16s} C {median('C'):.2f}  WRMSE {median('WRMSE'):.3f}"
-                   f"  tracked {median('tracked_fraction'):.2f}"
+        out.append(f"  {path.stem:16s} C {run_median(runs, 'C'):.2f}"
+                   f"  WRMSE {run_median(runs, 'WRMSE'):.3f}"
+                   f"  tracked {run_median(runs, 'tracked_fraction'):.2f}"
                    f"  standing tracked [{' '.join(f'{s:.2f}' for s in shares)}]")
     return out
 
