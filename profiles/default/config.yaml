@@ -1,11 +1,17 @@
 # The workflow profile Snakemake reads on every run of this workflow (`profiles/default/`;
 # `--workflow-profile none` turns it off). Settings here are about the workflow, not about
-# where it runs (that is a `--profile`, e.g. profiles/slurm).
+# where it runs (that is a `--profile`, e.g. profiles/slurm). Both settings below only cut
+# the CPU the Snakemake process itself spends; which jobs run, and their outputs, are the
+# same. Measured with bench/bench_scheduler.py (README, "Time budget").
 #
-# The greedy job selector instead of the default ILP one. The DAG has hundreds of short SLAM
-# jobs (about 7 s each); measured on the default config with 51 of them forced to rerun
-# (tunnel_in's relit SLAM runs and their renders, 2 cores), the Snakemake process itself
-# used 0.31 CPU-s per job with ILP and 0.21 with greedy, at the same wall time (204 s, 201 s).
-# py-spy put a fifth of the ILP run's time in the ILP selector, most of it in the input-size
-# stat of every candidate job. On 2 cores that CPU comes out of the SLAM runs' share.
+# The greedy job selector instead of the default ILP one: ILP weighs every ready job's input
+# size (a stat of every input file) each time it selects.
 scheduler: greedy
+# Snakemake 9 wakes its main loop one timespan after every pass, and every finished job adds
+# a wake-up that never goes away, so with the default 100/1s the loop ran (jobs finished)
+# times a second, each pass re-evaluating every ready job: the 07d298c main job's Snakemake
+# process used 13-14 % of a core in its first 25 minutes and about 50 % from the 40th to the
+# 85th, 2047 CPU-s in all (of a 94.6-minute job on 2 cores). A 10 s
+# timespan makes that ten times rarer; the cost is up to 10 s at exit (Snakemake waits for its
+# last timer). The limit itself (1000 jobs per 10 s) is never reached on a workstation.
+max-jobs-per-timespan: "1000/10s"
