@@ -61,7 +61,15 @@ def run_median(runs: list[dict], key: str) -> float:
     return float(np.median(values)) if values else float("nan")
 
 
-def condition_lines(root: Path, eval_dir: Path, slam_dir: Path, frames: np.ndarray,
+def level_line(name: str, level: np.ndarray, standing: np.ndarray) -> str:
+    """A schedule's mean level on the standing frames and elsewhere, and its histogram there."""
+    counts = Counter(np.round(level[standing], 1).tolist())
+    hist = ", ".join(f"{k:.0%}: {n}" for k, n in sorted(counts.items()))
+    return (f"  {name}: {level[standing].mean():.0%} standing, {level[~standing].mean():.0%}"
+            f" elsewhere ({hist})")
+
+
+def condition_lines(eval_dir: Path, slam_dir: Path, frames: np.ndarray,
                     conditions: list[str] | None = None) -> list[str]:
     """Per condition (an evaluation JSON in ``eval_dir``): median C and WRMSE, median tracked
     fraction, and each run's tracked share of ``frames`` (``slam_dir/{cond}/run{r}``)."""
@@ -72,7 +80,6 @@ def condition_lines(root: Path, eval_dir: Path, slam_dir: Path, frames: np.ndarr
         runs = json.loads(path.read_text()).get("runs", []) if path.is_file() else []
         if not runs:
             continue
-
         shares = [tracked_share(p, frames) for r in range(len(runs))
                   if (p := slam_dir / path.stem / f"run{r}" / "states.csv").is_file()]
         out.append(f"  {path.stem:16s} C {run_median(runs, 'C'):.2f}"
@@ -93,12 +100,8 @@ def online_report(root: Path, run: str, still: float) -> list[str]:
         return out
     table = np.genfromtxt(base / "ilc_levels.csv", delimiter=",", names=True)
     level = np.asarray(table["level"], dtype=float)[: len(standing)]
-    mask = standing[: len(level)]
-    counts = Counter(np.round(level[mask], 1).tolist())
-    hist = ", ".join(f"{k:.0%}: {n}" for k, n in sorted(counts.items()))
-    out.append(f"  ilc: {level[mask].mean():.0%} standing, {level[~mask].mean():.0%} elsewhere"
-               f" ({hist})")
-    out += condition_lines(root, root / f"results/eval/online/{run}",
+    out.append(level_line("ilc", level, standing[: len(level)]))
+    out += condition_lines(root / f"results/eval/online/{run}",
                            root / f"results/slam/online/{run}", frames,
                            ["fixed000", "ilc", "fixed100"])
     return out
@@ -115,17 +118,13 @@ def report(root: Path, seq: str, still: float) -> list[str]:
         path = root / f"results/schedules/{seq}/{name}.parquet"
         if not path.is_file():
             continue
-        level = read_schedule(path).level
-        counts = Counter(np.round(level[standing], 1).tolist())
-        hist = ", ".join(f"{k:.0%}: {n}" for k, n in sorted(counts.items()))
-        out.append(f"  {name}: {level[standing].mean():.0%} standing, {level[~standing].mean():.0%}"
-                   f" elsewhere ({hist})")
+        out.append(level_line(name, read_schedule(path).level, standing))
     scores = read_scores(root / f"results/scores/{seq}.npz")
     pairs = frames[frames < len(scores.M)]
     diag = [float(scores.M[pairs, k, k].mean()) for k in range(len(scores.levels))]
     out.append("  M(k,k) standing: " + " ".join(f"{lv:.0%} {m:.3f}"
                                                 for lv, m in zip(scores.levels, diag, strict=True)))
-    out += condition_lines(root, root / f"results/eval/{seq}", root / f"results/slam/{seq}",
+    out += condition_lines(root / f"results/eval/{seq}", root / f"results/slam/{seq}",
                            frames)
     return out
 
