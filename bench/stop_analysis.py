@@ -12,8 +12,8 @@ This reads a finished main job and prints, per sequence:
 
 ``--online RUN`` does the same for an online run (Table III): the standing frames of its
 ground truth, ILC's commanded level there and elsewhere, and per condition (fixed 0 %, ILC,
-fixed 100 %) the median C and WRMSE, the tracked fraction and each run's tracked share of
-the standing frames.
+fixed 100 %, then any other fixed level run by name) the median C and WRMSE, the tracked
+fraction and each run's tracked share of the standing frames.
 
 It runs nothing and writes nothing. Run it in the main job's directory:
 
@@ -35,6 +35,8 @@ from lightning_pipe.evaluation.aggregate import read_states
 from lightning_pipe.schedules import read_schedule
 from lightning_pipe.scores.cache import read_scores
 from lightning_pipe.trajectory import read_tum
+
+ONLINE_TABLE = ("fixed000", "ilc", "fixed100")  # Table III's conditions, in its order
 
 
 def standing_frames(positions: np.ndarray, still: float) -> np.ndarray:
@@ -101,9 +103,12 @@ def online_report(root: Path, run: str, still: float) -> list[str]:
     table = np.genfromtxt(base / "ilc_levels.csv", delimiter=",", names=True)
     level = np.asarray(table["level"], dtype=float)[: len(standing)]
     out.append(level_line("ilc", level, standing[: len(level)]))
-    out += condition_lines(root / f"results/eval/online/{run}",
-                           root / f"results/slam/online/{run}", frames,
-                           ["fixed000", "ilc", "fixed100"])
+    eval_dir = root / f"results/eval/online/{run}"
+    # The table's three conditions first, then any other fixed level someone ran by name
+    # (e.g. `snakemake results/eval/online/dark_hall/fixed030.json`: where the floor lies).
+    others = sorted(p.stem for p in eval_dir.glob("*.json") if p.stem not in ONLINE_TABLE)
+    out += condition_lines(eval_dir, root / f"results/slam/online/{run}", frames,
+                           [*ONLINE_TABLE, *others])
     return out
 
 

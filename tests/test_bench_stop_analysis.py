@@ -58,7 +58,7 @@ def test_online_report_finds_the_stop_and_ilc_level_there(tmp_path):
                   for i, lv in enumerate(levels)))
     evals = tmp_path / "results/eval/online/hall"
     evals.mkdir(parents=True)
-    for cond, ok_while_standing in (("ilc", True), ("fixed100", False)):
+    for cond, ok_while_standing in (("ilc", True), ("fixed100", False), ("fixed030", True)):
         (evals / f"{cond}.json").write_text(
             '{"runs": [{"C": 0.9, "WRMSE": 0.2, "tracked_fraction": 1.0}]}')
         slam = tmp_path / f"results/slam/online/hall/{cond}/run0"
@@ -72,4 +72,6 @@ def test_online_report_finds_the_stop_and_ilc_level_there(tmp_path):
     assert lines[1].startswith("  ilc: 30% standing, 90% elsewhere")
     assert lines[2].startswith("  ilc ") and lines[2].endswith("standing tracked [1.00]")
     assert lines[3].startswith("  fixed100") and lines[3].endswith("standing tracked [0.00]")
-    assert len(lines) == 4  # no fixed000 evaluation: that condition is left out
+    # A level run by name beyond the table's three comes after them.
+    assert lines[4].startswith("  fixed030") and lines[4].endswith("standing tracked [1.00]")
+    assert len(lines) == 5  # no fixed000 evaluation: that condition is left out
