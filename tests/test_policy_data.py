@@ -11,6 +11,7 @@ from lightning_pipe.errors import InputError
 from lightning_pipe.policy.data import (
     SequenceSource,
     TupleTable,
+    every_level_plan,
     observation_plan,
     parse_strides,
     tuple_plan,
@@ -65,6 +66,35 @@ def test_tuples_are_the_relit_frame_at_the_previous_oracle_level(tmp_path):
         expected = policy_input(capture_linear(relit, SensorModel(), None), 16, 12)
         got = table.rows([row])["image"][0]
         np.testing.assert_allclose(got, expected, atol=2e-3)  # float16 storage
+
+
+@given(st.lists(st.integers(0, 4), min_size=0, max_size=30))
+def test_every_level_plan_shows_each_frame_once_under_each_level_with_the_oracle_label(idx):
+    obs = every_level_plan(np.asarray(idx), 5)
+    assert sorted((t, prev) for t, prev, _, _ in obs) == [(t, k) for t in range(len(idx))
+                                                          for k in range(5)]
+    assert all(target == idx[t] and strides == () for t, _, target, strides in obs)
+
+
+def test_every_level_tuples_are_the_relit_frame_at_every_level_weighted_once(tmp_path):
+    params = tiny_params(sensor_noise=False, observations="every_level")
+    src = write_sequence(tmp_path, "a", frames=6)
+    counts = write_tuples(tmp_path / "tuples.parquet", [src], params)
+    assert counts["tuples"] == counts["observations"] == 6 * len(LEVELS)
+    table = TupleTable(tmp_path / "tuples.parquet", params)
+    sc = table.scalars()
+    assert np.all(sc["multiplicity"] == 1)
+    oracle = read_schedule(src.schedule)
+    np.testing.assert_array_equal(sc["target_index"], oracle.level_index[sc["frame_index"]])
+    # The previous level is independent of the target: every level once per frame.
+    for t in range(6):
+        assert sorted(sc["previous_index"][sc["frame_index"] == t]) == list(range(len(LEVELS)))
+    decomposition = DecompositionTable(src.decomposition)
+    for row in (0, 7, len(table) - 1):
+        t, prev = int(sc["frame_index"][row]), int(sc["previous_index"][row])
+        relit = decomposition.relit_at([t], [LEVELS[prev]])[0]
+        expected = policy_input(capture_linear(relit, SensorModel(), None), 16, 12)
+        np.testing.assert_allclose(table.rows([row])["image"][0], expected, atol=2e-3)
 
 
 def test_sensor_noise_is_seeded(tmp_path):

@@ -19,7 +19,7 @@ def test_defaults_are_the_paper_setting():
     ("strides", []), ("strides", [10, 10]), ("strides", [0]), ("strides", "10"),
     ("levels", [0.5, 0.2]), ("levels", [0.0, 1.5]), ("levels", [1.0]),
     ("input_width", 4), ("input_height", 12.5), ("epochs", 0), ("batch_size", True),
-    ("learning_rate", 0), ("dropout", 1.0), ("class_weighting", "focal"),
+    ("learning_rate", 0), ("dropout", 1.0), ("class_weighting", "focal"), ("observations", "dagger"),
     ("label_smoothing", -0.1), ("sensor_noise", "yes"), ("decision_interval", 0),
     ("actuation_delay", 0), ("initial_level", float("nan")), ("hidden", [0]),
 ])

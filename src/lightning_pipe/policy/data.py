@@ -13,6 +13,15 @@ per distinct observation (sequence, t, k*_{t-Δ}) with the strides that produced
 their count (``multiplicity``); training weights each row by it, which is exactly the
 multi-stride mixture, at a fraction of the rendering and encoder cost. Rows are streamed
 frame by frame, so memory stays at one batch of full-size frames whatever the length.
+
+That is the paper's data (``policy.observations: schedule``). Its previous level equals the
+target on almost every row (the oracle holds its levels), so a cloned policy can learn to
+repeat its own previous level, and it never sees a frame under a level the oracle did not
+choose there: once it strays at deployment, it sees images it was never trained on
+(covariate shift). ``every_level`` shows every frame under every candidate level, each row
+weighted once and labelled with the oracle's level at t: the states a straying policy
+visits, with the expert's answer there (DAgger's aggregate without its rounds, since CLID
+renders every level of every frame).
 """
 
 from __future__ import annotations
@@ -69,6 +78,16 @@ def observation_plan(plan: np.ndarray) -> list[tuple[int, int, int, tuple[int, .
         groups.setdefault((int(t), int(prev)), []).append(int(stride))
         targets[int(t)] = int(target)
     return [(t, prev, targets[t], tuple(sorted(s))) for (t, prev), s in sorted(groups.items())]
+
+
+def every_level_plan(level_index: np.ndarray, num_levels: int
+                     ) -> list[tuple[int, int, int, tuple[int, ...]]]:
+    """Every frame t under every candidate level as the previous one, labelled k*_t.
+
+    Same items as :func:`observation_plan` with no strides: each row stands for itself.
+    """
+    idx = np.asarray(level_index, dtype=np.int64)
+    return [(t, prev, int(idx[t]), ()) for t in range(len(idx)) for prev in range(num_levels)]
 
 
 def parse_strides(text: str) -> tuple[int, ...]:
@@ -139,9 +158,13 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
     if len(set(names)) != len(names):
         raise InputError(str(path), f"sequence names repeat: {names}")
     plans = [tuple_plan(o.schedule.level_index, params.strides) for o in opened]
-    observations = [observation_plan(p) for p in plans]
-    total = int(sum(len(p) for p in plans))
+    if params.observations == "every_level":
+        observations = [every_level_plan(o.schedule.level_index, params.num_levels)
+                        for o in opened]
+    else:
+        observations = [observation_plan(p) for p in plans]
     rows = int(sum(len(o) for o in observations))
+    total = rows if params.observations == "every_level" else int(sum(len(p) for p in plans))
     if total == 0:
         raise InputError(str(sources[0].schedule) if sources else str(path),
                          f"no tuples: every sequence is shorter than the smallest stride "
@@ -152,6 +175,7 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
         "levels": [float(k) for k in levels], "strides": list(params.strides),
         "input_width": w, "input_height": h, "sensor_noise": params.sensor_noise,
         "seed": params.seed, "tuples": total, "observations": rows,
+        "observation_levels": params.observations,
         "sequences": {o.source.name: {"frames": len(o.table),
                                       "decomposition": str(o.source.decomposition),
                                       "schedule": str(o.source.schedule)} for o in opened},
@@ -180,11 +204,11 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
                                       previous_level=float(levels[prev]), previous_index=prev,
                                       target_level=float(levels[target]), target_index=target,
                                       strides=",".join(str(s) for s in strides),
-                                      multiplicity=len(strides), image=small)
+                                      multiplicity=len(strides) or 1, image=small)
                         bar.update(1)
                     t += 1
-            log.info("%s: %d tuples as %d distinct observations from %d frames",
-                     o.source.name, len(plans[names.index(o.source.name)]), len(obs), len(o.table))
+            log.info("%s: %d distinct observations (%s) from %d frames",
+                     o.source.name, len(obs), params.observations, len(o.table))
     return {"tuples": total, "observations": rows}
 
 

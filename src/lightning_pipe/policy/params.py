@@ -22,6 +22,7 @@ WORKFLOW_KEYS = {"enabled": bool, "online": dict}
 _D: dict[str, Any] = schema_defaults("policy")
 DEFAULT_LEVELS = tuple(schema_defaults("levels"))
 CLASS_WEIGHTINGS = ("inverse_frequency", "none")
+OBSERVATIONS = ("schedule", "every_level")  # which previous levels the tuples show (data.py)
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,7 @@ class PolicyParams:
     seed: int = schema_defaults("seed")
     # Data: (I_t at k*_{t-Δ}, k*_{t-Δ}) -> k*_t for every Δ in strides.
     strides: tuple[int, ...] = tuple(_D["strides"])
+    observations: str = _D["observations"]
     input_width: int = _D["input_width"]
     input_height: int = _D["input_height"]
     sensor_noise: bool = _D["sensor_noise"]
@@ -170,6 +172,10 @@ def _check(name: str, value: Any) -> Any:
         return v
     if name == "weight_decay":
         return _float(name, value, 0.0, 1.0)
+    if name == "observations":
+        if value not in OBSERVATIONS:
+            raise ConfigError(_key(name), f"must be one of {list(OBSERVATIONS)}, got {value!r}")
+        return value
     if name == "class_weighting":
         if value not in CLASS_WEIGHTINGS:
             raise ConfigError(_key(name), f"must be one of {list(CLASS_WEIGHTINGS)}, got {value!r}")

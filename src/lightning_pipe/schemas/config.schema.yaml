@@ -485,6 +485,7 @@ properties:
     properties:
       enabled: {type: boolean, default: true}
       strides: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 1}, default: [8, 9, 10, 11, 12]}
+      observations: {enum: [schedule, every_level], default: schedule, description: "tuples show each frame under the oracle's level Δ frames earlier (schedule: the paper), or under every candidate level, labelled with the oracle's level (every_level: the states a straying policy visits)"}
       input_width: {type: integer, minimum: 8, maximum: 1024, default: 80}
       input_height: {type: integer, minimum: 8, maximum: 1024, default: 60}
       sensor_noise: {type: boolean, default: true}
