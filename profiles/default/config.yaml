@@ -14,4 +14,6 @@ scheduler: greedy
 # 85th, 2047 CPU-s in all (of a 94.6-minute job on 2 cores). A 10 s
 # timespan makes that ten times rarer; the cost is up to 10 s at exit (Snakemake waits for its
 # last timer). The limit itself (1000 jobs per 10 s) is never reached on a workstation.
+# With both settings the e3f07bb main job's Snakemake process used about 357 CPU-s (the job:
+# 68.0 min wall, against 94.6 min at 07d298c; README, "Time budget").
 max-jobs-per-timespan: "1000/10s"

@@ -14,11 +14,11 @@ their count (``multiplicity``); training weights each row by it, which is exactl
 multi-stride mixture, at a fraction of the rendering and encoder cost. Rows are streamed
 frame by frame, so memory stays at one batch of full-size frames whatever the length.
 
-That is the paper's data (``policy.observations: schedule``). Its previous level equals the
-target on almost every row (the oracle holds its levels), so a cloned policy can learn to
-repeat its own previous level, and it never sees a frame under a level the oracle did not
-choose there: once it strays at deployment, it sees images it was never trained on
-(covariate shift). ``every_level`` shows every frame under every candidate level, each row
+That is the paper's data (``policy.observations: schedule``). It shows each frame only
+under the few levels the oracle chose 8-12 frames before it, so once a cloned policy
+strays from the oracle at deployment, it sees frames under levels it was never trained on
+there (covariate shift), and its errors compound: in the e3f07bb main job ILC, replayed on
+the evaluation sequences, chose 0 % at office_loop's stop for 49 of its 59 frames. ``every_level`` shows every frame under every candidate level, each row
 weighted once and labelled with the oracle's level at t: the states a straying policy
 visits, with the expert's answer there (DAgger's aggregate without its rounds, since CLID
 renders every level of every frame).
