@@ -18,10 +18,12 @@ That is the paper's data (``policy.observations: schedule``). It shows each fram
 under the few levels the oracle chose 8-12 frames before it, so once a cloned policy
 strays from the oracle at deployment, it sees frames under levels it was never trained on
 there (covariate shift), and its errors compound: in the e3f07bb main job ILC, replayed on
-the evaluation sequences, chose 0 % at office_loop's stop for 49 of its 59 frames. ``every_level`` shows every frame under every candidate level, each row
-weighted once and labelled with the oracle's level at t: the states a straying policy
-visits, with the expert's answer there (DAgger's aggregate without its rounds, since CLID
-renders every level of every frame).
+the evaluation sequences, chose 0 % at office_loop's stop for 49 of its 59 frames.
+``every_level`` shows every frame under every candidate level, each row weighted once and
+labelled with the oracle's level at t: the states a straying policy visits, with the
+expert's answer there (DAgger's aggregate without its rounds, since CLID renders every
+level of every frame). Measured in docs/oracle.md ("The e3f07bb main job"): it halves the
+level error offline but does not help online, so it is off by default.
 """
 
 from __future__ import annotations
@@ -204,6 +206,7 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
                                       previous_level=float(levels[prev]), previous_index=prev,
                                       target_level=float(levels[target]), target_index=target,
                                       strides=",".join(str(s) for s in strides),
+                                      # every_level rows have no strides: weight 1
                                       multiplicity=len(strides) or 1, image=small)
                         bar.update(1)
                     t += 1
