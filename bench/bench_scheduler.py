@@ -34,6 +34,8 @@ SETTINGS = {
     "default (ilp, 100/1s)": [],
     "greedy, 100/1s": ["--scheduler", "greedy"],
     "greedy, 1000/10s": ["--scheduler", "greedy", "--max-jobs-per-timespan", "1000/10s"],
+    # A longer timespan: fewer wake-ups still, but up to a minute's wait at exit.
+    "greedy, 1000/60s": ["--scheduler", "greedy", "--max-jobs-per-timespan", "1000/60s"],
 }
 
 # Runs Snakemake's command line in this process and reports the process's own CPU at exit.
