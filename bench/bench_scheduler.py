@@ -30,11 +30,13 @@ import tempfile
 import textwrap
 from pathlib import Path
 
+DEFAULT = "default (ilp, 100/1s)"
 SETTINGS = {
-    "default (ilp, 100/1s)": [],
+    DEFAULT: [],
     "greedy, 100/1s": ["--scheduler", "greedy"],
     "greedy, 1000/10s": ["--scheduler", "greedy", "--max-jobs-per-timespan", "1000/10s"],
-    # A longer timespan: fewer wake-ups still, but up to a minute's wait at exit.
+    # A longer timespan: fewer wake-ups still, but up to a minute's wait at exit (measured:
+    # the same own CPU as 1000/10s, 50 s more wall; README, "Time budget").
     "greedy, 1000/60s": ["--scheduler", "greedy", "--max-jobs-per-timespan", "1000/60s"],
 }
 
@@ -98,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rows = {name: run(setting, args.jobs, args.job_s, args.long_jobs, args.long_s)
             for name, setting in SETTINGS.items()}
-    base = rows["default (ilp, 100/1s)"]["cpu_s"]
+    base = rows[DEFAULT]["cpu_s"]
     print(f"{args.jobs} jobs of {args.job_s} s, {args.long_jobs} of {args.long_s} s "
           "holding both cores first, --cores 2")
     print(f"{'setting':24s} {'own CPU s':>10s} {'CPU s/job':>10s} {'wall s':>8s} {'vs default':>10s}")

@@ -94,3 +94,9 @@ def test_teacher_forced_accuracy_covers_every_stride_tuple(tmp_path):
     result = teacher_forced(tmp_path / "t.parquet", tmp_path / "p.pt", params)
     assert result["tuples"] == counts["tuples"]
     assert set(result["by_stride"]) == {"2", "3"} and 0.0 <= result["all"] <= 1.0
+    # every_level tuples carry no stride: each row counts once, overall only (not NaN).
+    params = tiny_params(observations="every_level")
+    counts = write_tuples(tmp_path / "e.parquet", [write_sequence(tmp_path, "e", 6)], params)
+    result = teacher_forced(tmp_path / "e.parquet", tmp_path / "p.pt", params)
+    assert result["tuples"] == counts["observations"] == 6 * params.num_levels
+    assert result["by_stride"] == {} and 0.0 <= result["all"] <= 1.0

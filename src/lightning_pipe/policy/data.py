@@ -159,14 +159,15 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
     names = [o.source.name for o in opened]
     if len(set(names)) != len(names):
         raise InputError(str(path), f"sequence names repeat: {names}")
-    plans = [tuple_plan(o.schedule.level_index, params.strides) for o in opened]
-    if params.observations == "every_level":
+    if params.observations == "every_level":  # each row stands for itself
         observations = [every_level_plan(o.schedule.level_index, params.num_levels)
                         for o in opened]
+        total = int(sum(len(o) for o in observations))
     else:
+        plans = [tuple_plan(o.schedule.level_index, params.strides) for o in opened]
         observations = [observation_plan(p) for p in plans]
+        total = int(sum(len(p) for p in plans))
     rows = int(sum(len(o) for o in observations))
-    total = rows if params.observations == "every_level" else int(sum(len(p) for p in plans))
     if total == 0:
         raise InputError(str(sources[0].schedule) if sources else str(path),
                          f"no tuples: every sequence is shorter than the smallest stride "

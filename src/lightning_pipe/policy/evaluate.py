@@ -40,8 +40,9 @@ def teacher_forced(tuples_path: str | Path, model_path: str | Path, params: Poli
             logits = model(torch.from_numpy(batch["image"]).permute(0, 3, 1, 2),
                            torch.from_numpy(batch["previous_level"].astype(np.float32)))
             correct.append(logits.argmax(1).numpy() == batch["target_index"])
-    # Expand each observation into the stride tuples it stands for.
-    strides = [parse_strides(s) for s in tuples.table.column("strides")]
+    # Expand each observation into the stride tuples it stands for; an every_level row has
+    # no stride and stands for itself (stride 0: counted overall, in no stride's entry).
+    strides = [parse_strides(s) or (0,) for s in tuples.table.column("strides")]
     hit = np.concatenate(correct)
     return per_stride_accuracy(np.array([d for s in strides for d in s]),
                                np.repeat(hit, [len(s) for s in strides]))

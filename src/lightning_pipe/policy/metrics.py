@@ -53,10 +53,12 @@ def energy_comparison(policy_energy: float, oracle_energy: float) -> dict[str, f
 
 
 def per_stride_accuracy(stride: np.ndarray, correct: np.ndarray) -> dict[str, Any]:
-    """Teacher-forced accuracy by stride Δ and overall."""
+    """Teacher-forced accuracy by stride Δ and overall; stride 0 marks a tuple without a
+    stride (``policy.observations: every_level``), counted overall only."""
     stride = np.asarray(stride)
     correct = np.asarray(correct, dtype=bool)
     out: dict[str, Any] = {"all": float(correct.mean()) if len(correct) else float("nan"),
                            "tuples": len(correct)}
-    out["by_stride"] = {str(int(d)): float(correct[stride == d].mean()) for d in np.unique(stride)}
+    out["by_stride"] = {str(int(d)): float(correct[stride == d].mean())
+                        for d in np.unique(stride) if d > 0}
     return out

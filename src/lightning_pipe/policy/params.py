@@ -130,6 +130,12 @@ def _bool(name: str, value: Any) -> bool:
     return value
 
 
+def _choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise ConfigError(_key(name), f"must be one of {list(choices)}, got {value!r}")
+    return str(value)
+
+
 def _int_list(name: str, value: Any, low: int) -> tuple[int, ...]:
     if not isinstance(value, list | tuple) or not value:
         raise ConfigError(_key(name), f"must be a non-empty list of integers, got {value!r}")
@@ -173,13 +179,9 @@ def _check(name: str, value: Any) -> Any:
     if name == "weight_decay":
         return _float(name, value, 0.0, 1.0)
     if name == "observations":
-        if value not in OBSERVATIONS:
-            raise ConfigError(_key(name), f"must be one of {list(OBSERVATIONS)}, got {value!r}")
-        return value
+        return _choice(name, value, OBSERVATIONS)
     if name == "class_weighting":
-        if value not in CLASS_WEIGHTINGS:
-            raise ConfigError(_key(name), f"must be one of {list(CLASS_WEIGHTINGS)}, got {value!r}")
-        return value
+        return _choice(name, value, CLASS_WEIGHTINGS)
     if name == "label_smoothing":
         return _float(name, value, 0.0, 1.0, high_open=True)
     if name == "validation_fraction":
