@@ -24,7 +24,10 @@ from lightning_pipe.oracle import (
 from lightning_pipe.oracle.dp import (
     _chain_kernel_py,
     _optimal_schedule_numpy,
+    brute_force_held_regret,
     brute_force_schedule,
+    cost_to_go,
+    held_level_regret,
     kernel_available,
 )
 
@@ -226,3 +229,43 @@ def test_brute_force_reference_is_itself_exhaustive():
     pairwise = np.array([[[0.0, 5.0], [5.0, 0.0]]])
     best, energy = brute_force_schedule(unary, pairwise)
     assert energy == 1.0 and best.tolist() in ([0, 0], [1, 1])
+
+
+@settings(max_examples=60, deadline=None)
+@given(chains(max_t=5, max_k=3), st.data())
+def test_held_level_regret_matches_enumeration(chain, data):
+    unary, pairwise = chain
+    t_len, k = unary.shape
+    start = data.draw(st.integers(0, t_len - 1))
+    previous = data.draw(st.integers(0, k - 1))
+    hold = data.draw(st.integers(1, 4))
+    got = held_level_regret(unary, pairwise, start, previous, hold)
+    np.testing.assert_allclose(got, brute_force_held_regret(unary, pairwise, start, previous,
+                                                            hold), atol=1e-9)
+    assert got.min() == 0.0 and np.all(got >= 0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(chains(max_t=6, max_k=4))
+def test_cost_to_go_starts_at_the_dp_minimum(chain):
+    unary, pairwise = chain
+    _, energy = optimal_schedule(unary, pairwise, backend="numpy")
+    assert cost_to_go(unary, pairwise)[0].min() == pytest.approx(energy, abs=1e-9)
+
+
+def test_one_frame_hold_prefers_the_oracle_level():
+    """With hold 1 and the oracle's own previous level, its next level has regret 0."""
+    rng = np.random.default_rng(3)
+    unary, pairwise = rng.random((30, 5)), rng.random((29, 5, 5))
+    path, _ = optimal_schedule(unary, pairwise, backend="numpy")
+    to_go = cost_to_go(unary, pairwise)
+    for t in range(1, 30):
+        regret = held_level_regret(unary, pairwise, t, int(path[t - 1]), 1, to_go=to_go)
+        assert regret[path[t]] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_held_level_regret_refuses_bad_arguments():
+    unary, pairwise = np.zeros((4, 3)), np.zeros((3, 3, 3))
+    for start, previous, hold in ((4, 0, 1), (0, 3, 1), (0, 0, 0)):
+        with pytest.raises(ValueError, match="need 0 <= start"):
+            held_level_regret(unary, pairwise, start, previous, hold)

@@ -73,3 +73,38 @@ def write_sequence(root: Path, name: str, frames: int = 30, seed: int = 0, phase
     write_schedule(schedule, Schedule("oracle", t, t * 100_000_000, idx, levels,
                                       parameters={"test": True}))
     return SequenceSource(name, decomposition, schedule)
+
+
+def write_oracle_with_scores(source: SequenceSource, seed: int = 0) -> tuple[Path, Path]:
+    """Replace ``source``'s schedule by the oracle of a random score cache (written beside it).
+
+    The cache's D favours the synthetic oracle's level, so the DP's schedule is a real one;
+    the schedule carries its weights, power and calibration as the oracle command writes
+    them. Returns (scores, schedule).
+    """
+    from lightning_pipe.oracle import PowerModel, Weights
+    from lightning_pipe.oracle.solve import EnergyCalibration, TermScale, solve_sequence
+    from lightning_pipe.relight import DecompositionTable
+    from lightning_pipe.schedules import read_schedule
+    from lightning_pipe.scores.cache import SCORES_FORMAT, ScoreChunk, file_sha256, write_scores
+
+    rng = np.random.default_rng(seed)
+    base = read_schedule(source.schedule, LEVELS)
+    frames, k = len(base), len(LEVELS)
+    distance = np.abs(np.arange(k)[None, :] - base.level_index[:, None]) / (k - 1)
+    D = np.clip(0.5 * distance + 0.05 * rng.random((frames, k)), 0, 1).astype(np.float32)
+    M = rng.uniform(0.2, 0.9, (frames - 1, k, k)).astype(np.float32)
+    table = DecompositionTable(source.decomposition)
+    scores = source.schedule.with_name(source.name + "_scores.npz")
+    write_scores(scores, ScoreChunk(D, M, np.asarray(LEVELS, np.float32), 0, frames,
+                                    {"format": SCORES_FORMAT,
+                                     "input": {"frames": frames,
+                                               "sha256": file_sha256(table.path)}}))
+    weights = Weights(lambda_D=1.0, lambda_P=0.2, lambda_M=0.3, lambda_S=0.3)
+    calibration = EnergyCalibration(TermScale(0.0, 1.0), TermScale(0.0, 1.0), (5.0, 95.0), ("a",))
+    solution = solve_sequence(D, M, np.asarray(LEVELS), weights, PowerModel(), calibration)
+    write_schedule(source.schedule, Schedule(
+        "oracle", base.frame_index, base.timestamp_ns, solution.indices, LEVELS,
+        parameters={"weights": weights.to_json(), "power": PowerModel().to_json(),
+                    "calibration": calibration.to_json()}))
+    return scores, source.schedule

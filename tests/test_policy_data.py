@@ -4,15 +4,18 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_policy_common import LEVELS, tiny_params, write_sequence
+from test_policy_common import LEVELS, tiny_params, write_oracle_with_scores, write_sequence
 
 from lightning_pipe.capture import capture_linear
 from lightning_pipe.errors import InputError
+from lightning_pipe.oracle.dp import held_level_regret
 from lightning_pipe.policy.data import (
+    ChainEnergy,
     SequenceSource,
     TupleTable,
     every_level_plan,
     observation_plan,
+    oracle_energy,
     parse_strides,
     tuple_plan,
     write_tuples,
@@ -164,3 +167,51 @@ def test_policy_input_resizes_any_image_and_keeps_the_range(h, w):
 def test_policy_input_refuses_unusable_images(image):
     with pytest.raises(ImageProblem):
         policy_input(image, 16, 12)
+
+
+def test_tuples_carry_the_regret_of_the_decision_they_stand_for(tmp_path):
+    """Each row's regret is the held-command regret from the light in force (the previous
+    level) under the oracle's energy rebuilt from its score cache; 0 at its best level."""
+    params = tiny_params(sensor_noise=False)
+    src = write_sequence(tmp_path, "a", frames=14)
+    scores, _ = write_oracle_with_scores(src)
+    energy = oracle_energy(src.schedule, scores, src.decomposition, params.levels)
+    write_tuples(tmp_path / "tuples.parquet", [src], params, energies={"a": energy})
+    table = TupleTable(tmp_path / "tuples.parquet", params)
+    assert table.has_regret
+    sc = table.scalars()
+    regret = np.concatenate([table.rows([r])["regret"] for r in range(len(table))])
+    assert regret.shape == (len(table), len(LEVELS))
+    for row in range(len(table)):
+        t, prev = int(sc["frame_index"][row]), int(sc["previous_index"][row])
+        start = t + params.actuation_delay
+        if start >= 14:
+            assert np.all(regret[row] == 0)  # the command never reaches the light
+            continue
+        expected = held_level_regret(energy.unary, energy.pairwise, start, prev,
+                                     params.decision_interval)
+        np.testing.assert_allclose(regret[row], expected, rtol=1e-6, atol=1e-6)
+        assert regret[row].min() == 0
+
+
+def test_oracle_energy_refuses_a_cache_that_is_not_the_schedules_input(tmp_path):
+    src = write_sequence(tmp_path, "a", frames=14)
+    scores, schedule = write_oracle_with_scores(src)
+    from lightning_pipe.scores.cache import ScoreChunk, read_scores, write_scores
+
+    good = read_scores(scores)  # same decomposition, other scores: the DP chooses otherwise
+    write_scores(tmp_path / "flipped.npz", ScoreChunk(good.D[:, ::-1].copy(), good.M,
+                                                      good.levels, 0, 14, good.meta))
+    with pytest.raises(InputError, match="not its input"):
+        oracle_energy(schedule, tmp_path / "flipped.npz", src.decomposition, LEVELS)
+    other = write_sequence(tmp_path, "b", frames=14, seed=3, phase=1.5)
+    other_scores, _ = write_oracle_with_scores(other, seed=5)
+    with pytest.raises(InputError, match="different decomposition"):
+        oracle_energy(schedule, other_scores, src.decomposition, LEVELS)
+    plain = write_sequence(tmp_path, "c", frames=14)  # a schedule without the oracle's fields
+    with pytest.raises(InputError, match="not an oracle schedule"):
+        oracle_energy(plain.schedule, scores, src.decomposition, LEVELS)
+    bad = ChainEnergy(np.zeros((13, len(LEVELS))), np.zeros((12, len(LEVELS), len(LEVELS))))
+    with pytest.raises(InputError, match="oracle energy is"):
+        write_tuples(tmp_path / "x.parquet", [src], tiny_params(), energies={"a": bad})
+    assert not (tmp_path / "x.parquet").exists()

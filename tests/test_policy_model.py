@@ -6,14 +6,29 @@ import csv
 import numpy as np
 import pytest
 import torch
-from test_policy_common import TINY_CLID, tiny_clid_checkpoint, tiny_params, write_sequence
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from test_policy_common import (
+    TINY_CLID,
+    tiny_clid_checkpoint,
+    tiny_params,
+    write_oracle_with_scores,
+    write_sequence,
+)
 
 from lightning_pipe.clid.checkpoint import load_encoder
-from lightning_pipe.errors import InputError
+from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.policy.checkpoint import load_policy
-from lightning_pipe.policy.data import write_tuples
+from lightning_pipe.policy.data import oracle_energy, write_tuples
 from lightning_pipe.policy.model import IlluminationPolicy, pooled_width
-from lightning_pipe.policy.train import class_weights, split_rows, train_policy
+from lightning_pipe.policy.train import (
+    class_weights,
+    regret_temperature,
+    soft_targets,
+    split_rows,
+    train_policy,
+)
 
 
 @pytest.fixture(scope="module")
@@ -166,3 +181,92 @@ def test_finetuning_moves_the_encoder(tmp_path, trained):
     assert any(moved)
     rows = list(csv.DictReader((tmp_path / "log.csv").read_text().splitlines()))
     assert len(rows) == 2 and all(np.isfinite(float(r["val_loss"])) for r in rows)
+
+
+@settings(max_examples=40, deadline=None)
+@given(arrays(np.float64, (12, 5), elements=st.floats(0, 5)), st.floats(0.3, 0.8))
+def test_regret_temperature_gives_the_asked_top_mass(raw, mass):
+    regret = raw - raw.min(axis=1, keepdims=True)
+    weight = np.arange(1, 13, dtype=np.float64)
+    unique_best = np.mean([(r == 0).sum() == 1 for r in regret])
+    try:
+        tau = regret_temperature(regret, weight, mass)
+    except InputError:  # the asked mass is outside what these regrets reach
+        assert np.all(regret == 0) or not (0.2 + 1e-3 < mass < unique_best + 1e-9) or \
+            mass > 0.2 + 0.8 * unique_best - 1e-3
+        return
+    q = soft_targets(regret, tau)
+    np.testing.assert_allclose(q.sum(axis=1), 1.0, rtol=1e-5)
+    assert np.average(q.max(axis=1), weights=weight) == pytest.approx(mass, abs=1e-4)
+    best = regret.argmin(axis=1)
+    assert np.all(q[np.arange(12), best] >= q.max(axis=1) - 1e-6)  # the best level leads
+
+
+def test_soft_target_loss_weights_levels_by_regret():
+    """Cross-entropy on the regret target charges a 0 where the best level was 2 more than
+    a 1 there (the oracle_level loss charges both the same)."""
+    from lightning_pipe.policy.train import WeightedCrossEntropy
+
+    regret = np.array([[2.0, 0.3, 0.0, 0.3, 1.0]])
+    soft = torch.from_numpy(soft_targets(regret, 0.5))
+    loss = WeightedCrossEntropy(torch.ones(5))
+    target, weight = torch.tensor([2]), torch.ones(1)
+    sure_of = {k: torch.full((1, 5), -5.0).index_fill_(1, torch.tensor([k]), 5.0)
+               for k in range(5)}
+    soft_loss = {k: float(loss(v, target, weight, soft)) for k, v in sure_of.items()}
+    hard_loss = {k: float(loss(v, target, weight)) for k, v in sure_of.items()}
+    assert soft_loss[2] < soft_loss[1] < soft_loss[0]
+    assert hard_loss[0] == pytest.approx(hard_loss[1])
+
+
+def test_training_on_held_regret_targets(tmp_path):
+    root = tmp_path
+    sources = [write_sequence(root, "a", 30, seed=0), write_sequence(root, "b", 30, seed=1,
+                                                                     phase=2.0)]
+    params = tiny_params(epochs=30, targets="held_regret")
+    energies = {}
+    for src in sources:
+        scores, _ = write_oracle_with_scores(src)
+        energies[src.name] = oracle_energy(src.schedule, scores, src.decomposition, params.levels)
+    clid = tiny_clid_checkpoint(root / "clid.pt")
+    write_tuples(root / "plain.parquet", sources, params)
+    with pytest.raises(InputError, match="no regret"):
+        train_policy(root / "plain.parquet", clid, params, root / "x.pt", root / "x.csv")
+    assert not (root / "x.pt").exists()
+    write_tuples(root / "tuples.parquet", sources, params, energies=energies)
+    summary = train_policy(root / "tuples.parquet", clid, params, root / "p.pt", root / "log.csv")
+    assert summary["targets"] == "held_regret" and summary["regret_temperature"] > 0
+    # What the loss optimises: the regret of the policy's choices, far below a random level's.
+    regret = summary["train_decision_regret"]
+    assert regret["best"] == 0 and regret["policy"] < 0.5 * regret["uniform"]
+    plain = train_policy(root / "tuples.parquet", clid, tiny_params(epochs=30), root / "q.pt",
+                         root / "q.csv")
+    assert plain["targets"] == "oracle_level" and plain["regret_temperature"] is None
+    # The oracle's level at t is not the best held decision from every previous level, so
+    # cloning it leaves more regret than training on the regret itself.
+    assert regret["policy"] < 0.5 * plain["train_decision_regret"]["policy"]
+
+
+def test_command_line_tuples_with_scores(tmp_path):
+    import json
+
+    from lightning_pipe.cli import main
+
+    params = json.dumps(tiny_params(epochs=3, targets="held_regret").to_json())
+    a = write_sequence(tmp_path, "a", 12)
+    scores, _ = write_oracle_with_scores(a)
+    base = ["policy-tuples", "--sequence", "a", str(a.decomposition), str(a.schedule),
+            "--params", params]
+    out = tmp_path / "tuples.parquet"
+    assert main(base + ["--out", str(tmp_path / "x.parquet")]) == 2  # held_regret needs scores
+    assert main(base + ["--scores", "b", str(scores), "--out", str(tmp_path / "x.parquet")]) == 2
+    assert not (tmp_path / "x.parquet").exists()
+    assert main(base + ["--scores", "a", str(scores), "--out", str(out)]) == 0
+    clid = tiny_clid_checkpoint(tmp_path / "clid.pt")
+    assert main(["policy-train", "--tuples", str(out), "--clid", str(clid), "--out",
+                 str(tmp_path / "p.pt"), "--log-csv", str(tmp_path / "log.csv"),
+                 "--params", params]) == 0
+    with pytest.raises(ConfigError, match="policy.label_smoothing"):
+        tiny_params(targets="held_regret", label_smoothing=0.1)
+    with pytest.raises(ConfigError, match="policy.targets"):
+        tiny_params(targets="regret")

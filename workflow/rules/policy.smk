@@ -7,15 +7,16 @@ rule policy_tuples:
     input:
         decompositions=expand(PATHS.relit, seq=TRAIN_SEQUENCES),
         schedules=expand(fill(PATHS.schedule, sched="oracle"), seq=TRAIN_SEQUENCES),
+        scores=expand(PATHS.scores, seq=TRAIN_SEQUENCES),
     output:
         PATHS.tuples,
     params:
         sequences=lambda wc, input: shell_words(
             word
-            for s, relit, schedule in zip(
-                TRAIN_SEQUENCES, input.decompositions, input.schedules, strict=True
+            for s, relit, schedule, scores in zip(
+                TRAIN_SEQUENCES, input.decompositions, input.schedules, input.scores, strict=True
             )
-            for word in ("--sequence", s, relit, schedule)
+            for word in ("--sequence", s, relit, schedule, "--scores", s, scores)
         ),
         stage=as_json_arg(policy_params()),
         code=code_version("policy"),

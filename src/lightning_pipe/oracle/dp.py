@@ -194,3 +194,73 @@ def brute_force_schedule(unary: np.ndarray, pairwise: np.ndarray) -> tuple[np.nd
             best, best_energy = np.array(combo), e
     assert best is not None  # every schedule has a finite energy
     return best, float(best_energy)
+
+
+def cost_to_go(unary: np.ndarray, pairwise: np.ndarray) -> np.ndarray:
+    """(T, K) float64: ``C_t(k)``, the least energy of frames t..T−1 given level k at t.
+
+    The backward pass of the same chain, ``C_T−1 = U_T−1`` and
+    ``C_t(k) = U_t(k) + min_m [V_t(k, m) + C_t+1(m)]``; ``min_k C_0(k)`` is the DP's
+    minimum energy. It prices any decision against the oracle's continuation.
+    """
+    unary = np.asarray(unary)
+    pairwise = np.asarray(pairwise)
+    t_len, k = _check(unary, pairwise)
+    out = np.empty((t_len, k), dtype=np.float64)
+    out[-1] = unary[-1]
+    for t in range(t_len - 2, -1, -1):
+        out[t] = unary[t] + (pairwise[t].astype(np.float64) + out[t + 1][None, :]).min(axis=1)
+    return out
+
+
+def held_level_regret(unary: np.ndarray, pairwise: np.ndarray, start: int, previous: int,
+                      hold: int, *, to_go: np.ndarray | None = None) -> np.ndarray:
+    """(K,) float64 regret of each level held on frames start..start+hold−1, the light at
+    ``previous`` on frame start−1, and the oracle's best continuation after the hold.
+
+    This is the decision a held-command policy takes (choose k now, keep it ``hold``
+    frames): its cost ``V_start−1(previous, k) + Σ U(k) + Σ V(k, k) + min_m [V(k, m) +
+    C(m)]``, minus the least of those costs, so the best level has regret 0. The terms
+    before ``start`` do not depend on k and cancel. ``to_go`` is :func:`cost_to_go`'s
+    array when the caller has it (it is the same for every decision of a chain).
+    """
+    unary = np.asarray(unary)
+    pairwise = np.asarray(pairwise)
+    t_len, k = _check(unary, pairwise)
+    if not 0 <= start < t_len or hold < 1 or not 0 <= previous < k:
+        raise ValueError(f"need 0 <= start < {t_len}, hold >= 1, 0 <= previous < {k}; got "
+                         f"start {start}, hold {hold}, previous {previous}")
+    stop = min(start + hold, t_len)  # first frame after the hold
+    levels = np.arange(k)
+    cost = unary[start:stop].astype(np.float64).sum(axis=0)
+    if stop - start > 1:
+        cost += pairwise[start:stop - 1, levels, levels].astype(np.float64).sum(axis=0)
+    if start > 0:
+        cost += pairwise[start - 1, previous].astype(np.float64)
+    if stop < t_len:
+        future = cost_to_go(unary, pairwise) if to_go is None else to_go
+        cost += (pairwise[stop - 1].astype(np.float64) + future[stop][None, :]).min(axis=1)
+    regret: np.ndarray = cost - cost.min()
+    return regret
+
+
+def brute_force_held_regret(unary: np.ndarray, pairwise: np.ndarray, start: int, previous: int,
+                            hold: int) -> np.ndarray:
+    """:func:`held_level_regret` by enumerating every continuation (tests only)."""
+    import itertools
+
+    unary = np.asarray(unary, np.float64)
+    pairwise = np.asarray(pairwise, np.float64)
+    t_len, k = _check(unary, pairwise)
+    stop = min(start + hold, t_len)
+    cost = np.full(k, np.inf)
+    for level in range(k):
+        for tail in itertools.product(range(k), repeat=t_len - stop):
+            x = [level] * (stop - start) + list(tail)
+            e = sum(unary[start + i, x[i]] for i in range(len(x)))
+            e += sum(pairwise[start + i, x[i], x[i + 1]] for i in range(len(x) - 1))
+            if start > 0:
+                e += pairwise[start - 1, previous, level]
+            cost[level] = min(cost[level], e)
+    regret: np.ndarray = cost - cost.min()
+    return regret

@@ -36,11 +36,26 @@ def _write_json(path: str | Path, payload: Any) -> None:
 
 
 def cmd_tuples(args: argparse.Namespace) -> int:
-    from lightning_pipe.policy.data import SequenceSource, write_tuples
+    from lightning_pipe.policy.data import SequenceSource, oracle_energy, write_tuples
 
     params = _params(args)
     sources = [SequenceSource(name, Path(d), Path(s)) for name, d, s in args.sequence]
-    write_tuples(args.out, sources, params)
+    energies = None
+    if args.scores:
+        caches = dict(args.scores)
+        unknown = sorted(set(caches) - {s.name for s in sources})
+        if len(caches) != len(args.scores) or unknown:
+            raise ConfigError("--scores", f"names must be the --sequence names, once each; "
+                                          f"got {[n for n, _ in args.scores]}")
+        missing = [s.name for s in sources if s.name not in caches]
+        if missing:
+            raise ConfigError("--scores", f"no score cache for sequences {missing}")
+        energies = {s.name: oracle_energy(s.schedule, caches[s.name], s.decomposition,
+                                          params.levels) for s in sources}
+    elif params.targets == "held_regret":
+        raise ConfigError("policy.targets", "held_regret needs the oracle's energy: give "
+                                            "--scores NAME CACHE for every sequence")
+    write_tuples(args.out, sources, params, energies=energies)
     return 0
 
 
@@ -144,6 +159,10 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
                    metavar=("NAME", "DECOMPOSITION", "SCHEDULE"),
                    help="a training sequence: name, results/relit/{seq}.parquet, "
                         "results/schedules/{seq}/oracle.parquet (repeat per sequence)")
+    p.add_argument("--scores", nargs=2, action="append", metavar=("NAME", "SCORES"),
+                   help="a sequence's score cache (results/scores/{seq}.npz): the tuples then "
+                        "carry each level's regret under the oracle's energy (repeat per "
+                        "sequence; needed by policy.targets: held_regret)")
     p.add_argument("--out", required=True, help="tuple table, e.g. results/policy/tuples.parquet")
     p.add_argument("--params", default="{}", help=params_help)
     p.set_defaults(func=cmd_tuples)

@@ -24,12 +24,20 @@ labelled with the oracle's level at t: the states a straying policy visits, with
 expert's answer there (DAgger's aggregate without its rounds, since CLID renders every
 level of every frame). Measured in docs/oracle.md ("The e3f07bb main job"): it halves the
 level error offline but does not help online, so it is off by default.
+
+Given the oracle's energy of each training sequence, every row also carries ``regret``
+(K,): what each level would cost the oracle's energy if the policy commanded it at that
+decision, held it for one decision interval from the light in force (the row's previous
+level), and the oracle took over afterwards (:func:`lightning_pipe.oracle.dp.held_level_regret`).
+A label says only which level was best; the regret also says how bad each other level is,
+so a loss can charge 0 % in the dark more than 40 % where 50 % was right
+(``policy.targets: held_regret``, train.py).
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,6 +51,7 @@ from lightning_pipe.capture import (
     sensor_from_metadata,
 )
 from lightning_pipe.errors import InputError
+from lightning_pipe.oracle.dp import cost_to_go, held_level_regret
 from lightning_pipe.policy.params import PolicyParams
 from lightning_pipe.policy.preprocess import policy_input
 from lightning_pipe.relight import DecompositionTable
@@ -58,6 +67,7 @@ TUPLE_SCALARS = {"sequence": "string", "frame_index": "int32", "timestamp_ns": "
                  "target_level": "float32", "target_index": "int32",
                  "strides": "string", "multiplicity": "int32"}
 _BATCH_COLUMNS = ("image", "previous_level", "target_index", "multiplicity")
+REGRET_COLUMN = "regret"
 
 
 def tuple_plan(level_index: np.ndarray, strides: Sequence[int]) -> np.ndarray:
@@ -148,17 +158,99 @@ def as_captured(ambient: np.ndarray, light: np.ndarray, colour: np.ndarray, leve
     return relit_capture(ambient, light, colour, level, capture_level, sensor, rng)
 
 
+@dataclass(frozen=True)
+class ChainEnergy:
+    """The oracle's energy of one sequence: unary (T, K) and pairwise (T−1, K, K)."""
+
+    unary: np.ndarray
+    pairwise: np.ndarray
+
+
+class DecisionRegret:
+    """Regret of every level for the decisions of one sequence (its cost-to-go made once)."""
+
+    def __init__(self, energy: ChainEnergy, params: PolicyParams):
+        self.energy = energy
+        self.hold = params.decision_interval
+        self.delay = params.actuation_delay
+        self.to_go = cost_to_go(energy.unary, energy.pairwise)
+
+    def __call__(self, t: int, previous: int) -> np.ndarray:
+        """(K,) float32 regret of each command decided on frame t with ``previous`` in force.
+
+        The command reaches the light ``actuation_delay`` frames later; one decided too late
+        to take effect before the sequence ends changes nothing (regret 0 everywhere).
+        """
+        start = t + self.delay
+        if start >= len(self.to_go):
+            return np.zeros(self.to_go.shape[1], np.float32)
+        return held_level_regret(self.energy.unary, self.energy.pairwise, start, previous,
+                                 self.hold, to_go=self.to_go).astype(np.float32)
+
+
+def oracle_energy(schedule_path: str | Path, scores_path: str | Path,
+                  decomposition_path: str | Path, levels: Sequence[float]) -> ChainEnergy:
+    """The energy an oracle schedule minimised, rebuilt from its score cache.
+
+    The schedule file carries its weights, power model and calibration; the DP is solved
+    again and must give the very schedule stored, or the cache is not the oracle's input.
+    """
+    from lightning_pipe.oracle import PowerModel, Weights
+    from lightning_pipe.oracle.solve import EnergyCalibration, solve_sequence
+    from lightning_pipe.scores.cache import file_sha256, load_cache
+
+    schedule = read_schedule(schedule_path, levels)
+    stored = schedule.parameters
+    missing = [k for k in ("weights", "power", "calibration") if k not in stored]
+    if missing:
+        raise InputError(schedule_path, f"is not an oracle schedule: its parameters lack "
+                                        f"{missing}")
+    lv = np.asarray(levels, np.float64)
+    cache = load_cache(scores_path, n_frames=len(schedule), levels=lv,
+                       input_sha256=file_sha256(decomposition_path))
+    solution = solve_sequence(cache.D, cache.M, lv, Weights.from_mapping(stored["weights"]),
+                              PowerModel.from_mapping(stored["power"]),
+                              EnergyCalibration.from_json(stored["calibration"],
+                                                          str(schedule_path)),
+                              str(schedule_path))
+    if not np.array_equal(solution.indices, schedule.level_index):
+        t = int(np.argmax(solution.indices != schedule.level_index))
+        raise InputError(scores_path, f"frame {t}: the oracle solved on this cache chooses "
+                                      f"level #{solution.indices[t]}, the schedule "
+                                      f"{schedule_path} #{schedule.level_index[t]}: not its input")
+    return ChainEnergy(solution.unary, solution.pairwise)
+
+
+def _check_energy(name: str, energy: ChainEnergy, frames: int, num_levels: int) -> None:
+    if energy.unary.shape != (frames, num_levels) or \
+            energy.pairwise.shape != (max(frames - 1, 0), num_levels, num_levels):
+        raise InputError(name, f"oracle energy is {energy.unary.shape} / "
+                               f"{energy.pairwise.shape}, not ({frames}, {num_levels}) frames "
+                               f"x levels as its decomposition and schedule")
+    if not (np.all(np.isfinite(energy.unary)) and np.all(np.isfinite(energy.pairwise))):
+        raise InputError(name, "oracle energy holds NaN or infinite values")
+
+
 def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: PolicyParams,
-                 batch_size: int = 8) -> dict[str, int]:
+                 batch_size: int = 8, energies: Mapping[str, ChainEnergy] | None = None
+                 ) -> dict[str, int]:
     """Stream every sequence's observations into ``path``.
 
-    Returns ``{"tuples": N, "observations": rows}``. All inputs are opened and
-    cross-checked before anything is written.
+    With ``energies`` (the oracle's energy by sequence name) each row also holds its
+    ``regret`` vector. Returns ``{"tuples": N, "observations": rows}``. All inputs are
+    opened and cross-checked before anything is written.
     """
     opened = [open_sequence(s, params) for s in sources]
     names = [o.source.name for o in opened]
     if len(set(names)) != len(names):
         raise InputError(str(path), f"sequence names repeat: {names}")
+    regrets: dict[str, DecisionRegret] = {}
+    if energies is not None:
+        for o in opened:
+            if o.source.name not in energies:
+                raise InputError(o.source.name, "no oracle energy given for this sequence")
+            _check_energy(o.source.name, energies[o.source.name], len(o.table), params.num_levels)
+            regrets[o.source.name] = DecisionRegret(energies[o.source.name], params)
     if params.observations == "every_level":  # each row stands for itself
         observations = [every_level_plan(o.schedule.level_index, params.num_levels)
                         for o in opened]
@@ -179,11 +271,16 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
         "input_width": w, "input_height": h, "sensor_noise": params.sensor_noise,
         "seed": params.seed, "tuples": total, "observations": rows,
         "observation_levels": params.observations,
+        "regret": ({"decision_interval": params.decision_interval,
+                    "actuation_delay": params.actuation_delay} if regrets else None),
         "sequences": {o.source.name: {"frames": len(o.table),
                                       "decomposition": str(o.source.decomposition),
                                       "schedule": str(o.source.schedule)} for o in opened},
     }
-    with TensorTableWriter(path, TUPLES_KIND, [ArraySpec("image", (h, w, 3))], TUPLE_SCALARS,
+    arrays = [ArraySpec("image", (h, w, 3))]
+    if regrets:
+        arrays.append(ArraySpec(REGRET_COLUMN, (params.num_levels,), "float32"))
+    with TensorTableWriter(path, TUPLES_KIND, arrays, TUPLE_SCALARS,
                            metadata, rows_per_group=64) as writer, \
             tqdm(total=rows, desc="policy tuples", unit="obs", leave=False) as bar:
         for o, obs in zip(opened, observations, strict=True):
@@ -192,6 +289,7 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
                 by_frame.setdefault(item[0], []).append(item)
             stamps = o.schedule.timestamp_ns
             capture_level = decomposition_capture_level(o.table.metadata)
+            regret = regrets.get(o.source.name)
             t = 0  # row number; open_sequence checked that schedule rows are the same frames
             for frame_rows, ambient, light in o.table.iter_components(batch_size):
                 check_finite(o.table.path, frame_rows, ambient, light)
@@ -202,13 +300,15 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
                                             params.seed, int(frame_rows[j]),
                                             params.sensor_noise)
                         small = policy_input(image, w, h)
+                        extra = {} if regret is None else {REGRET_COLUMN: regret(t, prev)}
                         writer.append(sequence=o.source.name, frame_index=int(frame_rows[j]),
                                       timestamp_ns=int(stamps[t]),
                                       previous_level=float(levels[prev]), previous_index=prev,
                                       target_level=float(levels[target]), target_index=target,
                                       strides=",".join(str(s) for s in strides),
                                       # every_level rows have no strides: weight 1
-                                      multiplicity=len(strides) or 1, image=small)
+                                      multiplicity=len(strides) or 1, image=small,
+                                      **extra)
                         bar.update(1)
                     t += 1
             log.info("%s: %d distinct observations (%s) from %d frames",
@@ -240,6 +340,14 @@ class TupleTable:
     def __len__(self) -> int:
         return len(self.table)
 
+    @property
+    def has_regret(self) -> bool:
+        return REGRET_COLUMN in self.table.arrays
+
+    @property
+    def _columns(self) -> list[str]:
+        return list(_BATCH_COLUMNS) + ([REGRET_COLUMN] if self.has_regret else [])
+
     def scalars(self) -> dict[str, np.ndarray]:
         return {name: self.table.column(name) for name in TUPLE_SCALARS}
 
@@ -247,13 +355,16 @@ class TupleTable:
         batch["image"] = batch["image"].astype(np.float32)
         if not np.all(np.isfinite(batch["image"])):
             raise InputError(self.path, "tuple images hold NaN or infinite values")
+        regret = batch.get(REGRET_COLUMN)
+        if regret is not None and not (np.all(np.isfinite(regret)) and np.all(regret >= 0)):
+            raise InputError(self.path, "tuple regrets hold NaN, infinite or negative values")
         return batch
 
     def iter_batches(self, batch_size: int = 64) -> Iterator[dict[str, np.ndarray]]:
         """Yield dicts: ``image`` (B, H, W, 3) float32, ``previous_level``, ``target_index``,
-        ``multiplicity``, in row order."""
-        for batch in self.table.iter_batches(list(_BATCH_COLUMNS), batch_size):
+        ``multiplicity`` (and ``regret`` (B, K) where the table has it), in row order."""
+        for batch in self.table.iter_batches(self._columns, batch_size):
             yield self._decode(batch)
 
     def rows(self, rows: Sequence[int] | np.ndarray) -> dict[str, np.ndarray]:
-        return self._decode(self.table.take(rows, list(_BATCH_COLUMNS)))
+        return self._decode(self.table.take(rows, self._columns))

@@ -23,6 +23,7 @@ _D: dict[str, Any] = schema_defaults("policy")
 DEFAULT_LEVELS = tuple(schema_defaults("levels"))
 CLASS_WEIGHTINGS = ("inverse_frequency", "none")
 OBSERVATIONS = ("schedule", "every_level")  # which previous levels the tuples show (data.py)
+TARGETS = ("oracle_level", "held_regret")  # what the loss imitates (train.py)
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,8 @@ class PolicyParams:
     weight_decay: float = _D["weight_decay"]
     class_weighting: str = _D["class_weighting"]
     label_smoothing: float = _D["label_smoothing"]
+    targets: str = _D["targets"]
+    regret_target_mass: float = _D["regret_target_mass"]
     validation_fraction: float = _D["validation_fraction"]
     # Deployment / rollouts (decision_interval: set by the workflow from the online rates).
     decision_interval: int = _D["decision_interval"]
@@ -95,6 +98,10 @@ class PolicyParams:
             raise ConfigError(f"{PREFIX}.initial_level",
                               f"{self.initial_level} is outside the levels {self.levels[0]}.."
                               f"{self.levels[-1]}")
+        if self.targets == "held_regret" and self.label_smoothing > 0:
+            raise ConfigError(f"{PREFIX}.label_smoothing",
+                              "must be 0 with targets: held_regret (its soft target already "
+                              "spreads the mass, by regret)")
         if self.actuation_delay > self.decision_interval:
             raise ConfigError(f"{PREFIX}.actuation_delay",
                               "must not exceed decision_interval (a command would be "
@@ -182,6 +189,13 @@ def _check(name: str, value: Any) -> Any:
         return _choice(name, value, OBSERVATIONS)
     if name == "class_weighting":
         return _choice(name, value, CLASS_WEIGHTINGS)
+    if name == "targets":
+        return _choice(name, value, TARGETS)
+    if name == "regret_target_mass":
+        v = _float(name, value, 0.0, 1.0)
+        if v <= 0 or v >= 1:
+            raise ConfigError(_key(name), f"must be in (0, 1), got {value}")
+        return v
     if name == "label_smoothing":
         return _float(name, value, 0.0, 1.0, high_open=True)
     if name == "validation_fraction":

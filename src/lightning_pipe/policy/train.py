@@ -10,6 +10,15 @@ Each row of the tuple table is a distinct observation standing for ``multiplicit
 mixture. Class imbalance: oracle schedules sit on a few levels for long stretches, so the
 loss is also weighted by clipped inverse class frequency (``class_weighting:
 inverse_frequency``); optional label smoothing is separate (``label_smoothing``).
+
+Targets. The paper clones the oracle's level (``targets: oracle_level``): cross-entropy on
+the level index charges a 0 % where 50 % was right exactly as much as a 40 %, although a
+held-command policy pays for the first with a dark decision interval. ``held_regret``
+trains on a soft target instead, ``q(k) ∝ exp(−R(k)/τ)``, with R each level's regret under
+the oracle's own energy for the decision the tuple stands for (policy/data.py). τ is not
+a free number in energy units: it is set on the training tuples so that the target's
+largest probability averages ``regret_target_mass``. The argmin of R is the best level
+(0 regret); accuracy is still reported against the oracle's level.
 """
 
 from __future__ import annotations
@@ -79,11 +88,53 @@ def split_rows(scalars: dict[str, np.ndarray], frames_per_sequence: dict[str, in
     return rows[~val], rows[val]
 
 
+def soft_targets(regret: np.ndarray, temperature: float) -> np.ndarray:
+    """(N, K) float32 Boltzmann targets ``exp(−R/τ)`` normalised per row (R >= 0, min 0)."""
+    r = np.asarray(regret, np.float64)
+    z = -(r - r.min(axis=1, keepdims=True)) / temperature
+    q = np.exp(z)
+    out: np.ndarray = (q / q.sum(axis=1, keepdims=True)).astype(np.float32)
+    return out
+
+
+def regret_temperature(regret: np.ndarray, weight: np.ndarray, mass: float) -> float:
+    """τ at which the (weighted) mean largest probability of :func:`soft_targets` is ``mass``.
+
+    That mean falls monotonically from the share of rows with one best level (τ → 0) to
+    1/K (τ → ∞), so a bisection on log τ finds it; a mass outside that span is an error.
+    """
+    r = np.asarray(regret, np.float64)
+    w = np.asarray(weight, np.float64)
+    positive = r[r > 0]
+    if positive.size == 0:
+        raise InputError("policy.targets", "every tuple's regret is 0: held_regret has "
+                                           "nothing to grade the levels by")
+
+    def mean_top(tau: float) -> float:
+        return float(np.average(soft_targets(r, tau).max(axis=1), weights=w))
+
+    scale = float(np.median(positive))
+    lo, hi = np.log(scale * 1e-6), np.log(scale * 1e6)
+    top_lo, top_hi = mean_top(float(np.exp(lo))), mean_top(float(np.exp(hi)))
+    if not top_hi < mass < top_lo:
+        raise InputError("policy.regret_target_mass", f"{mass} is outside the masses the "
+                                                      f"training regrets reach "
+                                                      f"({top_hi:.3f}..{top_lo:.3f})")
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if mean_top(float(np.exp(mid))) > mass:
+            lo = mid
+        else:
+            hi = mid
+    return float(np.exp(0.5 * (lo + hi)))
+
+
 class WeightedCrossEntropy(nn.Module):
     """Cross-entropy with class weights and per-row weights (multiplicities).
 
     Normalised by the total weight, so it equals the class-weighted mean over the tuples
-    the rows stand for.
+    the rows stand for. With ``soft`` (N, K) the target is that distribution (the class
+    weight is still the oracle level's).
     """
 
     def __init__(self, class_weight: torch.Tensor, label_smoothing: float = 0.0):
@@ -92,11 +143,15 @@ class WeightedCrossEntropy(nn.Module):
         self.register_buffer("class_weight", class_weight)
         self.label_smoothing = label_smoothing
 
-    def forward(self, logits: torch.Tensor, target: torch.Tensor, row_weight: torch.Tensor
-                ) -> torch.Tensor:
-        per_row = nn.functional.cross_entropy(logits, target, weight=self.class_weight,
-                                              reduction="none",
-                                              label_smoothing=self.label_smoothing)
+    def forward(self, logits: torch.Tensor, target: torch.Tensor, row_weight: torch.Tensor,
+                soft: torch.Tensor | None = None) -> torch.Tensor:
+        if soft is None:
+            per_row = nn.functional.cross_entropy(logits, target, weight=self.class_weight,
+                                                  reduction="none",
+                                                  label_smoothing=self.label_smoothing)
+        else:
+            per_row = -(soft * nn.functional.log_softmax(logits, dim=1)).sum(dim=1) \
+                * self.class_weight[target]
         total = (self.class_weight[target] * row_weight).sum().clamp(min=1e-12)
         return (per_row * row_weight).sum() / total
 
@@ -116,6 +171,8 @@ def extract_features(model: IlluminationPolicy, tuples: TupleTable, batch_size: 
             out["previous"].append(p)
             out["target"].append(torch.from_numpy(batch["target_index"].astype(np.int64)))
             out["multiplicity"].append(torch.from_numpy(batch["multiplicity"].astype(np.float32)))
+            if "regret" in batch:
+                out.setdefault("regret", []).append(torch.from_numpy(batch["regret"]))
             bar.update(len(p))
     return {k: torch.cat(v) for k, v in out.items()}
 
@@ -194,8 +251,26 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
                             multiplicity[train_rows])
     loss_fn = WeightedCrossEntropy(torch.from_numpy(weights), params.label_smoothing)
     plain_loss = WeightedCrossEntropy(torch.from_numpy(weights))
+    temperature: float | None = None
+    if params.targets == "held_regret":
+        if not tuples.has_regret:
+            raise InputError(tuples.path, "policy.targets is held_regret but the tuples carry "
+                                          "no regret (make them with --scores)")
+        regret = _regret_column(tuples)
+        temperature = regret_temperature(regret[train_rows], multiplicity[train_rows],
+                                         params.regret_target_mass)
+        log.info("held_regret targets: temperature %.4g (mean top mass %.2f)", temperature,
+                 params.regret_target_mass)
+
+    def soft_of(regret_rows: torch.Tensor | np.ndarray | None) -> torch.Tensor | None:
+        if temperature is None or regret_rows is None:
+            return None
+        return torch.from_numpy(soft_targets(np.asarray(regret_rows), temperature))
 
     data = extract_features(model, tuples)
+    regret_rows = data.pop("regret", None)
+    if temperature is not None:
+        data["soft"] = soft_of(regret_rows)  # type: ignore[assignment]
     model.head.set_standardisation(data["features"][train_rows])
     rng = np.random.default_rng(params.seed)
     generator = torch.Generator().manual_seed(params.seed)
@@ -225,7 +300,7 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
                                torch.from_numpy(batch["previous_level"].astype(np.float32)))
                 target_b = torch.from_numpy(batch["target_index"].astype(np.int64))
                 weight_b = torch.from_numpy(batch["multiplicity"].astype(np.float32))
-                loss = loss_fn(logits, target_b, weight_b)
+                loss = loss_fn(logits, target_b, weight_b, soft_of(batch.get("regret")))
                 optimiser.zero_grad(set_to_none=True)
                 loss.backward()
                 optimiser.step()
@@ -236,7 +311,8 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
             for b in range(0, len(order), params.batch_size):
                 rows_b = order[b:b + params.batch_size]
                 loss = loss_fn(model.head(data["features"][rows_b], data["previous"][rows_b]),
-                               data["target"][rows_b], data["multiplicity"][rows_b])
+                               data["target"][rows_b], data["multiplicity"][rows_b],
+                               data["soft"][rows_b] if temperature is not None else None)
                 optimiser.zero_grad(set_to_none=True)
                 loss.backward()
                 optimiser.step()
@@ -265,6 +341,9 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
     if best is not None:
         model.load_state_dict(best[2])
     model.eval()
+    decision_regret = None
+    if regret_rows is not None and not params.finetune_encoder:
+        decision_regret = _decision_regret(model, data, regret_rows, train_t)
     seconds = time.perf_counter() - started
     summary = {
         "observations": len(tuples), "tuples": int(multiplicity.sum()),
@@ -277,6 +356,8 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
         "trainable_parameters": parameter_count(model.head) + (
             parameter_count(model.encoder) if params.finetune_encoder else 0),
         "final": log_rows[-1],
+        "targets": params.targets, "regret_temperature": temperature,
+        "train_decision_regret": decision_regret,
         "kept_epoch": best[1] if best is not None else params.epochs,
         "kept_by": "lowest validation loss" if best is not None else "last epoch",
         "train_seconds": seconds, "threads": torch.get_num_threads(),
@@ -292,6 +373,29 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
              log_rows[-1]["train_accuracy"], log_rows[-1]["val_accuracy"],
              summary["checkpoint_bytes"] / 1e6)
     return summary
+
+
+def _decision_regret(model: IlluminationPolicy, data: dict[str, torch.Tensor],
+                     regret: torch.Tensor, rows: torch.Tensor) -> dict[str, float]:
+    """Mean regret (oracle energy) per training tuple of the policy's choice, of the oracle's
+    own level at t, of a uniformly random level, and of the best level (0)."""
+    with torch.no_grad():
+        choice = model.head(data["features"][rows], data["previous"][rows]).argmax(1)
+    r = regret[rows].double()
+    w = data["multiplicity"][rows].double()
+
+    def mean(values: torch.Tensor) -> float:
+        return float((values * w).sum() / w.sum().clamp(min=1e-12))
+
+    picked = r.gather(1, choice.view(-1, 1)).view(-1)
+    oracle = r.gather(1, data["target"][rows].view(-1, 1)).view(-1)
+    return {"policy": mean(picked), "oracle_level": mean(oracle), "uniform": mean(r.mean(1)),
+            "best": mean(r.min(1).values)}
+
+
+def _regret_column(tuples: TupleTable) -> np.ndarray:
+    """Every row's regret vector (N, K), streamed (no images kept)."""
+    return np.concatenate([b["regret"] for b in tuples.table.iter_batches(["regret"], 4096)])
 
 
 def write_log_csv(path: str | Path, rows: Sequence[dict[str, Any]]) -> None:
