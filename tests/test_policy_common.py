@@ -28,7 +28,9 @@ TINY_CLID = ModelConfig(depth=2, base_channels=4, max_channels=16)
 def tiny_params(**over) -> PolicyParams:
     base = {"levels": list(LEVELS), "strides": [2, 3], "input_width": 16, "input_height": 12,
             "hidden": [16], "epochs": 20, "batch_size": 16, "decision_interval": 3,
-            "learning_rate": 3e-3}
+            "learning_rate": 3e-3,
+            # The paper's tuples and targets unless a test asks otherwise (no score caches).
+            "observations": "schedule", "targets": "oracle_level"}
     base.update(over)
     return PolicyParams.from_json(base)
 

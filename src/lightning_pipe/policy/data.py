@@ -22,8 +22,10 @@ the evaluation sequences, chose 0 % at office_loop's stop for 49 of its 59 frame
 ``every_level`` shows every frame under every candidate level, each row weighted once and
 labelled with the oracle's level at t: the states a straying policy visits, with the
 expert's answer there (DAgger's aggregate without its rounds, since CLID renders every
-level of every frame). Measured in docs/oracle.md ("The e3f07bb main job"): it halves the
-level error offline but does not help online, so it is off by default.
+level of every frame), the default. Measured in docs/oracle.md: with the oracle's label
+it halved the level error offline but did not help online ("The e3f07bb main job"); with
+the regret targets below it won the pre-declared training-sequence check ("ILC trained on
+regret").
 
 Given the oracle's energy of each training sequence, every row also carries ``regret``
 (K,): what each level would cost the oracle's energy if the policy commanded it at that

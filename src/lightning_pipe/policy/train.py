@@ -18,7 +18,10 @@ trains on a soft target instead, ``q(k) ∝ exp(−R(k)/τ)``, with R each level
 the oracle's own energy for the decision the tuple stands for (policy/data.py). τ is not
 a free number in energy units: it is set on the training tuples so that the target's
 largest probability averages ``regret_target_mass``. The argmin of R is the best level
-(0 regret); accuracy is still reported against the oracle's level.
+(0 regret); accuracy is still reported against the oracle's level. ``held_regret`` is the
+default: measured in docs/oracle.md ("ILC trained on regret"), it cut the regret of the
+policy's decisions on the training tuples from 0.213 to 0.064 (below the oracle's own
+level at t, 0.182, which is not the best held decision from every previous level).
 """
 
 from __future__ import annotations

@@ -485,7 +485,7 @@ properties:
     properties:
       enabled: {type: boolean, default: true}
       strides: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 1}, default: [8, 9, 10, 11, 12]}
-      observations: {enum: [schedule, every_level], default: schedule, description: "tuples show each frame under the oracle's level Δ frames earlier (schedule: the paper), or under every candidate level, labelled with the oracle's level (every_level: the states a straying policy visits)"}
+      observations: {enum: [schedule, every_level], default: every_level, description: "tuples show each frame under the oracle's level Δ frames earlier (schedule: the paper), or under every candidate level, labelled with the oracle's level (every_level: the states a straying policy visits)"}
       input_width: {type: integer, minimum: 8, maximum: 1024, default: 80}
       input_height: {type: integer, minimum: 8, maximum: 1024, default: 60}
       sensor_noise: {type: boolean, default: true}
@@ -499,7 +499,7 @@ properties:
       weight_decay: {type: number, minimum: 0, maximum: 1, default: 1.0e-4}
       class_weighting: {enum: [inverse_frequency, none], default: inverse_frequency}
       label_smoothing: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.0}
-      targets: {enum: [oracle_level, held_regret], default: oracle_level, description: "what the loss imitates: the oracle's level at t (oracle_level: the paper's cross-entropy), or a soft target over every level by its regret under the oracle's energy when held for one decision interval from the light in force (held_regret)"}
+      targets: {enum: [oracle_level, held_regret], default: held_regret, description: "what the loss imitates: the oracle's level at t (oracle_level: the paper's cross-entropy), or a soft target over every level by its regret under the oracle's energy when held for one decision interval from the light in force (held_regret)"}
       regret_target_mass: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "held_regret only: the temperature is set on the training tuples so that the soft target's largest probability averages this mass"}
       validation_fraction: {type: number, minimum: 0, maximum: 0.9, default: 0.0}
       decision_interval: {type: integer, minimum: 1, default: 10, description: "frames per decision; set by the workflow from online.frame_rate_hz / control_hz"}
