@@ -184,16 +184,17 @@ def test_finetuning_moves_the_encoder(tmp_path, trained):
 
 
 @settings(max_examples=40, deadline=None)
-@given(arrays(np.float64, (12, 5), elements=st.floats(0, 5)), st.floats(0.3, 0.8))
+@given(arrays(np.float64, (12, 5), elements=st.floats(0, 5).map(lambda x: round(x, 3))),
+       st.floats(0.3, 0.8))
 def test_regret_temperature_gives_the_asked_top_mass(raw, mass):
     regret = raw - raw.min(axis=1, keepdims=True)
     weight = np.arange(1, 13, dtype=np.float64)
-    unique_best = np.mean([(r == 0).sum() == 1 for r in regret])
+    # As τ → 0 a row's top mass is 1 / (its number of best levels); as τ → ∞ it is 1/5.
+    top_cold = np.average(1.0 / (regret == 0).sum(axis=1), weights=weight)
     try:
         tau = regret_temperature(regret, weight, mass)
-    except InputError:  # the asked mass is outside what these regrets reach
-        assert np.all(regret == 0) or not (0.2 + 1e-3 < mass < unique_best + 1e-9) or \
-            mass > 0.2 + 0.8 * unique_best - 1e-3
+    except InputError:  # only a mass outside what these regrets reach is refused
+        assert np.all(regret == 0) or mass >= top_cold - 1e-3
         return
     q = soft_targets(regret, tau)
     np.testing.assert_allclose(q.sum(axis=1), 1.0, rtol=1e-5)
