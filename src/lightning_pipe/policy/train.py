@@ -254,26 +254,27 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
                             multiplicity[train_rows])
     loss_fn = WeightedCrossEntropy(torch.from_numpy(weights), params.label_smoothing)
     plain_loss = WeightedCrossEntropy(torch.from_numpy(weights))
-    temperature: float | None = None
-    if params.targets == "held_regret":
-        if not tuples.has_regret:
-            raise InputError(tuples.path, "policy.targets is held_regret but the tuples carry "
-                                          "no regret (make them with --scores)")
-        regret = _regret_column(tuples)
-        temperature = regret_temperature(regret[train_rows], multiplicity[train_rows],
-                                         params.regret_target_mass)
-        log.info("held_regret targets: temperature %.4g (mean top mass %.2f)", temperature,
-                 params.regret_target_mass)
-
-    def soft_of(regret_rows: torch.Tensor | np.ndarray | None) -> torch.Tensor | None:
-        if temperature is None or regret_rows is None:
-            return None
-        return torch.from_numpy(soft_targets(np.asarray(regret_rows), temperature))
+    if params.targets == "held_regret" and not tuples.has_regret:
+        raise InputError(tuples.path, "policy.targets is held_regret but the tuples carry "
+                                      "no regret (make them with --scores)")
 
     data = extract_features(model, tuples)
     regret_rows = data.pop("regret", None)
-    if temperature is not None:
-        data["soft"] = soft_of(regret_rows)  # type: ignore[assignment]
+    temperature: float | None = None
+    if params.targets == "held_regret" and regret_rows is not None:
+        temperature = regret_temperature(regret_rows.numpy()[train_rows],
+                                         multiplicity[train_rows], params.regret_target_mass)
+        log.info("held_regret targets: temperature %.4g (mean top mass %.2f)", temperature,
+                 params.regret_target_mass)
+
+    def soft_of(regret_batch: torch.Tensor | np.ndarray | None) -> torch.Tensor | None:
+        if temperature is None or regret_batch is None:
+            return None
+        return torch.from_numpy(soft_targets(np.asarray(regret_batch), temperature))
+
+    soft = soft_of(regret_rows)
+    if soft is not None:
+        data["soft"] = soft
     model.head.set_standardisation(data["features"][train_rows])
     rng = np.random.default_rng(params.seed)
     generator = torch.Generator().manual_seed(params.seed)
@@ -394,11 +395,6 @@ def _decision_regret(model: IlluminationPolicy, data: dict[str, torch.Tensor],
     oracle = r.gather(1, data["target"][rows].view(-1, 1)).view(-1)
     return {"policy": mean(picked), "oracle_level": mean(oracle), "uniform": mean(r.mean(1)),
             "best": mean(r.min(1).values)}
-
-
-def _regret_column(tuples: TupleTable) -> np.ndarray:
-    """Every row's regret vector (N, K), streamed (no images kept)."""
-    return np.concatenate([b["regret"] for b in tuples.table.iter_batches(["regret"], 4096)])
 
 
 def write_log_csv(path: str | Path, rows: Sequence[dict[str, Any]]) -> None:
