@@ -235,6 +235,10 @@ def test_training_on_held_regret_targets(tmp_path):
         train_policy(root / "plain.parquet", clid, params, root / "x.pt", root / "x.csv")
     assert not (root / "x.pt").exists()
     write_tuples(root / "tuples.parquet", sources, params, energies=energies)
+    with pytest.raises(InputError, match="regrets were made for"):  # another control rate
+        train_policy(root / "tuples.parquet", clid, tiny_params(epochs=1, targets="held_regret",
+                                                                decision_interval=4),
+                     root / "x.pt", root / "x.csv")
     summary = train_policy(root / "tuples.parquet", clid, params, root / "p.pt", root / "log.csv")
     assert summary["targets"] == "held_regret" and summary["regret_temperature"] > 0
     # What the loss optimises: the regret of the policy's choices, far below a random level's.

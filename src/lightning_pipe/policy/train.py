@@ -254,9 +254,16 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
                             multiplicity[train_rows])
     loss_fn = WeightedCrossEntropy(torch.from_numpy(weights), params.label_smoothing)
     plain_loss = WeightedCrossEntropy(torch.from_numpy(weights))
-    if params.targets == "held_regret" and not tuples.has_regret:
-        raise InputError(tuples.path, "policy.targets is held_regret but the tuples carry "
-                                      "no regret (make them with --scores)")
+    if params.targets == "held_regret":
+        if not tuples.has_regret:
+            raise InputError(tuples.path, "policy.targets is held_regret but the tuples carry "
+                                          "no regret (make them with --scores)")
+        made_for = tuples.metadata.get("regret") or {}
+        wanted = {"decision_interval": params.decision_interval,
+                  "actuation_delay": params.actuation_delay}
+        if {k: made_for.get(k) for k in wanted} != wanted:
+            raise InputError(tuples.path, f"regrets were made for {made_for}, the config "
+                                          f"decides with {wanted}")
 
     data = extract_features(model, tuples)
     regret_rows = data.pop("regret", None)
