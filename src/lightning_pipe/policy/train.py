@@ -20,8 +20,9 @@ a free number in energy units: it is set on the training tuples so that the targ
 largest probability averages ``regret_target_mass``. The argmin of R is the best level
 (0 regret); accuracy is still reported against the oracle's level. ``held_regret`` is the
 default: measured in docs/oracle.md ("ILC trained on regret"), it cut the regret of the
-policy's decisions on the training tuples from 0.213 to 0.064 (below the oracle's own
-level at t, 0.182, which is not the best held decision from every previous level).
+policy's decisions on the paper's training tuples from 0.213 to 0.064, and to 0.046 with
+``observations: every_level`` (the oracle's own level at t scores 0.182 there: it is not
+the best held decision from every previous level).
 """
 
 from __future__ import annotations
