@@ -64,6 +64,42 @@ def test_sequence_rows_give_percentage_change():
     assert list(df["sequence"]) == ["s", "t", "mean"]
 
 
+def test_sequence_check_records_relit_frames_as_a_real_capture_would_be():
+    """With the exact split of a dim scene, the recorded relit 0 % frame matches a real 0 %
+    capture of the same scene in mean intensity (clipped read noise included), and its
+    frames are the ones SLAM's relit source records (same seed, frame and level)."""
+    from lightning_pipe.capture import capture_linear, capture_rng, relit_capture
+    from lightning_pipe.sensor import SensorModel
+
+    sensor = SensorModel()
+    rng = np.random.default_rng(5)
+    n, h, w = 3, 48, 64
+    ambient = rng.uniform(0.0, 0.004, (n, h, w, 3)).astype(np.float32)  # a dark room
+    light = rng.uniform(0.1, 0.6, (n, h, w, 1)).astype(np.float32)
+    colour = np.ones(3, np.float32)
+    frames = np.array([4, 5, 6])
+    captures = np.stack([capture_linear(ambient[i] + 0.5 * light[i], sensor,
+                                        capture_rng(9, int(f), 0.5, 7)) for i, f in enumerate(frames)])
+    levels = np.full(n, 0.5, np.float32)
+    real0 = np.mean([ev.mean_intensity(capture_linear(ambient[i], sensor, capture_rng(9, int(f), 0.0, 7)))
+                     for i, f in enumerate(frames)])
+    camera = ev.SequenceCamera(sensor=sensor, seed=3, carried_level=None)
+    stats = ev.relit_stats(iter([(frames, captures, levels, ambient, light)]), colour, [0.0], 50,
+                           camera)
+    assert set(stats) == {"CLID", "CLID noise-free", "naive"}
+    recorded, smooth = stats["CLID"][0.0]["intensity"], stats["CLID noise-free"][0.0]["intensity"]
+    assert recorded == pytest.approx(real0, rel=0.05)
+    clid, _ = ev._recorded(camera, frames, 0.0, ambient, light, colour, np.zeros_like(captures),
+                           captures)
+    for i, f in enumerate(frames):
+        np.testing.assert_array_equal(clid[i], relit_capture(ambient[i], light[i], colour, 0.0,
+                                                             None, sensor, capture_rng(3, int(f), 0.0)))
+    assert float(np.std(clid - ambient)) > 0.5 * sensor.read_noise_e / sensor.full_well_e  # noisy
+    without = ev.relit_stats(iter([(frames, captures, levels, ambient, light)]), colour, [0.0], 50)
+    assert set(without) == {"CLID", "naive"}
+    assert without["CLID"][0.0]["intensity"] == pytest.approx(smooth)
+
+
 def test_parse_sequence_spec():
     assert parse_sequence("lab=a.parquet,b.parquet,c.parquet")[0] == "lab"
     for bad in ("lab", "lab=a,b", "=a,b,c", "lab=a,,c"):
@@ -111,7 +147,7 @@ def test_command_line_end_to_end(data, tmp_path):
     assert (gt["psnr_db"] > naive["psnr_db"]).all()  # the exact decomposition is the ceiling
     assert naive.loc["50→0", "dlum_pct"] == pytest.approx(100.0)
     seq_table = pd.read_csv(out / "relighting_sequences.csv")
-    assert set(seq_table["sequence"]) == {"s", "mean"} and set(seq_table["method"]) == {"CLID", "naive"}
+    assert set(seq_table["sequence"]) == {"s", "mean"} and set(seq_table["method"]) == {"CLID", "CLID noise-free", "naive"}
     assert (tmp_path / "fig" / "relighting.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # Both targets are reported, each labelled; the exact decomposition is exact on the clean one.
     assert {"ssim", "ssim_vs_noise_free", "psnr_db_vs_noise_free"} <= set(table.columns)

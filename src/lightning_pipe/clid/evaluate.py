@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 from collections import defaultdict
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ from tqdm import tqdm
 from lightning_pipe.clid.data import SceneSet
 from lightning_pipe.imaging import GAMMA, LUMA, linear_to_gray8, linear_to_rgb8, mean_intensity
 from lightning_pipe.relight import relight
+from lightning_pipe.sensor import SensorModel
 
 log = logging.getLogger(__name__)
 
@@ -321,21 +323,60 @@ def reference_stats(frames_path: str | Path, features: int, batch_size: int) -> 
             "intensity": float(np.mean(means)) if means else np.nan, "frames": len(counts)}
 
 
-def relit_stats(components: Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
-                colour: np.ndarray, targets: Sequence[float], features: int
-                ) -> dict[str, dict[float, dict[str, float]]]:
-    """Means over a sequence of relit frames: {"CLID"|"naive": {level: {keypoints, intensity}}}.
+@dataclass(frozen=True)
+class SequenceCamera:
+    """How the sequence check records relit frames: the one capture model
+    (``lightning_pipe.capture``) with SLAM's seed, so that its relit 0 % frames are the
+    images every relit const000 SLAM run and the score caches judge. ``carried_level`` is
+    the level whose capture noise the decomposition still carries (None: noise-free, e.g.
+    the Lee-filtered split; ``capture.decomposition_capture_level``)."""
 
-    ``components`` yields (images, levels, ambient, light) batches of the capture run.
+    sensor: SensorModel
+    seed: int
+    carried_level: float | None
+
+
+def _recorded(camera: SequenceCamera, frames: np.ndarray, level: float, ambient: np.ndarray,
+              light: np.ndarray, colour: np.ndarray, naive: np.ndarray, images: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """CLID's and the naive rescale's frames at ``level`` as the left camera records them."""
+    from lightning_pipe.capture import capture_linear, capture_rng, relit_capture
+
+    clid, rescaled = [], []
+    for i, frame in enumerate(frames):
+        rng = capture_rng(camera.seed, int(frame), level)
+        clid.append(relit_capture(ambient[i], light[i], colour, level, camera.carried_level,
+                                  camera.sensor, rng))
+        rng = capture_rng(camera.seed, int(frame), level)
+        rescaled.append(capture_linear(naive[i], camera.sensor, rng, source=images[i]))
+    return np.stack(clid), np.stack(rescaled)
+
+
+def relit_stats(components: Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                           np.ndarray]],
+                colour: np.ndarray, targets: Sequence[float], features: int,
+                camera: SequenceCamera | None = None
+                ) -> dict[str, dict[float, dict[str, float]]]:
+    """Means over a sequence of relit frames: {method: {level: {keypoints, intensity}}}.
+
+    ``components`` yields (frame_index, images, levels, ambient, light) batches of the
+    capture run. Without ``camera``, ``CLID`` and ``naive`` are the relit images themselves.
+    With it they are what the camera records at the target level: a real 0 % recording is
+    mostly sensor noise in the dark, and no camera gives the smooth relit frame; that frame
+    stays beside them as ``CLID noise-free``.
     """
     acc: dict[str, dict[float, list[list[float]]]] = defaultdict(lambda: defaultdict(lambda: [[], []]))
-    for images, levels, ambient, light in components:
+    for frames, images, levels, ambient, light in components:
         for k in targets:
-            for method, pred in (
-                ("CLID", relight(ambient, light, colour, k)),
-                ("naive", np.stack([naive_relight(img, float(lv), k)
-                                    for img, lv in zip(images, levels, strict=True)])),
-            ):
+            clid = relight(ambient, light, colour, k)
+            naive = np.stack([naive_relight(img, float(lv), k)
+                              for img, lv in zip(images, levels, strict=True)])
+            preds = {"CLID": clid, "naive": naive}
+            if camera is not None:
+                rec_clid, rec_naive = _recorded(camera, frames, k, ambient, light, colour,
+                                                naive, images)
+                preds = {"CLID": rec_clid, "CLID noise-free": clid, "naive": rec_naive}
+            for method, pred in preds.items():
                 c, m = _frame_stats(pred, features)
                 acc[method][k][0] += c
                 acc[method][k][1] += m

@@ -179,6 +179,15 @@ def make_right_consistent(out: dict[str, np.ndarray], left: np.ndarray, right: n
             stats.append(frame_stats)
 
 
+def recording_level(frames: FrameTable) -> float | None:
+    """The light level a frame table was recorded at (its metadata, else the median of its
+    frames' levels): the level whose noise a decomposition of it carries."""
+    level = frames.metadata.get("capture_level")
+    if level is None and len(frames):
+        return float(np.median(frames.levels))
+    return None if level is None else float(level)
+
+
 def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: str | Path,
                      cfg: Mapping[str, Any]) -> dict[str, Any]:
     """Decompose every frame of a frame table into a decomposition table at ``out_path``."""
@@ -201,9 +210,7 @@ def relight_sequence(model_path: str | Path, frames_path: str | Path, out_path: 
                                       "lower it or set enabled: false")
     colour = [float(c) for c in model.light_colour.detach().cpu()]
     metadata = {k: v for k, v in frames.metadata.items() if k not in _RESERVED_METADATA}
-    capture_level = frames.metadata.get("capture_level")
-    if capture_level is None and len(frames):
-        capture_level = float(np.median(frames.levels))
+    capture_level = recording_level(frames)
     metadata.update({
         "light_colour": colour,
         "model_sha256": file_sha256(model_path),

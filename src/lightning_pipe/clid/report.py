@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from lightning_pipe.atomic import write_text_atomic
+from lightning_pipe.capture import sensor_from_metadata
 from lightning_pipe.clid import evaluate as ev
 from lightning_pipe.clid.checkpoint import load_model
 from lightning_pipe.clid.config import model_config
@@ -22,6 +23,7 @@ from lightning_pipe.clid.infer import (
     denoise_setting,
     iter_decomposed,
     match_training_resolution,
+    recording_level,
 )
 from lightning_pipe.clid.train import resolve_device
 from lightning_pipe.errors import InputError
@@ -97,16 +99,20 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
         if len(consistency_levels) >= 2 else pd.DataFrame())
     batch = int(ecfg["batch_size"])
     features = int(ecfg["orb_features"])
+    seed = int(cfg["seed"])  # the capture noise's seed: the one SLAM records relit frames with
     rows: list[dict[str, Any]] = []
     for name, capture, ref0, ref100 in seq_tables:
         refs = {0.0: ev.reference_stats(ref0.path, features, batch),
                 1.0: ev.reference_stats(ref100.path, features, batch)}
         match_training_resolution(model, meta, capture.height)
-        components = ((b["image"], b["level"], b["ambient"], b["light"])
+        denoise = denoise_setting(cfg, capture.metadata, capture.path)
+        camera = ev.SequenceCamera(
+            sensor=sensor_from_metadata(capture.metadata, str(capture.path)), seed=seed,
+            carried_level=None if denoise else recording_level(capture))
+        components = ((b["frame_index"], b["image"], b["level"], b["ambient"], b["light"])
                       for b in iter_decomposed(model, capture, batch, device, keep_images=True,
-                                               denoise=denoise_setting(cfg, capture.metadata,
-                                                                       capture.path)))
-        relit = ev.relit_stats(components, colour, [0.0, 1.0], features)
+                                               denoise=denoise))
+        relit = ev.relit_stats(components, colour, [0.0, 1.0], features, camera)
         rows += ev.sequence_rows(name, relit, refs)
     seq_df = ev.with_means(rows)
     # Everything is computed: now write (each file atomically).
