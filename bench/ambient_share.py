@@ -1,0 +1,92 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Analysis: how well CLID's ambient share follows the truth on the sequences' own frames.
+
+The sequence check (``relighting_sequences.*``) says relit 0 % frames are too bright on
+some sequences and too dark on others. This asks where that comes from. For every frame of
+each sequence's 50 % capture it decomposes the frame as ``relight`` does (calibration and
+Lee filter included) and compares the image-level ambient share lum(A) / lum(I) with the
+truth, lum(real 0 % recording of the same frame) / lum(I) (the reference recordings walk
+the same path with the same poses). It prints per sequence the median and 10th–90th
+percentile of both, their logit correlation within the sequence, and how the relit 0 %
+frame's mean luminance splits between pixels the capture saturated (where it holds no
+information about the share) and the rest, next to the real recording's; then the logit
+correlation and slope over all frames. Run it in a finished main job's directory (one
+core, a few minutes):
+
+    .venv/bin/python bench/ambient_share.py --sequences darklab corridor_window \\
+        metal_door_entry office_loop tunnel_in
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lightning_pipe.clid.checkpoint import load_model
+from lightning_pipe.clid.config import model_config, parse_params
+from lightning_pipe.clid.infer import denoise_setting, iter_decomposed, match_training_resolution
+from lightning_pipe.frames import FrameTable
+from lightning_pipe.imaging import LUMA
+
+SATURATED = 0.999
+
+
+def logit(share: np.ndarray) -> np.ndarray:
+    p = np.clip(share, 1e-4, 1 - 1e-4)
+    return np.log(p / (1 - p))
+
+
+def sequence_shares(model, meta, cfg, root: Path, seq: str) -> dict[str, np.ndarray]:
+    """Per frame: total, predicted-ambient and real-0 % luminance, each split by saturation."""
+    capture = FrameTable(root / f"results/frames/{seq}/capture.parquet")
+    reference = FrameTable(root / f"results/frames/{seq}/ref000.parquet")
+    if len(capture) != len(reference):
+        raise SystemExit(f"{seq}: capture has {len(capture)} frames, ref000 {len(reference)}")
+    match_training_resolution(model, meta, capture.height)
+    real = (img for _, imgs in reference.iter_images(16) for img in imgs)
+    rows = []
+    for batch in iter_decomposed(model, capture, 8, torch.device("cpu"), keep_images=True,
+                                 denoise=denoise_setting(cfg, capture.metadata, capture.path)):
+        for image, ambient in zip(batch["image"], batch["ambient"], strict=True):
+            sat = image.max(axis=-1) >= SATURATED
+            lum_i, lum_a = image @ LUMA, np.clip(ambient, 0.0, 1.0) @ LUMA
+            lum_r = next(real) @ LUMA
+            n = sat.size
+            rows.append((lum_i.mean(), lum_a.mean(), lum_r.mean(), lum_a[sat].sum() / n,
+                         lum_r[sat].sum() / n))
+    cols = np.array(rows, dtype=np.float64).T
+    return dict(zip(("total", "ambient", "real0", "ambient_sat", "real0_sat"), cols, strict=True))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--root", type=Path, default=Path("."), help="a finished main job")
+    parser.add_argument("--sequences", nargs="+", required=True)
+    args = parser.parse_args()
+    cfg = parse_params({})
+    model, meta = load_model(args.root / "results/clid/model.pt", expected=model_config(cfg),
+                             device=torch.device("cpu"))
+    every_pred, every_true = [], []
+    for seq in args.sequences:
+        f = sequence_shares(model, meta, cfg, args.root, seq)
+        pred, true = f["ambient"] / f["total"], f["real0"] / f["total"]
+        every_pred.append(pred)
+        every_true.append(true)
+        r = np.corrcoef(logit(pred), logit(true))[0, 1]
+        print(f"{seq}: share true {np.median(true):.3f} [{np.percentile(true, 10):.3f}, "
+              f"{np.percentile(true, 90):.3f}], CLID {np.median(pred):.3f} "
+              f"[{np.percentile(pred, 10):.3f}, {np.percentile(pred, 90):.3f}], logit r {r:.2f}; "
+              f"relit 0 % luminance {f['ambient'].mean():.4f} (saturated pixels "
+              f"{f['ambient_sat'].mean():.4f}) vs real {f['real0'].mean():.4f} "
+              f"({f['real0_sat'].mean():.4f})", flush=True)
+    pred, true = np.concatenate(every_pred), np.concatenate(every_true)
+    slope = np.polyfit(logit(true), logit(pred), 1)[0]
+    print(f"all {len(pred)} frames: logit r {np.corrcoef(logit(pred), logit(true))[0, 1]:.2f}, "
+          f"slope of CLID's logit share on the truth's {slope:.2f}")
+
+
+if __name__ == "__main__":
+    main()
