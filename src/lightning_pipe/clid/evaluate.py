@@ -326,8 +326,9 @@ def reference_stats(frames_path: str | Path, features: int, batch_size: int) -> 
 @dataclass(frozen=True)
 class SequenceCamera:
     """How the sequence check records relit frames: the one capture model
-    (``lightning_pipe.capture``) with SLAM's seed, so that its relit 0 % frames are the
-    images every relit const000 SLAM run and the score caches judge. ``carried_level`` is
+    (``lightning_pipe.capture``) with the master seed the score caches record with, so that
+    its relit 0 % frames are the images the score caches and a relit const000 SLAM run
+    judge (SLAM records with ``slam.seed``; both are 0 by default). ``carried_level`` is
     the level whose capture noise the decomposition still carries (None: noise-free, e.g.
     the Lee-filtered split; ``capture.decomposition_capture_level``)."""
 

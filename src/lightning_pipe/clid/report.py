@@ -99,7 +99,7 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
         if len(consistency_levels) >= 2 else pd.DataFrame())
     batch = int(ecfg["batch_size"])
     features = int(ecfg["orb_features"])
-    seed = int(cfg["seed"])  # the capture noise's seed: the one SLAM records relit frames with
+    seed = int(cfg["seed"])  # the score caches' capture seed (SLAM's slam.seed: 0 too by default)
     rows: list[dict[str, Any]] = []
     for name, capture, ref0, ref100 in seq_tables:
         refs = {0.0: ev.reference_stats(ref0.path, features, batch),
