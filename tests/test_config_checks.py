@@ -169,8 +169,9 @@ def _jobs(out: str) -> int:
 
 
 def test_configfile_stands_on_its_own(tmp_path):
-    """--configfile X gives the DAG of X alone, whatever config.yaml holds."""
-    alone = _snakemake("--configfile", "config/test.yaml")
+    """--configfile X gives the DAG of X alone, whatever config.yaml holds. Every count is of
+    the whole DAG (-F), so a checkout that already holds a finished run compares the same."""
+    alone = _snakemake("-F", "--configfile", "config/test.yaml")
     assert alone.returncode == 0, alone.stderr[-2000:]
     # the same config with no config.yaml beside it: the same DAG
     work = tmp_path / "w"
@@ -180,11 +181,11 @@ def test_configfile_stands_on_its_own(tmp_path):
     shutil.copy(ROOT / "Snakefile", work / "Snakefile")
     apart = subprocess.run(
         [shutil.which("snakemake", path=os.path.dirname(sys.executable)) or "snakemake", "-n",
-         "--configfile", "config/test.yaml"], cwd=work, capture_output=True, text=True,
+         "-F", "--configfile", "config/test.yaml"], cwd=work, capture_output=True, text=True,
         env={**os.environ, "PYTHONPATH": str(ROOT / "src")}, timeout=120)
     assert apart.returncode == 0, apart.stderr[-2000:]
     assert _jobs(alone.stdout) == _jobs(apart.stdout)
-    assert _jobs(alone.stdout) < _jobs(_snakemake().stdout)
+    assert _jobs(alone.stdout) < _jobs(_snakemake("-F").stdout)
 
 
 @pytest.mark.parametrize("mutate,key", [BAD[0], BAD[2], BAD[6], BAD[13], BAD[17]])
