@@ -10,8 +10,17 @@ the same path with the same poses). It prints per sequence the median and 10thâ€
 percentile of both, their logit correlation within the sequence, and how the relit 0 %
 frame's mean luminance splits between pixels the capture saturated (where it holds no
 information about the share) and the rest, next to the real recording's; then the logit
-correlation and slope over all frames. Run it in a finished main job's directory (one
-core, a few minutes):
+correlation and slope over all frames.
+
+It also asks whether the sequence's temporal context would help: it prints the lag-1
+autocorrelation of the per-frame logit-share error and the relit 0 % luminance with CLID's
+share replaced by its running median over W frames (the ambient component rescaled so that
+its image-level share is the smoothed one). If the error were erratic from frame to frame,
+smoothing would shrink it; if it is systematic for a viewpoint (autocorrelation near 1), no
+window fixes it.
+
+Run it in a finished main job's directory (one core, a few minutes); the CLID block of that
+job's ``config.yaml`` is used (``--config``):
 
     .venv/bin/python bench/ambient_share.py --sequences darklab corridor_window \\
         metal_door_entry office_loop tunnel_in
@@ -24,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import yaml
+from scipy.ndimage import median_filter
 
 from lightning_pipe.clid.checkpoint import load_model
 from lightning_pipe.clid.config import model_config, parse_params
@@ -32,11 +43,29 @@ from lightning_pipe.frames import FrameTable
 from lightning_pipe.imaging import LUMA
 
 SATURATED = 0.999
+SMOOTHING_WINDOWS = (5, 15, 31, 61)  # frames (10 Hz: 0.5-6 s of the path)
 
 
 def logit(share: np.ndarray) -> np.ndarray:
     p = np.clip(share, 1e-4, 1 - 1e-4)
     return np.log(p / (1 - p))
+
+
+def smoothed_relit_zero(pred: np.ndarray, total: np.ndarray, window: int) -> float:
+    """Mean relit 0 % luminance with the share's logit median-filtered over ``window`` frames."""
+    share = 1.0 / (1.0 + np.exp(-median_filter(logit(pred), size=window, mode="nearest")))
+    return float(np.mean(share * total))
+
+
+def clid_params(root: Path, config: Path | None) -> dict:
+    """The job's CLID block (defaults filled in), or the schema defaults without a config."""
+    path = config if config is not None else root / "config.yaml"
+    if not path.is_file():
+        if config is not None:
+            raise SystemExit(f"{path}: no such config")
+        return parse_params({})
+    raw = yaml.safe_load(path.read_text()) or {}
+    return parse_params(raw.get("clid") or {})
 
 
 def sequence_shares(model, meta, cfg, root: Path, seq: str) -> dict[str, np.ndarray]:
@@ -65,8 +94,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--root", type=Path, default=Path("."), help="a finished main job")
     parser.add_argument("--sequences", nargs="+", required=True)
+    parser.add_argument("--config", type=Path,
+                        help="the job's config (default: ROOT/config.yaml, else the defaults)")
     args = parser.parse_args()
-    cfg = parse_params({})
+    cfg = clid_params(args.root, args.config)
     model, meta = load_model(args.root / "results/clid/model.pt", expected=model_config(cfg),
                              device=torch.device("cpu"))
     every_pred, every_true = [], []
@@ -82,6 +113,14 @@ def main() -> None:
               f"relit 0 % luminance {f['ambient'].mean():.4f} (saturated pixels "
               f"{f['ambient_sat'].mean():.4f}) vs real {f['real0'].mean():.4f} "
               f"({f['real0_sat'].mean():.4f})", flush=True)
+        error = logit(pred) - logit(true)
+        lag1 = np.corrcoef(error[:-1], error[1:])[0, 1]
+        real = f["real0"].mean()
+        windows = ", ".join(f"W {w}: {smoothed_relit_zero(pred, f['total'], w) / real - 1:+.0%}"
+                            for w in SMOOTHING_WINDOWS)
+        print(f"  {seq}: logit error {error.mean():+.2f} Â± {error.std():.2f}, lag-1 "
+              f"autocorrelation {lag1:.2f}; relit 0 % luminance against real: per frame "
+              f"{f['ambient'].mean() / real - 1:+.0%}, smoothed {windows}", flush=True)
     pred, true = np.concatenate(every_pred), np.concatenate(every_true)
     slope = np.polyfit(logit(true), logit(pred), 1)[0]
     print(f"all {len(pred)} frames: logit r {np.corrcoef(logit(pred), logit(true))[0, 1]:.2f}, "

@@ -17,6 +17,10 @@ pipeline's ``slam_real`` rule runs it, on simulated sequences ingested into fram
 - ``stereo_once_vocab_L5`` (with ``--stereo``): the same with the 'before' config's deeper
   vocabulary (L = 5), so the vocabulary's share of the cut shows on its own. 'before' always
   reads the L = 5 vocabulary it was configured with; this tree's settings the schema default.
+- ``stereo_once_nf<N>`` (with ``--stereo --features N ...``): rendered once, with ORB-SLAM3
+  extracting N features per image (``slam.orb.n_features``; the default is 1000) — the cost
+  of a stereo run is its tracking loop's CPU (extraction, matching, local BA all grow with
+  the features), so this asks what fewer features cost in tracking.
 
 Each setting runs every sequence ``--repeats`` times; it prints seconds per run (the
 subprocess's wall clock: what a Snakemake job costs), where the child's time went (interpreter
@@ -196,6 +200,8 @@ def main() -> None:
                     help="ms per frame, this tree's code")
     ap.add_argument("--after", type=float, default=30.0, help="the pace of the parallel runs")
     ap.add_argument("--parallel", type=int, nargs="*", default=[2])
+    ap.add_argument("--features", type=int, nargs="*", default=[],
+                    help="with --stereo: also run rendered once at these slam.orb.n_features")
     ap.add_argument("--out", type=Path, help="also write everything as JSON here")
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
@@ -222,6 +228,11 @@ def main() -> None:
         results.append(run_setting(f"stereo_once_vocab_L{BEFORE_VOCAB_DEPTH}", here, seqs,
                                    vocab_before, args.work, args.repeats, {"mode": "stereo"},
                                    prerender=True))
+        for n in args.features:
+            results.append(run_setting(f"stereo_once_nf{n}", here, seqs, vocab, args.work,
+                                       args.repeats,
+                                       {"mode": "stereo", "orb": {"n_features": n}},
+                                       prerender=True))
     summaries = [summarise(r, names, results[0] if i else None) for i, r in enumerate(results)]
     print(f"{args.frames} frames/run, {len(names)} sequences x {args.repeats} repeats, "
           f"{os.cpu_count()} CPUs; C as mean±sd over repeats")

@@ -110,6 +110,9 @@ BAD = [
     (lambda c: [e.update(role="eval") for e in c["sequences"].values()], "sequences"),
     (lambda c: c["sequences"]["darklab"].update(intrinsics={"fx": 1, "fy": 1, "cx": 1}),
      "sequences.darklab.intrinsics"),
+    # seeds the workflow derives from the master seed: overriding them would be silent
+    (lambda c: c["slam"].update(seed=3), "slam.seed"),
+    (lambda c: c["clid"].update(seed=1), "clid.seed"),
 ]
 
 
@@ -225,3 +228,38 @@ def test_repeated_real_capture_runs_decode_their_frames_once(tmp_path):
     dry = _snakemake("-p", "-F", "--configfile", str(path), "--", targets[0])
     assert dry.returncode == 0, dry.stderr[-2000:]
     assert "--rendered" not in dry.stdout and "slam-render" not in dry.stdout
+
+
+def test_derived_seeds_equal_to_the_master_seed_pass():
+    config = copy.deepcopy(_config())
+    config["seed"] = 4
+    config["slam"]["seed"] = 4
+    config["clid"]["seed"] = 4
+    check_config(config)
+    assert config["slam"]["seed"] == 4
+
+
+def test_slam_records_relit_frames_with_the_score_caches_seed(tmp_path):
+    """One capture model: every SLAM job (a condition's render and runs, tuning's runs) and
+    the score caches get the master seed, so a relit run records the very frame the oracle
+    was scored on (slam.seed is the workflow's, not a knob of its own)."""
+    import json
+    import shlex
+
+    config = _config("config.yaml")
+    config["seed"] = 7
+    path = tmp_path / "seed7.yaml"
+    path.write_text(yaml.safe_dump(config))
+    targets = ["results/slam/office_loop/const020/run0",
+               "results/scores/office_loop/chunk0.npz", "results/tuning/seed0/worker0.json"]
+    dry = _snakemake("-p", "-F", "--configfile", str(path), "--", *targets)
+    assert dry.returncode == 0, dry.stderr[-2000:]
+    seeds = {}
+    for line in dry.stdout.splitlines():
+        at = line.find("lightning-pipe ")
+        words = shlex.split(line[at:]) if at >= 0 else []
+        if words[1:2] in (["slam-run"], ["slam-render"], ["scores"]):
+            seeds[words[1]] = json.loads(words[words.index("--params") + 1])["seed"]
+        elif words[1:2] == ["tune-worker"]:
+            seeds["tune-worker"] = json.loads(words[words.index("--slam-params") + 1])["seed"]
+    assert seeds == {"slam-run": 7, "slam-render": 7, "scores": 7, "tune-worker": 7}, seeds

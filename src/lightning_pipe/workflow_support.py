@@ -76,6 +76,25 @@ def _require(cond: bool, key: str, problem: str) -> None:
         raise ConfigError(key, problem)
 
 
+# Blocks whose ``seed`` the workflow sets from the master seed. SLAM's is the capture noise
+# of relit frames, which must be the score caches' draw (one capture model: the image SLAM
+# sees at level k is the one the oracle was scored on); CLID's feeds its training and the
+# sequence check, which records relit frames with that same draw.
+DERIVED_SEEDS = ("slam", "clid")
+
+
+def _refuse_derived_seeds(config: Mapping[str, Any]) -> None:
+    """A config that sets a seed the workflow derives from ``seed`` would be overridden
+    silently; refuse it unless it equals the master seed."""
+    master = config.get("seed", 0)
+    for block in DERIVED_SEEDS:
+        section = config.get(block)
+        if isinstance(section, Mapping) and "seed" in section:
+            _require(section["seed"] == master, f"{block}.seed",
+                     f"is set by the workflow from the master seed (seed: {master!r}); "
+                     "set the top-level seed instead")
+
+
 def check_config(config: dict[str, Any]) -> None:
     """Validate the config at load, fill every schema default in place, and check what the
     schema cannot express; each failure names the key.
@@ -86,6 +105,7 @@ def check_config(config: dict[str, Any]) -> None:
     from lightning_pipe.params import validate_config
     from lightning_pipe.sim.scenarios import scenario_names
 
+    _refuse_derived_seeds(config)
     filled = validate_config(config)
     config.clear()
     config.update(filled)

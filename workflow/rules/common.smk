@@ -216,9 +216,12 @@ def oracle_weights_file():
 
 def slam_params():
     """The slam block a run sees: not the repeat counts (how many runs there are is the DAG's
-    business; changing it adds or drops runs and reruns none), nor the vocabulary keys."""
-    return {k: v for k, v in config["slam"].items()
-            if k not in ("vocabulary", "repeats", "sweep_repeats", "vocabulary_path")}
+    business; changing it adds or drops runs and reruns none), nor the vocabulary keys. Its
+    capture-noise seed is the master seed, the one the score caches and the sequence check
+    draw relit frames with: one capture model, one image per frame, level and seed."""
+    block = {k: v for k, v in config["slam"].items()
+             if k not in ("vocabulary", "repeats", "sweep_repeats", "vocabulary_path")}
+    return {**block, "seed": config["seed"]}
 
 
 def vocabulary_file():

@@ -269,7 +269,7 @@ properties:
       mode: {enum: [mono, stereo], default: mono, description: stereo needs recording.stereo}
       repeats: {type: integer, minimum: 1, maximum: 100, default: 3, description: runs of each headline condition}
       sweep_repeats: {type: integer, minimum: 1, default: 1, description: runs of each other constant level}
-      seed: {type: integer, minimum: 0, maximum: 2147483647, default: 0}
+      seed: {type: integer, minimum: 0, maximum: 2147483647, default: 0, description: "set by the workflow from the master seed (the capture noise of relit frames, as in the score caches)"}
       pace_ms:
         type: [number, "null"]
         minimum: 0
