@@ -66,6 +66,40 @@ def test_balance_hits_the_drawn_share_and_keeps_superposition(a0, s0, seed):
     assert np.allclose(s / s.max(), light / light.max(), rtol=1e-4)
 
 
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0.01, 0.9), st.floats(0.05, 0.9), st.integers(0, 2**16))
+def test_calibrated_balance_keeps_the_robots_light_and_scales_only_the_ambient(a0, s0, seed):
+    """calibrated photometry: S stays as rendered (the robot's LED at its fixed exposure), so
+    the still's brightness at a level says how much ambient there is; A takes the share."""
+    rng = np.random.default_rng(seed)
+    ambient = (a0 * rng.uniform(0.2, 1.0, (8, 8, 3))).astype(np.float32)
+    light = (s0 * rng.uniform(0.2, 1.0, (8, 8, 3))).astype(np.float32)
+    spec = LightBalance(share=(0.01, 0.99), brightness=(0.1, 0.2), photometry="calibrated")
+    a, s = balance(ambient, light, np.random.default_rng(seed), spec)
+    assert np.array_equal(s, light)
+    assert np.allclose(a / a.max(), ambient / ambient.max(), rtol=1e-4)
+    # the same draw as relative photometry: the share is the one drawn, only the scale differs
+    rel_a, rel_s = balance(ambient, light, np.random.default_rng(seed),
+                           LightBalance(share=(0.01, 0.99), brightness=(0.1, 0.2)))
+    assert ambient_share(a, s) == pytest.approx(ambient_share(rel_a, rel_s), rel=1e-4)
+
+
+def test_balance_refuses_an_unknown_photometry():
+    with pytest.raises(ValueError, match="photometry"):
+        LightBalance(photometry="auto")
+
+
+def test_still_source_refuses_an_unknown_photometry_naming_the_key():
+    from lightning_pipe.errors import ConfigError
+    from lightning_pipe.sim.params import still_source
+
+    assert still_source({"photometry": "calibrated"}).balance.photometry == "calibrated"
+    assert still_source({}).balance.photometry == "relative"
+    with pytest.raises(ConfigError) as info:
+        still_source({"photometry": "auto"})
+    assert info.value.key == "photometry"
+
+
 def test_balance_refuses_views_without_onboard_light():
     z = np.zeros((4, 4, 3), np.float32)
     assert balance(np.ones_like(z), z, np.random.default_rng(0)) is None

@@ -104,6 +104,11 @@ properties:
         minItems: 2
         maxItems: 2
         default: [0.02, 0.35]
+        description: "median luminance of the 50 % capture, drawn log-uniformly (photometry: relative only)"
+      photometry:
+        enum: [relative, calibrated]
+        default: relative
+        description: "relative: A and S both rescaled to a drawn brightness (the LED's strength and the exposure vary per still); calibrated: S stays at the robot's LED and fixed exposure, only A is scaled to the drawn share"
       distance_m:
         type: array
         items: {type: number, minimum: 0.3}
@@ -140,6 +145,11 @@ properties:
         minItems: 2
         maxItems: 2
         default: [0.02, 0.35]
+        description: "median luminance of the 50 % capture, drawn log-uniformly (photometry: relative only)"
+      photometry:
+        enum: [relative, calibrated]
+        default: relative
+        description: "relative: A and S both rescaled to a drawn brightness (the LED's strength and the exposure vary per still); calibrated: S stays at the robot's LED and fixed exposure, only A is scaled to the drawn share"
       distance_m:
         type: array
         items: {type: number, minimum: 0.3}

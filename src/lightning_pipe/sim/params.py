@@ -14,7 +14,7 @@ from lightning_pipe.errors import ConfigError
 from lightning_pipe.formats.rosbag import Topics
 from lightning_pipe.params import filled, get_bool, get_number, sensor_overrides
 from lightning_pipe.sensor import CFA_PATTERNS, SensorModel
-from lightning_pipe.sim.procedural import SOURCE_KEYS, LightBalance, StillSource
+from lightning_pipe.sim.procedural import PHOTOMETRY, SOURCE_KEYS, LightBalance, StillSource
 from lightning_pipe.sim.scenarios import scenario_names
 from lightning_pipe.sim.writers import STATIC_LEVELS, SequenceSettings
 
@@ -123,8 +123,12 @@ def still_source(params: Mapping[str, Any], block: str = "static") -> StillSourc
     fraction = get_number(params, "building_fraction", minimum=0.0, maximum=1.0)
     if fraction > 0 and not buildings:
         raise ConfigError("building_fraction", "is > 0 but 'buildings' is empty")
+    photometry = params.get("photometry")
+    if photometry not in PHOTOMETRY:
+        raise ConfigError("photometry", f"must be one of {list(PHOTOMETRY)}, got {photometry!r}")
     balance = LightBalance(share=_bounds(params, "share", 0.0, 1.0),
-                           brightness=_bounds(params, "brightness", 0.0, None))
+                           brightness=_bounds(params, "brightness", 0.0, None),
+                           photometry=str(photometry))
     distance = _bounds(params, "distance_m", 0.3, None)
     return StillSource(buildings, fraction, distance, balance)
 

@@ -43,7 +43,9 @@ from lightning_pipe.sim.viewpoints import ViewSampling, sample_viewpoint
 
 PROCEDURAL = "procedural"
 # The keys of a config static/mit block (and of the simulators' --params) that pick the source.
-SOURCE_KEYS = ("buildings", "building_fraction", "share", "brightness", "distance_m")
+SOURCE_KEYS = ("buildings", "building_fraction", "share", "brightness", "photometry",
+               "distance_m")
+PHOTOMETRY = ("relative", "calibrated")
 _LUMA = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 _BY_NAME = {m.name: m for m in LIBRARY}
 WALLS = ("paint_white", "paint_grey", "paint_beige", "brick_wall", "concrete_wall",
@@ -73,8 +75,13 @@ class LightBalance:
     share: tuple[float, float] = _pair("share")
     brightness: tuple[float, float] = _pair("brightness")  # median luminance at level 0.5
     level: float = 0.5
+    # relative: A and S rescaled together to a drawn brightness; calibrated: S as the robot's
+    # LED at its fixed exposure gives it, only A scaled (see balance)
+    photometry: str = _SOURCE["photometry"]
 
     def __post_init__(self) -> None:
+        if self.photometry not in PHOTOMETRY:
+            raise ValueError(f"photometry must be one of {PHOTOMETRY}, got {self.photometry!r}")
         if not 0 < self.share[0] <= self.share[1] < 1:
             raise ValueError(f"share bounds must satisfy 0 < low <= high < 1, got {self.share}")
         if not 0 < self.brightness[0] <= self.brightness[1]:
@@ -118,6 +125,17 @@ def balance(ambient: np.ndarray, light: np.ndarray, rng: np.random.Generator,
 
     The odds A/(k S) are drawn log-uniformly, i.e. uniformly in logit(share): equal numbers
     of stills per decade of the ambient-to-onboard ratio.
+
+    ``relative`` photometry then rescales A and S together to a drawn median brightness:
+    the still no longer says how strong the onboard light was, so brightness carries no
+    information about the share. ``calibrated`` leaves S as rendered, i.e. the robot's own
+    LED at the camera's one fixed exposure (the sequences' renderer), and only the ambient
+    is scaled. Why: the robot never changes its exposure or its LED, so on its frames the
+    light's radiance at a given level, distance and albedo is a constant of the hardware,
+    and an image brighter than the LED can explain at the distances in view holds ambient
+    light. With relative photometry that cue is absent from training, and the network
+    predicted low shares for bright daylight frames (tunnel_in's first 56 frames: true 0.70,
+    CLID 0.16) and high ones for dim corridor frames (true 0.16, CLID 0.69).
     """
     a, s = luminance(ambient), luminance(light)
     ok = (a > 0) & (s > 0)
@@ -127,6 +145,8 @@ def balance(ambient: np.ndarray, light: np.ndarray, rng: np.random.Generator,
     lo, hi = (np.log(p / (1 - p)) for p in spec.share)
     odds = float(np.exp(rng.uniform(lo, hi)))
     ambient = ambient * np.float32(odds / odds_now)
+    if spec.photometry == "calibrated":
+        return ambient, light
     bright_now = float(np.median(luminance(ambient) + spec.level * s))
     target = float(np.exp(rng.uniform(*np.log(spec.brightness))))
     c = np.float32(target / bright_now)
