@@ -108,7 +108,7 @@ properties:
       photometry:
         enum: [relative, calibrated]
         default: relative
-        description: "relative: A and S both rescaled to a drawn brightness (the LED's strength and the exposure vary per still); calibrated: S stays at the robot's LED and fixed exposure, only A is scaled to the drawn share"
+        description: "relative: A and S both rescaled to a drawn brightness (the LED's strength and the exposure vary per still); calibrated: S stays at the robot's LED and fixed exposure, only A is scaled to the drawn share (measured worse on the sequences: README, CLID)"
       distance_m:
         type: array
         items: {type: number, minimum: 0.3}
@@ -149,7 +149,7 @@ properties:
       photometry:
         enum: [relative, calibrated]
         default: relative
-        description: "relative: A and S both rescaled to a drawn brightness (the LED's strength and the exposure vary per still); calibrated: S stays at the robot's LED and fixed exposure, only A is scaled to the drawn share"
+        description: "relative: A and S both rescaled to a drawn brightness (the LED's strength and the exposure vary per still); calibrated: S stays at the robot's LED and fixed exposure, only A is scaled to the drawn share (measured worse on the sequences: README, CLID)"
       distance_m:
         type: array
         items: {type: number, minimum: 0.3}
