@@ -86,7 +86,9 @@ DERIVED_SEEDS = ("slam", "clid")
 def _refuse_derived_seeds(config: Mapping[str, Any]) -> None:
     """A config that sets a seed the workflow derives from ``seed`` would be overridden
     silently; refuse it unless it equals the master seed."""
-    master = config.get("seed", 0)
+    from lightning_pipe.params import defaults
+
+    master = config.get("seed", defaults("seed"))
     for block in DERIVED_SEEDS:
         section = config.get(block)
         if isinstance(section, Mapping) and "seed" in section:
