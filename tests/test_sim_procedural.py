@@ -19,6 +19,7 @@ from lightning_pipe.sim.procedural import (
     building_of,
     forbidden_buildings,
     leaked_buildings,
+    luminance,
     procedural_room,
     share_summary,
     still_views,
@@ -66,22 +67,43 @@ def test_balance_hits_the_drawn_share_and_keeps_superposition(a0, s0, seed):
     assert np.allclose(s / s.max(), light / light.max(), rtol=1e-4)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(st.floats(0.01, 0.9), st.floats(0.05, 0.9), st.integers(0, 2**16))
 def test_calibrated_balance_keeps_the_robots_light_and_scales_only_the_ambient(a0, s0, seed):
     """calibrated photometry: S stays as rendered (the robot's LED at its fixed exposure), so
-    the still's brightness at a level says how much ambient there is; A takes the share."""
+    the still's brightness at a level says how much ambient there is; A takes a drawn share,
+    and only one the fixed exposure records within the brightness window."""
     rng = np.random.default_rng(seed)
     ambient = (a0 * rng.uniform(0.2, 1.0, (8, 8, 3))).astype(np.float32)
     light = (s0 * rng.uniform(0.2, 1.0, (8, 8, 3))).astype(np.float32)
-    spec = LightBalance(share=(0.01, 0.99), brightness=(0.1, 0.2), photometry="calibrated")
-    a, s = balance(ambient, light, np.random.default_rng(seed), spec)
+    spec = LightBalance(share=(0.01, 0.99), brightness=(0.1, 0.4), photometry="calibrated")
+    out = balance(ambient, light, np.random.default_rng(seed), spec)
+    led = float(np.median(luminance(light) * 0.5))
+    if led > 0.4:  # the LED alone is brighter than the exposure's range: no share fits
+        assert out is None
+        return
+    if out is None:  # no draw of 20 landed in the window: only where the window is narrow
+        return
+    a, s = out
     assert np.array_equal(s, light)
     assert np.allclose(a / a.max(), ambient / ambient.max(), rtol=1e-4)
-    # the same draw as relative photometry: the share is the one drawn, only the scale differs
-    rel_a, rel_s = balance(ambient, light, np.random.default_rng(seed),
-                           LightBalance(share=(0.01, 0.99), brightness=(0.1, 0.2)))
-    assert ambient_share(a, s) == pytest.approx(ambient_share(rel_a, rel_s), rel=1e-4)
+    assert 0.01 - 1e-4 <= ambient_share(a, s) <= 0.99 + 1e-4
+    assert 0.1 <= float(np.median(luminance(a) + 0.5 * luminance(s))) <= 0.4
+
+
+def test_calibrated_balance_draws_shares_across_the_window():
+    """A dim LED view takes shares from a few per cent to most of the light; a bright one
+    only low shares, as the fixed exposure allows."""
+    flat = np.full((8, 8, 3), 0.1, np.float32)
+    spec = LightBalance(share=(0.003, 0.985), brightness=(0.02, 0.5), photometry="calibrated")
+
+    def shares(light_scale: float) -> list[float]:
+        out = [balance(flat, flat * light_scale, np.random.default_rng(i), spec) for i in range(60)]
+        return [ambient_share(*o) for o in out if o is not None]
+
+    dim, bright = shares(1.0), shares(7.0)  # the LED alone: median luminance 0.05 and 0.35
+    assert len(dim) == 60 and min(dim) < 0.05 and max(dim) > 0.8
+    assert bright and max(bright) < 0.35
 
 
 def test_balance_refuses_an_unknown_photometry():
@@ -98,6 +120,62 @@ def test_still_source_refuses_an_unknown_photometry_naming_the_key():
     with pytest.raises(ConfigError) as info:
         still_source({"photometry": "auto"})
     assert info.value.key == "photometry"
+
+
+def test_still_source_refuses_unknown_viewpoints_naming_the_key():
+    from lightning_pipe.errors import ConfigError
+    from lightning_pipe.sim.params import still_source
+
+    assert still_source({}).viewpoints == "surface"
+    assert still_source({"viewpoints": "robot"}).viewpoints == "robot"
+    with pytest.raises(ConfigError) as info:
+        still_source({"viewpoints": "drone"})
+    assert info.value.key == "viewpoints"
+    with pytest.raises(ValueError, match="viewpoints"):
+        StillSource(viewpoints="drone")
+
+
+def _pitch_deg(pose: np.ndarray) -> float:
+    return float(np.degrees(np.arcsin(pose[2, 2])))
+
+
+def test_robot_viewpoints_sit_at_the_robot_cameras_height_and_pitch():
+    from lightning_pipe.sim.viewpoints import RobotSampling, sample_robot_viewpoint
+
+    sampling = RobotSampling()
+    rng = np.random.default_rng(4)
+    for i in range(6):
+        room = procedural_room(f"r{i}", rng)
+        pose = sample_robot_viewpoint(room, rng)
+        floor = min(z.lo[2] for z in room.zones if z.contains(pose[:3, 3]))
+        assert sampling.height_m[0] <= pose[2, 3] - floor <= sampling.height_m[1]
+        assert sampling.pitch_deg[0] - 1e-6 <= _pitch_deg(pose) <= sampling.pitch_deg[1] + 1e-6
+        assert room.inside_free_space(pose[:3, 3], clearance=sampling.clearance_m)
+
+
+def test_robot_viewpoints_in_a_building_follow_its_path():
+    from lightning_pipe.sim.scenarios import build_scenario
+    from lightning_pipe.sim.viewpoints import RobotSampling, sample_robot_viewpoint
+
+    scenario = build_scenario("darklab", 0)
+    path = scenario.trajectory().matrices
+    sampling = RobotSampling()
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        pose = sample_robot_viewpoint(scenario.scene, rng, path)
+        offsets = np.abs(path[:, :3, 3] - pose[:3, 3])
+        near = (offsets[:, :2].max(axis=1) <= sampling.path_shift_m + 1e-9) & (offsets[:, 2] < 1e-9)
+        assert near.any()
+
+
+def test_robot_stills_are_deterministic_and_named_by_building():
+    source = StillSource(buildings=("darklab",), building_fraction=0.5, viewpoints="robot",
+                         balance=LightBalance(photometry="calibrated", brightness=(0.02, 0.5)))
+    first = list(still_views(4, 2, 32, 24, "static", source))
+    again = list(still_views(4, 2, 32, 24, "static", source))
+    for (n1, a1, s1), (n2, a2, s2) in zip(first, again, strict=True):
+        assert n1 == n2 and np.array_equal(a1, a2) and np.array_equal(s1, s2)
+        assert 0.02 <= float(np.median(luminance(a1) + 0.5 * luminance(s1))) <= 0.5
 
 
 def test_balance_refuses_views_without_onboard_light():

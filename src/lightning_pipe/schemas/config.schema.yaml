@@ -104,7 +104,7 @@ properties:
         minItems: 2
         maxItems: 2
         default: [0.02, 0.35]
-        description: "median luminance of the 50 % capture, drawn log-uniformly (photometry: relative only)"
+        description: "median luminance of the 50 % capture: relative photometry draws it log-uniformly; calibrated redraws the share until the capture falls in this range (the fixed exposure's), and drops views where none does"
       photometry:
         enum: [relative, calibrated]
         default: relative
@@ -115,6 +115,11 @@ properties:
         minItems: 2
         maxItems: 2
         default: [0.3, 5.0]
+        description: "camera-to-surface distance of a surface viewpoint (viewpoints: surface only)"
+      viewpoints:
+        enum: [surface, robot]
+        default: surface
+        description: "surface: a photographer's view of a chosen surface from distance_m; robot: the robot camera's poses (its height and pitch, looking along the room; in a building, that building's own path, jittered), for photometry: calibrated"
   mit:
     type: object
     additionalProperties: false
@@ -145,7 +150,7 @@ properties:
         minItems: 2
         maxItems: 2
         default: [0.02, 0.35]
-        description: "median luminance of the 50 % capture, drawn log-uniformly (photometry: relative only)"
+        description: "median luminance of the 50 % capture: relative photometry draws it log-uniformly; calibrated redraws the share until the capture falls in this range (the fixed exposure's), and drops views where none does"
       photometry:
         enum: [relative, calibrated]
         default: relative
@@ -156,6 +161,11 @@ properties:
         minItems: 2
         maxItems: 2
         default: [0.3, 5.0]
+        description: "camera-to-surface distance of a surface viewpoint (viewpoints: surface only)"
+      viewpoints:
+        enum: [surface, robot]
+        default: surface
+        description: "surface: a photographer's view of a chosen surface from distance_m; robot: the robot camera's poses (its height and pitch, looking along the room; in a building, that building's own path, jittered), for photometry: calibrated"
   scores:
     type: object
     additionalProperties: false

@@ -16,6 +16,7 @@ from lightning_pipe.params import filled, get_bool, get_number, sensor_overrides
 from lightning_pipe.sensor import CFA_PATTERNS, SensorModel
 from lightning_pipe.sim.procedural import PHOTOMETRY, SOURCE_KEYS, LightBalance, StillSource
 from lightning_pipe.sim.scenarios import scenario_names
+from lightning_pipe.sim.viewpoints import VIEWPOINTS
 from lightning_pipe.sim.writers import STATIC_LEVELS, SequenceSettings
 
 SEQUENCE_PARAMS = {"width", "height", "focal_px", "stereo", "baseline_m", "noise", "frames",
@@ -130,7 +131,10 @@ def still_source(params: Mapping[str, Any], block: str = "static") -> StillSourc
                            brightness=_bounds(params, "brightness", 0.0, None),
                            photometry=str(photometry))
     distance = _bounds(params, "distance_m", 0.3, None)
-    return StillSource(buildings, fraction, distance, balance)
+    viewpoints = params.get("viewpoints")
+    if viewpoints not in VIEWPOINTS:
+        raise ConfigError("viewpoints", f"must be one of {list(VIEWPOINTS)}, got {viewpoints!r}")
+    return StillSource(buildings, fraction, distance, balance, str(viewpoints))
 
 
 def check_scenario(name: Any) -> str:

@@ -39,12 +39,17 @@ from lightning_pipe.sim.raycast import PinholeCamera
 from lightning_pipe.sim.render import Renderer, render_views
 from lightning_pipe.sim.scenarios import build_scenario
 from lightning_pipe.sim.scene import Material, Opening, Scene, SceneBuilder
-from lightning_pipe.sim.viewpoints import ViewSampling, sample_viewpoint
+from lightning_pipe.sim.viewpoints import (
+    VIEWPOINTS,
+    ViewSampling,
+    sample_robot_viewpoint,
+    sample_viewpoint,
+)
 
 PROCEDURAL = "procedural"
 # The keys of a config static/mit block (and of the simulators' --params) that pick the source.
 SOURCE_KEYS = ("buildings", "building_fraction", "share", "brightness", "photometry",
-               "distance_m")
+               "distance_m", "viewpoints")
 PHOTOMETRY = ("relative", "calibrated")
 _LUMA = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 _BY_NAME = {m.name: m for m in LIBRARY}
@@ -96,8 +101,12 @@ class StillSource:
     building_fraction: float = _SOURCE["building_fraction"]  # share of stills in ``buildings``
     distance_m: tuple[float, float] = _pair("distance_m")
     balance: LightBalance = LightBalance()
+    # surface: photographing a surface from distance_m; robot: the robot camera's own poses
+    viewpoints: str = _SOURCE["viewpoints"]
 
     def __post_init__(self) -> None:
+        if self.viewpoints not in VIEWPOINTS:
+            raise ValueError(f"viewpoints must be one of {VIEWPOINTS}, got {self.viewpoints!r}")
         if not 0.0 <= self.building_fraction <= 1.0:
             raise ValueError(f"building_fraction must be in [0, 1], got {self.building_fraction}")
         if self.building_fraction > 0 and not self.buildings:
@@ -130,7 +139,9 @@ def balance(ambient: np.ndarray, light: np.ndarray, rng: np.random.Generator,
     the still no longer says how strong the onboard light was, so brightness carries no
     information about the share. ``calibrated`` leaves S as rendered, i.e. the robot's own
     LED at the camera's one fixed exposure (the sequences' renderer), and only the ambient
-    is scaled. Why: the robot never changes its exposure or its LED, so on its frames the
+    is scaled; the share is redrawn until the capture's median luminance lies in
+    ``brightness`` (the range the fixed exposure was set for), and a view with none is
+    rejected (None), so a view the LED alone lights brightly gets only low shares. Why: the robot never changes its exposure or its LED, so on its frames the
     light's radiance at a given level, distance and albedo is a constant of the hardware,
     and an image brighter than the LED can explain at the distances in view holds ambient
     light. With relative photometry that cue is absent from training, and the network
@@ -143,14 +154,31 @@ def balance(ambient: np.ndarray, light: np.ndarray, rng: np.random.Generator,
         return None
     odds_now = float(np.median(a[ok] / (spec.level * s[ok])))
     lo, hi = (np.log(p / (1 - p)) for p in spec.share)
+    if spec.photometry == "calibrated":
+        return _calibrated(ambient, light, odds_now, (lo, hi), rng, spec)
     odds = float(np.exp(rng.uniform(lo, hi)))
     ambient = ambient * np.float32(odds / odds_now)
-    if spec.photometry == "calibrated":
-        return ambient, light
     bright_now = float(np.median(luminance(ambient) + spec.level * s))
     target = float(np.exp(rng.uniform(*np.log(spec.brightness))))
     c = np.float32(target / bright_now)
     return ambient * c, light * c
+
+
+CALIBRATED_DRAWS = 20
+
+
+def _calibrated(ambient: np.ndarray, light: np.ndarray, odds_now: float,
+                logit_bounds: tuple[float, float], rng: np.random.Generator,
+                spec: LightBalance) -> tuple[np.ndarray, np.ndarray] | None:
+    """A scaled to a drawn share whose capture at ``spec.level`` the fixed exposure records
+    within ``spec.brightness``; S as rendered. None when no draw does."""
+    lum_a, lum_s = luminance(ambient), luminance(light) * np.float32(spec.level)
+    for _ in range(CALIBRATED_DRAWS):
+        c = np.float32(float(np.exp(rng.uniform(*logit_bounds))) / odds_now)
+        bright = float(np.median(lum_a * c + lum_s))
+        if spec.brightness[0] <= bright <= spec.brightness[1]:
+            return ambient * c, light
+    return None
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -275,21 +303,26 @@ def still_views(count: int, seed: int, width: int, height: int, purpose: str,
     camera = PinholeCamera.scaled(width, height)
     sampling = ViewSampling(distance_m=source.distance_m, height_m=(0.3, 1.9))
     stream = {"static": 5, "mit": 7}.get(purpose, 9)
-    built: dict[tuple[str, int], Any] = {}
+    built: dict[tuple[str, int], tuple[Scene, np.ndarray]] = {}
     for j in range(count):
         rng = np.random.default_rng([int(seed), j, stream])
         for _attempt in range(20):
+            path: np.ndarray | None = None
             if rng.random() < source.building_fraction:
                 building = source.buildings[int(rng.integers(len(source.buildings)))]
                 variant = int(rng.integers(4))
                 if (building, variant) not in built:
-                    built[(building, variant)] = build_scenario(building, variant).scene
-                scene = built[(building, variant)]
+                    scenario = build_scenario(building, variant)
+                    built[(building, variant)] = (scenario.scene,
+                                                  scenario.trajectory().matrices)
+                scene, path = built[(building, variant)]
             else:
                 building = PROCEDURAL
                 scene = procedural_room(f"{purpose}{j:04d}", rng)
             try:
-                pose = sample_viewpoint(scene, rng, sampling)
+                pose = (sample_robot_viewpoint(scene, rng, path)
+                        if source.viewpoints == "robot"
+                        else sample_viewpoint(scene, rng, sampling))
             except RuntimeError:
                 continue
             (ambient, light), = render_views(Renderer(scene, camera), pose, stereo=False)
