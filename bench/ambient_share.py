@@ -19,6 +19,14 @@ its image-level share is the smoothed one). If the error were erratic from frame
 smoothing would shrink it; if it is systematic for a viewpoint (autocorrelation near 1), no
 window fixes it.
 
+And whether the robot's own training sequences would calibrate it (``--calibrate-on``, the
+training sequences): a map logit(share') = a·logit(share) + b fitted on those sequences'
+frames against their real 0 % recordings, in two forms, least squares in the logit (a median
+fit) and the same slope with b set so that the fitted frames' mean relit 0 % luminance
+equals the real one (a mean fit: the relit frame's brightness is a mean, and under a
+per-frame error of spread σ a median fit is low by about exp(σ²/2)). Each sequence's relit
+0 % luminance with each map is printed; on a sequence not fitted, that is out of sample.
+
 Run it in a finished main job's directory (one core, a few minutes); the CLID block of that
 job's ``config.yaml`` is used (``--config``):
 
@@ -54,6 +62,28 @@ def logit(share: np.ndarray) -> np.ndarray:
 def smoothed_relit_zero(pred: np.ndarray, total: np.ndarray, window: int) -> float:
     """Mean relit 0 % luminance with the share's logit median-filtered over ``window`` frames."""
     share = 1.0 / (1.0 + np.exp(-median_filter(logit(pred), size=window, mode="nearest")))
+    return float(np.mean(share * total))
+
+
+def fit_share_map(pred: np.ndarray, true: np.ndarray, total: np.ndarray
+                  ) -> dict[str, tuple[float, float]]:
+    """(a, b) of logit(share') = a·logit(pred) + b: least squares, and mean-matched."""
+    x, y = logit(pred), logit(true)
+    a, b = np.polyfit(x, y, 1)
+    target = float(np.sum(true * total))
+
+    def excess(b_try: float) -> float:
+        return float(np.sum(total / (1.0 + np.exp(-(a * x + b_try))))) - target
+
+    lo, hi = b - 10.0, b + 10.0
+    for _ in range(80):  # bisection: the relit luminance rises monotonically with b
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if excess(mid) < 0 else (lo, mid)
+    return {"median": (float(a), float(b)), "mean": (float(a), 0.5 * (lo + hi))}
+
+
+def mapped_relit_zero(pred: np.ndarray, total: np.ndarray, ab: tuple[float, float]) -> float:
+    share = 1.0 / (1.0 + np.exp(-(ab[0] * logit(pred) + ab[1])))
     return float(np.mean(share * total))
 
 
@@ -94,6 +124,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--root", type=Path, default=Path("."), help="a finished main job")
     parser.add_argument("--sequences", nargs="+", required=True)
+    parser.add_argument("--calibrate-on", nargs="*", default=[], metavar="SEQ",
+                        help="fit a share map on these (training) sequences' frames")
     parser.add_argument("--config", type=Path,
                         help="the job's config (default: ROOT/config.yaml, else the defaults)")
     args = parser.parse_args()
@@ -101,8 +133,9 @@ def main() -> None:
     model, meta = load_model(args.root / "results/clid/model.pt", expected=model_config(cfg),
                              device=torch.device("cpu"))
     every_pred, every_true = [], []
+    frames: dict[str, dict[str, np.ndarray]] = {}
     for seq in args.sequences:
-        f = sequence_shares(model, meta, cfg, args.root, seq)
+        f = frames[seq] = sequence_shares(model, meta, cfg, args.root, seq)
         pred, true = f["ambient"] / f["total"], f["real0"] / f["total"]
         every_pred.append(pred)
         every_true.append(true)
@@ -125,6 +158,21 @@ def main() -> None:
     slope = np.polyfit(logit(true), logit(pred), 1)[0]
     print(f"all {len(pred)} frames: logit r {np.corrcoef(logit(pred), logit(true))[0, 1]:.2f}, "
           f"slope of CLID's logit share on the truth's {slope:.2f}")
+    fitted = [seq for seq in args.calibrate_on if seq in frames]
+    if not fitted:
+        return
+    joined = {k: np.concatenate([frames[s][k] for s in fitted]) for k in ("ambient", "total", "real0")}
+    maps = fit_share_map(joined["ambient"] / joined["total"], joined["real0"] / joined["total"],
+                         joined["total"])
+    print(f"share maps fitted on {fitted}: " + "; ".join(
+        f"{name} a {ab[0]:.2f} b {ab[1]:+.2f}" for name, ab in maps.items()))
+    for seq, f in frames.items():
+        real, pred = f["real0"].mean(), f["ambient"] / f["total"]
+        where = "fitted" if seq in fitted else "held out"
+        print(f"  {seq} ({where}): relit 0 % luminance against real: per frame "
+              f"{f['ambient'].mean() / real - 1:+.0%}, " + ", ".join(
+                  f"{name} map {mapped_relit_zero(pred, f['total'], ab) / real - 1:+.0%}"
+                  for name, ab in maps.items()), flush=True)
 
 
 if __name__ == "__main__":

@@ -119,7 +119,7 @@ properties:
       viewpoints:
         enum: [surface, robot]
         default: surface
-        description: "surface: a photographer's view of a chosen surface from distance_m; robot: the robot camera's poses (its height and pitch, looking along the room; in a building, that building's own path, jittered), for photometry: calibrated"
+        description: "surface: a photographer's view of a chosen surface from distance_m; robot: the robot camera's poses (its height and pitch, looking along the room; in a building, that building's own path, jittered), for photometry: calibrated (measured worse on the sequences: README, CLID)"
   mit:
     type: object
     additionalProperties: false
@@ -165,7 +165,7 @@ properties:
       viewpoints:
         enum: [surface, robot]
         default: surface
-        description: "surface: a photographer's view of a chosen surface from distance_m; robot: the robot camera's poses (its height and pitch, looking along the room; in a building, that building's own path, jittered), for photometry: calibrated"
+        description: "surface: a photographer's view of a chosen surface from distance_m; robot: the robot camera's poses (its height and pitch, looking along the room; in a building, that building's own path, jittered), for photometry: calibrated (measured worse on the sequences: README, CLID)"
   scores:
     type: object
     additionalProperties: false
