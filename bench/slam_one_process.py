@@ -13,7 +13,8 @@ condition once for its repeats) it runs
   ``--repeats`` times, resetting the system between repeats;
 
 and prints seconds per repeat (the subprocess's wall clock, the system build spread over the
-repeats), C and ATE (mean ± sd over repeats), side by side. Inputs come from
+repeats), C and ATE (mean ± sd over repeats) and C repeat by repeat (in one process, does a
+repeat after a reset track as the first one did?), side by side. Inputs come from
 ``bench/slam_inputs.py``; run it on otherwise idle cores:
 
     nice -n 10 .venv/bin/python bench/slam_one_process.py --work /tmp/lp-bench --stereo \\
@@ -144,8 +145,10 @@ def main() -> None:
             scores = [score_files(seq["gt"], t, "stereo", None, params)
                       for t in res["trajectories"]]
             totals[name] += res["walls"]
+            by_repeat = " ".join(f"{m['C']:.3f}" for m in scores)
             print(f"  {seq['scenario']:16s} {name:11s} s/repeat {np.mean(res['walls']):5.2f}  "
-                  f"C {_ms([m['C'] for m in scores])}  ATE {_ms([m['ATE'] for m in scores])} m",
+                  f"C {_ms([m['C'] for m in scores])}  ATE {_ms([m['ATE'] for m in scores])} m"
+                  f"  (C by repeat: {by_repeat})",
                   flush=True)
     sep_s, one_s = np.mean(totals["separate"]), np.mean(totals["one_process"])
     print(f"all sequences: separate {sep_s:.2f} s/repeat, one_process {one_s:.2f} "

@@ -113,6 +113,50 @@ def test_worker_crash_is_a_failed_run_with_partial_results(tmp_path, monkeypatch
         "backend.log", "orbslam3.yaml", "states.csv", "status.json", "trajectory.tum"]
 
 
+def test_repeats_in_one_process_fail_only_where_the_engine_died(tmp_path, monkeypatch):
+    """One engine process for three repeats: the first finishes, the second crashes after
+    two frames, the third never starts there and runs in a fresh process."""
+    fake = tmp_path / "repeats.py"
+    fake.write_text(textwrap.dedent("""
+        import json, os, signal, sys
+        job = json.load(open(sys.argv[1]))
+        outputs = job.get("repeats") or [job]
+        header = "frame_index,timestamp_s,state,tracked_points\\n"
+        for position, out in enumerate(outputs):
+            rows = ["%d,%.1f,OK,50\\n" % (i, 1.0 + 0.1 * i) for i in range(4)]
+            if len(outputs) > 1 and position == 1:
+                open(out["states"], "w").write(header + "".join(rows[:2]))
+                open(out["trajectory"], "w").write("1.0 0 0 0 0 0 0 1\\n")
+                os.kill(os.getpid(), signal.SIGSEGV)
+            open(out["states"], "w").write(header + "".join(rows))
+            open(out["trajectory"], "w").write(
+                "".join("%.1f 0 0 %.1f 0 0 0 1\\n" % (1.0 + 0.1 * i, 0.1 * i) for i in range(4)))
+            json.dump({"position": position, "loop_s": 0.1}, open(out["done"], "w"))
+        os._exit(0)
+    """))
+    monkeypatch.setattr(runner, "WORKER_ARGV", (PY, str(fake)))
+    dec, sched, _ = write_condition(tmp_path, 4, TINY)
+    vocab = tmp_path / "voc.txt"
+    vocab.write_text("10 5 0 0\n0 1 " + "0 " * 32 + "0")
+    outs = [tmp_path / f"run{r}" for r in (3, 4, 5)]
+    statuses = runner.run_slam_repeats(open_source(decomposition=dec, schedule=sched), outs,
+                                       slam_params({}), [3, 4, 5], vocab=vocab)
+    assert [s["ok"] for s in statuses] == [True, False, True]
+    assert [s["repeat"] for s in statuses] == [3, 4, 5]
+    assert [s["seed"] for s in statuses] == [3, 4, 5]
+    assert statuses[1]["reason"].startswith("crashed (SIGSEGV) after 2 of 4")
+    assert [s["engine_attempt"] for s in statuses] == [0, 0, 1]
+    assert statuses[0]["one_process"] == {"repeats": 3, "position": 0}
+    assert "one_process" not in statuses[2]   # alone in its process
+    for out, status in zip(outs, statuses, strict=True):
+        assert json.loads((out / "status.json").read_text()) == status
+        assert sorted(p.name for p in out.iterdir()) == [
+            "backend.log", "orbslam3.yaml", "states.csv", "status.json", "trajectory.tum"]
+        assert status["frames_fed"] == (2 if out.name == "run4" else 4)
+    assert len(read_tum(outs[0] / "trajectory.tum")[0]) == 4
+    assert not any(p.name.startswith(".") for p in tmp_path.iterdir())  # no temporaries left
+
+
 def test_bad_inputs_write_nothing(tmp_path):
     dec, sched, _ = write_condition(tmp_path, 3, TINY)
     source = open_source(decomposition=dec, schedule=sched)
@@ -242,6 +286,22 @@ def test_orbslam3_tracks_the_corridor(corridor_condition, mode, prerendered):
     assert metrics["usable"] and metrics["C"] > 0.6
     if mode == "stereo":       # metric scale: SE(3) alignment, no scale freedom
         assert metrics["ATE"] < 0.1 and metrics["scales"] == [1.0]
+
+
+@pytest.mark.slow
+def test_orbslam3_repeats_in_one_process_track_like_separate_runs(corridor_condition):
+    """Two repeats in one engine process, reset between them: both track the corridor."""
+    tmp, dec, sched, gt, vocab = corridor_condition
+    params = slam_params({"mode": "stereo"})
+    outs = [tmp / "one_process" / f"run{r}" for r in range(2)]
+    statuses = runner.run_slam_repeats(open_source(decomposition=dec, schedule=sched), outs,
+                                       params, [0, 1], vocab=vocab)
+    for out, status in zip(outs, statuses, strict=True):
+        assert status["ok"], status.get("log_tail")
+        assert status["frames_fed"] == 50 and status["frames_ok"] >= 30
+        metrics = score_run(out, gt, eval_params({}))
+        assert metrics["usable"] and metrics["C"] > 0.6 and metrics["ATE"] < 0.1
+    assert statuses[1]["timing"]["position"] == 1 and statuses[1]["timing"]["vocab_load_s"] == 0
 
 
 @pytest.mark.slow

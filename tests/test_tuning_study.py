@@ -104,6 +104,7 @@ def test_worker_shares_add_up(n, workers):
     ({"space": {"lambda_D": [2, 1]}}, "tuning.space.lambda_D"),
     ({"wrmse_cap": -1}, "tuning.wrmse_cap"),
     ({"slam_repeats": 0}, "tuning.slam_repeats"),
+    ({"slam_one_process": "yes"}, "tuning.slam_one_process"),
     ({"stability_seeds": [-1]}, "tuning.stability_seeds"),
     ({"lost_weight": -1}, "tuning.lost_weight"),
     ({"cost_scale": "sqrt"}, "tuning.cost_scale"),

@@ -368,6 +368,7 @@ properties:
       lost_weight: {type: number, minimum: 0, default: 2.0, description: "cost of a run that tracks no frame, times (1 - tracked fraction)"}
       storage: {type: string, default: "", description: "'' = the SQLite file; journal:PATH or a *.journal path = Optuna journal file (works across nodes on a shared FS); or an RDB URL (${VAR} expanded from the environment)"}
       slam_repeats: {type: integer, minimum: 1, default: 3, description: SLAM runs per training sequence and trial (the median counts)}
+      slam_one_process: {type: boolean, default: true, description: "a trial's SLAM repeats of one schedule run in one ORB-SLAM3 process, reset between them (bench/slam_one_process.py: 0.78-0.83x the seconds per repeat, C and ATE within the repeat spread); false: one process per repeat"}
       recheck:
         type: object
         default: {}

@@ -11,6 +11,7 @@ parameters raise, before anything is written.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -18,7 +19,7 @@ import shlex
 import shutil
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -108,14 +109,11 @@ def render_condition(source: FrameSource, out_dir: str | Path, params: Mapping[s
     return render_frames(source, out_dir, stereo, capture_noise_seed(source, params))
 
 
-def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any],
-             repeat: int = 0, vocab: str | Path | None = None,
-             rendered: str | Path | None = None) -> dict[str, Any]:
-    """Run the configured backend once; returns the status written to ``status.json``.
-
-    ``rendered``: a directory from :func:`render_condition` for this source and settings
-    (checked), so that repeats do not render the same frames again.
-    """
+def _prepared(source: FrameSource, params: Mapping[str, Any], vocab: str | Path | None,
+              rendered: str | Path | None
+              ) -> tuple[float | None, int | None, RenderedFrames | None, float]:
+    """Checks before anything is written: (stereo baseline, capture-noise seed, the
+    pre-rendered frames if any, the timeout of one run)."""
     baseline = _check_mode(source, params)
     noise_seed = capture_noise_seed(source, params)
     frames = None if rendered is None else open_rendered(rendered, source, baseline is not None,
@@ -124,15 +122,37 @@ def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
         if vocab is None:
             raise ConfigError("slam.vocabulary", "the orbslam3 backend needs a vocabulary file")
         check_vocabulary_file(vocab)
-    seed = int(params["seed"]) + int(repeat)
     timeout = params["timeout_s"] if params["timeout_s"] is not None \
         else default_timeout_s(len(source))
-    status: dict[str, Any] = {
-        "ok": False, "reason": "", "backend": params["backend"], "mode": params["mode"],
-        "repeat": int(repeat), "seed": seed, "timeout_s": float(timeout),
-        "sensor_noise": bool(params["sensor_noise"]), "input": _source_record(source),
-        "package_version": __version__,
-    }
+    return baseline, noise_seed, frames, float(timeout)
+
+
+def _initial_status(source: FrameSource, params: Mapping[str, Any], repeat: int,
+                    timeout: float) -> dict[str, Any]:
+    return {"ok": False, "reason": "", "backend": params["backend"], "mode": params["mode"],
+            "repeat": int(repeat), "seed": int(params["seed"]) + int(repeat),
+            "timeout_s": float(timeout), "sensor_noise": bool(params["sensor_noise"]),
+            "input": _source_record(source), "package_version": __version__}
+
+
+def _log_status(params: Mapping[str, Any], source: FrameSource, status: Mapping[str, Any]
+                ) -> None:
+    level = logging.INFO if status["ok"] else logging.WARNING
+    log.log(level, "%s run %d: %s (%d/%d frames OK, %.1f s)", params["backend"],
+            status["repeat"], status["reason"], status.get("frames_ok", 0), len(source),
+            status["total_s"])
+
+
+def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any],
+             repeat: int = 0, vocab: str | Path | None = None,
+             rendered: str | Path | None = None) -> dict[str, Any]:
+    """Run the configured backend once; returns the status written to ``status.json``.
+
+    ``rendered``: a directory from :func:`render_condition` for this source and settings
+    (checked), so that repeats do not render the same frames again.
+    """
+    baseline, noise_seed, frames, timeout = _prepared(source, params, vocab, rendered)
+    status = _initial_status(source, params, repeat, timeout)
     started = time.perf_counter()
     clean_stale_temporaries(out_dir)  # left by runs killed outright (SIGKILL, OOM)
     with atomic_path(out_dir) as tmp:
@@ -147,18 +167,84 @@ def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
         status["render_s"] = round(time.perf_counter() - began, 3)
         if params["backend"] == "orbslam3":
             assert vocab is not None  # checked above for this backend
-            status.update(_run_orbslam3(source, tmp, work, Path(vocab), params, baseline,
-                                        frames, timeout))
+            result = _run_orbslam3(source, [tmp], work, Path(vocab), params, baseline,
+                                   frames, timeout)[0]
+            assert result is not None  # the first run always has a result
+            status.update(result)
         else:
             name = "lp_" + hashlib.sha1(str(Path(out_dir).resolve()).encode()).hexdigest()[:12]
             status.update(_run_external(source, tmp, work, params, frames, timeout, name))
         shutil.rmtree(work)
         status["total_s"] = round(time.perf_counter() - started, 3)
         (tmp / "status.json").write_text(json.dumps(status, indent=2) + "\n")
-    level = logging.INFO if status["ok"] else logging.WARNING
-    log.log(level, "%s run %d: %s (%d/%d frames OK, %.1f s)", params["backend"], repeat,
-            status["reason"], status.get("frames_ok", 0), len(source), status["total_s"])
+    _log_status(params, source, status)
     return status
+
+
+def run_slam_repeats(source: FrameSource, out_dirs: Sequence[str | Path],
+                     params: Mapping[str, Any], repeats: Sequence[int],
+                     vocab: str | Path | None = None, rendered: str | Path | None = None
+                     ) -> list[dict[str, Any]]:
+    """Several repeats of one condition in one ORB-SLAM3 process; their statuses, in order.
+
+    Each ``out_dirs[i]`` is the run directory that :func:`run_slam` would write for
+    ``repeats[i]`` (same files, same status keys, plus ``one_process`` and
+    ``engine_attempt``); they appear atomically, together. The system is built once and reset between repeats, which saves
+    each later repeat the interpreter, imports and vocabulary (``bench/slam_one_process.py``:
+    0.78-0.83x the seconds per repeat, C and ATE within the repeat spread). A crash or
+    timeout fails the repeat it happened in, as it would a separate run; the repeats not yet
+    started then run in a fresh process. Other backends run :func:`run_slam` per repeat.
+    """
+    if len(out_dirs) != len(repeats):
+        raise ValueError("one run directory per repeat")
+    if params["backend"] != "orbslam3" or len(out_dirs) < 2:
+        return [run_slam(source, d, params, repeat=r, vocab=vocab, rendered=rendered)
+                for d, r in zip(out_dirs, repeats, strict=True)]
+    baseline, noise_seed, frames, timeout = _prepared(source, params, vocab, rendered)
+    assert vocab is not None  # checked by _prepared for this backend
+    started = time.perf_counter()
+    for d in out_dirs:
+        clean_stale_temporaries(d)
+    statuses = [_initial_status(source, params, r, timeout) for r in repeats]
+    with contextlib.ExitStack() as stack:
+        tmps = [stack.enter_context(atomic_path(d)) for d in out_dirs]
+        for tmp in tmps:
+            tmp.mkdir(parents=True)
+        work = tmps[0] / WORK_DIR
+        work.mkdir()
+        began = time.perf_counter()
+        if frames is None:
+            frames = render_cameras(source, work, baseline is not None, noise_seed)
+        else:
+            for status in statuses:
+                status["rendered"] = str(rendered)
+        for status in statuses:
+            status["render_s"] = round(time.perf_counter() - began, 3)
+        pending = list(range(len(out_dirs)))
+        attempt = 0
+        while pending:  # the first pending repeat always gets a result: this ends
+            attempt_dir = work / f"attempt{attempt}"
+            attempt_dir.mkdir()
+            results = _run_orbslam3(source, [tmps[i] for i in pending], attempt_dir,
+                                    Path(vocab), params, baseline, frames, timeout)
+            unstarted = []
+            for i, result in zip(pending, results, strict=True):
+                if result is None:
+                    unstarted.append(i)
+                else:
+                    statuses[i].update(result)
+                    statuses[i]["total_s"] = round(time.perf_counter() - started, 3)
+                    statuses[i]["engine_attempt"] = attempt
+            if unstarted:
+                log.warning("the engine stopped before repeats %s; running them in a fresh "
+                            "process", [repeats[i] for i in unstarted])
+            pending, attempt = unstarted, attempt + 1
+        shutil.rmtree(work)
+        for tmp, status in zip(tmps, statuses, strict=True):
+            (tmp / "status.json").write_text(json.dumps(status, indent=2) + "\n")
+    for status in statuses:
+        _log_status(params, source, status)
+    return statuses
 
 
 def worker_phases(timing: Mapping[str, Any], spawned: float, ended: float) -> dict[str, float]:
@@ -181,51 +267,81 @@ def worker_phases(timing: Mapping[str, Any], spawned: float, ended: float) -> di
             "exit": round(ended - timing["t_loop_end"], 3)}
 
 
-def _run_orbslam3(source: FrameSource, run_dir: Path, work: Path, vocab: Path,
+def _run_orbslam3(source: FrameSource, run_dirs: Sequence[Path], work: Path, vocab: Path,
                   params: Mapping[str, Any], baseline: float | None,
-                  frames: RenderedFrames, timeout: float) -> dict[str, Any]:
+                  frames: RenderedFrames, timeout: float) -> list[dict[str, Any] | None]:
+    """One engine process tracking the frames once per run directory (reset between); each
+    run's result, or None for a run the process never started (it ended before)."""
     fps = int(params["fps"]) if params["fps"] is not None else source.fps()
-    settings = run_dir / "orbslam3.yaml"
-    write_orbslam3_settings(settings, source.intrinsics, source.width, source.height, fps,
-                            params, baseline_m=baseline)
+    for run_dir in run_dirs:
+        write_orbslam3_settings(run_dir / "orbslam3.yaml", source.intrinsics, source.width,
+                                source.height, fps, params, baseline_m=baseline)
     left, right = frames.left, frames.right
     np.save(work / "timestamps.npy", source.timestamps_ns.astype(np.float64) * 1e-9)
     np.save(work / "frame_index.npy", source.frame_index.astype(np.int64))
-    states, trajectory = run_dir / "states.csv", run_dir / "trajectory.tum"
-    done = work / "done.json"
+    outputs = [{"states": str(d / "states.csv"), "trajectory": str(d / "trajectory.tum"),
+                "done": str(work / f"done{i}.json")} for i, d in enumerate(run_dirs)]
     pace = pace_seconds(params)
-    job = {"vocab": str(vocab.resolve()), "settings": str(settings.resolve()),
-           "left": str(left), "right": str(right) if right else None,
-           "timestamps": str(work / "timestamps.npy"),
-           "frame_index": str(work / "frame_index.npy"), "pace_s": pace,
-           "states": str(states), "trajectory": str(trajectory), "done": str(done)}
+    job: dict[str, Any] = {
+        "vocab": str(vocab.resolve()), "settings": str((run_dirs[0] / "orbslam3.yaml").resolve()),
+        "left": str(left), "right": str(right) if right else None,
+        "timestamps": str(work / "timestamps.npy"),
+        "frame_index": str(work / "frame_index.npy"), "pace_s": pace}
+    if len(run_dirs) == 1:
+        job.update(outputs[0])
+    else:
+        job["repeats"] = outputs
     job_path = work / "job.json"
     job_path.write_text(json.dumps(job))
-    logfile = run_dir / "backend.log"
+    logfile = run_dirs[0] / "backend.log"
     spawned = time.time()
-    outcome = run_with_timeout([*WORKER_ARGV, str(job_path)], logfile, timeout,
-                               env={"OMP_NUM_THREADS": "1"})
+    outcome = run_with_timeout([*WORKER_ARGV, str(job_path)], logfile,
+                               timeout * len(run_dirs), env={"OMP_NUM_THREADS": "1"})
     ended = time.time()
-    fed = _complete_lines(states, STATES_HEADER)
-    _complete_lines(trajectory)
-    finished = done.exists() and outcome.ok
-    result: dict[str, Any] = {
-        "ok": finished,
-        "reason": "finished" if finished else
-        f"{outcome.describe()} after {fed} of {len(source)} frames",
-        "wall_s": round(outcome.wall_s, 3),
-        "frames_total": len(source), "frames_fed": fed, "frames_ok": _count_ok(states),
+    for run_dir in run_dirs[1:]:
+        shutil.copyfile(logfile, run_dir / "backend.log")
+    results: list[dict[str, Any] | None] = []
+    failed = False
+    for i, (run_dir, out) in enumerate(zip(run_dirs, outputs, strict=True)):
+        done = Path(out["done"])
+        states, trajectory = Path(out["states"]), Path(out["trajectory"])
+        if failed or (i and not states.exists()):
+            results.append(None)  # the process ended before this repeat began
+            failed = True
+            continue
+        fed = _complete_lines(states, STATES_HEADER)
+        _complete_lines(trajectory)
+        # one run: finished when its loop ended and the process exited cleanly; several:
+        # each repeat whose loop ended is finished, whatever became of a later one
+        if not (done.exists() and (outcome.ok or len(run_dirs) > 1)):
+            result = _result(source, run_dir, False,
+                             f"{outcome.describe()} after {fed} of {len(source)} frames",
+                             outcome, fed, vocab, pace, fps)
+            result["log_tail"] = log_tail(logfile)
+            results.append(result)
+            failed = True
+            continue
+        result = _result(source, run_dir, True, "finished", outcome, fed, vocab, pace, fps)
+        result["timing"] = json.loads(done.read_text())
+        if result["timing"].get("position", 0) == 0:
+            result["phases_s"] = worker_phases(result["timing"], spawned, ended)
+        if len(run_dirs) > 1:
+            result["one_process"] = {"repeats": len(run_dirs), "position": i}
+        results.append(result)
+    return results
+
+
+def _result(source: FrameSource, run_dir: Path, ok: bool, reason: str, outcome: Any,
+            fed: int, vocab: Path, pace: float, fps: int) -> dict[str, Any]:
+    return {
+        "ok": ok, "reason": reason, "wall_s": round(outcome.wall_s, 3),
+        "frames_total": len(source), "frames_fed": fed,
+        "frames_ok": _count_ok(run_dir / "states.csv"),
         "pace_ms": round(1000.0 * pace, 3), "fps_setting": fps,
         "vocabulary": str(vocab), "per_frame_states": True,
         "trajectory_poses": "per-frame camera-to-world pose returned by track_*() for "
                             "frames with state OK (map of that moment, not re-optimised)",
     }
-    if done.exists():
-        result["timing"] = json.loads(done.read_text())
-        result["phases_s"] = worker_phases(result["timing"], spawned, ended)
-    if not finished:
-        result["log_tail"] = log_tail(logfile)
-    return result
 
 
 def _format_template(template: str, values: Mapping[str, str]) -> str:

@@ -9,6 +9,13 @@ everything up to the last frame. Monocular tracking is paced: each frame takes a
 After the last frame the process ends with ``os._exit`` without ``shutdown()``: the per-frame
 results are complete by then, and ORB-SLAM3's shutdown has aborted and hung here.
 
+A job may list several ``repeats`` (each with its own ``states``, ``trajectory`` and
+``done`` paths): the system is built once and tracks the frames once per repeat, with
+``Slam.reset()`` between them, so a condition's repeats pay for the interpreter, imports and
+vocabulary once (``bench/slam_one_process.py``: C and ATE within the repeat spread of
+separate processes). Each repeat's ``done`` file appears when its loop ends, so a crash in
+one repeat leaves the earlier ones complete.
+
 The summary carries wall-clock stamps (``time.time()``) of the worker's phases (module start,
 imports done, system built, loop done) so the runner can split a run's time into interpreter
 start, imports, vocabulary load, tracking loop and exit. Quaternions are computed here in
@@ -63,8 +70,55 @@ def _tum_line(t: float, pose_wc: np.ndarray) -> str:
             f"{q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}\n")
 
 
-def run(job: dict) -> tuple[dict, object]:
-    """Track every frame; returns the timing summary and the (still running) system."""
+def repeat_outputs(job: dict) -> list[dict]:
+    """The (states, trajectory, done) paths of each repeat a job asks for (one by default)."""
+    if "repeats" in job:
+        return list(job["repeats"])
+    return [{k: job[k] for k in ("states", "trajectory", "done")}]
+
+
+def _track(slam: object, pos: object, outputs: dict, left: np.ndarray,
+           right: np.ndarray | None, stamps: np.ndarray, frame_index: np.ndarray,
+           pace: float) -> dict:
+    """Feed every frame once; the loop's timing summary."""
+    track_ms = np.zeros(len(stamps))
+    with open(outputs["states"], "w", buffering=1) as states, \
+            open(outputs["trajectory"], "w", buffering=1) as trajectory:
+        states.write(STATES_HEADER)
+        loop_start = time.perf_counter()
+        for i, t in enumerate(stamps):
+            began = time.perf_counter()
+            image = np.ascontiguousarray(left[i])
+            if right is None:
+                result = slam.track_monocular(image, float(t))  # type: ignore[attr-defined]
+            else:
+                result = slam.track_stereo(  # type: ignore[attr-defined]
+                    image, np.ascontiguousarray(right[i]), float(t))
+            took = time.perf_counter() - began
+            track_ms[i] = 1000.0 * took
+            state = result.state
+            states.write(f"{int(frame_index[i])},{float(t):.9f},{state.name},"
+                         f"{int(result.num_tracked_points)}\n")
+            if state == pos.TrackingState.OK and result.pose_wc is not None:  # type: ignore[attr-defined]
+                trajectory.write(_tum_line(float(t), result.pose_wc))
+            if took < pace:
+                time.sleep(pace - took)
+        loop_s = time.perf_counter() - loop_start
+    return {"frames_fed": int(len(stamps)), "t_loop_end": time.time(),
+            "loop_s": round(loop_s, 3), "track_ms_mean": round(float(track_ms.mean()), 2),
+            "track_ms_p95": round(float(np.percentile(track_ms, 95)), 2),
+            "track_ms_max": round(float(track_ms.max()), 2),
+            "frames_slower_than_pace": int((track_ms > 1000.0 * pace).sum()) if pace else None}
+
+
+def _write_done(path: str, summary: dict) -> None:
+    tmp = Path(path).with_suffix(".part")
+    tmp.write_text(json.dumps(summary))
+    os.replace(tmp, path)
+
+
+def run(job: dict, niceness: int | None = None) -> object:
+    """Track every frame once per repeat (reset between); returns the (running) system."""
     import pyorbslam3 as pos
 
     imported = time.time()
@@ -77,35 +131,20 @@ def run(job: dict) -> tuple[dict, object]:
     loaded = time.perf_counter()
     slam = pos.Slam(job["vocab"], job["settings"], sensor, use_viewer=False)
     load_s = time.perf_counter() - loaded
-    track_ms = np.zeros(len(stamps))
-    with open(job["states"], "w", buffering=1) as states, \
-            open(job["trajectory"], "w", buffering=1) as trajectory:
-        states.write(STATES_HEADER)
-        loop_start = time.perf_counter()
-        for i, t in enumerate(stamps):
+    outputs = repeat_outputs(job)
+    for position, out in enumerate(outputs):
+        reset_s = 0.0
+        if position:
             began = time.perf_counter()
-            image = np.ascontiguousarray(left[i])
-            if right is None:
-                result = slam.track_monocular(image, float(t))
-            else:
-                result = slam.track_stereo(image, np.ascontiguousarray(right[i]), float(t))
-            took = time.perf_counter() - began
-            track_ms[i] = 1000.0 * took
-            state = result.state
-            states.write(f"{int(frame_index[i])},{float(t):.9f},{state.name},"
-                         f"{int(result.num_tracked_points)}\n")
-            if state == pos.TrackingState.OK and result.pose_wc is not None:
-                trajectory.write(_tum_line(float(t), result.pose_wc))
-            if took < pace:
-                time.sleep(pace - took)
-        loop_s = time.perf_counter() - loop_start
-    summary = {"frames_fed": int(len(stamps)), "vocab_load_s": round(load_s, 3),
-               "t_start": _T_START, "t_imported": imported, "t_loop_end": time.time(),
-               "loop_s": round(loop_s, 3), "track_ms_mean": round(float(track_ms.mean()), 2),
-               "track_ms_p95": round(float(np.percentile(track_ms, 95)), 2),
-               "track_ms_max": round(float(track_ms.max()), 2),
-               "frames_slower_than_pace": int((track_ms > 1000.0 * pace).sum()) if pace else None}
-    return summary, slam
+            slam.reset()
+            reset_s = time.perf_counter() - began
+        summary = _track(slam, pos, out, left, right, stamps, frame_index, pace)
+        summary.update({"vocab_load_s": round(load_s, 3) if position == 0 else 0.0,
+                        "reset_s": round(reset_s, 3), "position": position,
+                        "repeats_in_process": len(outputs), "t_start": _T_START,
+                        "t_imported": imported, "niceness": niceness, "t_done": time.time()})
+        _write_done(out["done"], summary)
+    return slam
 
 
 # Niceness the engine asks for. Monocular ORB-SLAM3 is paced in real time, so the frames
@@ -131,12 +170,7 @@ def main(argv: list[str]) -> int:
     job = json.loads(Path(argv[1]).read_text())
     niceness = raise_priority()
     # Hold the system: letting it be collected would run ORB-SLAM3's shutdown.
-    summary, _system = run(job)
-    summary["niceness"] = niceness
-    summary["t_done"] = time.time()
-    tmp = Path(job["done"]).with_suffix(".part")
-    tmp.write_text(json.dumps(summary))
-    os.replace(tmp, job["done"])
+    _system = run(job, niceness)
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(0)

@@ -101,6 +101,9 @@ def tuning_params(raw: Mapping[str, Any] | None, prefix: str = "tuning.") -> dic
     v = params["slam_repeats"]
     if isinstance(v, bool) or not isinstance(v, int) or v < 1:
         raise ConfigError(f"{prefix}slam_repeats", f"must be an integer >= 1, got {v!r}")
+    if not isinstance(params["slam_one_process"], bool):
+        raise ConfigError(f"{prefix}slam_one_process",
+                          f"must be true or false, got {params['slam_one_process']!r}")
     if params["cost_scale"] not in ("log", "linear"):
         raise ConfigError(f"{prefix}cost_scale",
                           f"must be log or linear, got {params['cost_scale']!r}")
@@ -229,7 +232,7 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
     from lightning_pipe.oracle.solve import solve_sequence
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import Schedule, write_schedule
-    from lightning_pipe.slam.runner import render_condition, run_slam
+    from lightning_pipe.slam.runner import render_condition, run_slam, run_slam_repeats
     from lightning_pipe.slam.sources import open_source
 
     if ctx.calibration is None:
@@ -248,31 +251,42 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
                                          f"{seq.decomposition} has {len(table)}")
         trial_dir = ctx.work_dir / f"trial{trial_number:04d}" / seq.name
         schedule_path = trial_dir / "oracle.parquet"
-        runs: list[dict[str, Any]] = []
+        slots: list[dict[str, Any] | None] = []
         reused = 0
-        source = None          # opened, and its frames rendered, at the first uncached repeat
-        rendered = trial_dir / "rendered"
+        missing: list[tuple[int, Path | None]] = []   # (repeat, its run-cache file)
         for repeat in range(p["slam_repeats"]):
             key = run_key(ctx.decomposition_sha(seq), indices, ctx.slam, ctx.evaluation, repeat)
             cached = ctx.run_cache / f"{key}.json" if ctx.run_cache is not None else None
             if cached is not None and cached.is_file():
-                runs.append(json.loads(cached.read_text()))
+                slots.append(json.loads(cached.read_text()))
                 reused += 1
-                continue
-            if source is None:   # the repeats see identical frames: render them once
-                write_schedule(schedule_path, Schedule(
-                    "oracle", table.table.column("frame_index"), table.timestamps_ns, indices,
-                    ctx.levels, parameters={"weights": weights.to_json(), "trial": trial_number}))
-                source = open_source(decomposition=seq.decomposition, schedule=schedule_path)
-                render_condition(source, rendered, ctx.slam)
-            run_dir = trial_dir / f"run{repeat}"
-            run_slam(source, run_dir, ctx.slam, repeat=repeat, vocab=ctx.vocab, rendered=rendered)
-            m = score_run(run_dir, seq.gt, ctx.evaluation)
-            run = {k: m.get(k) for k in ("C", "ATE", "WRMSE", "tracked_fraction", "C_per_map",
-                                          "ATE_per_map")}
-            runs.append(run)
-            if cached is not None:
-                write_text_atomic(cached, json.dumps(run) + "\n")
+            else:
+                slots.append(None)
+                missing.append((repeat, cached))
+        if missing:   # the repeats see identical frames: render them once
+            write_schedule(schedule_path, Schedule(
+                "oracle", table.table.column("frame_index"), table.timestamps_ns, indices,
+                ctx.levels, parameters={"weights": weights.to_json(), "trial": trial_number}))
+            source = open_source(decomposition=seq.decomposition, schedule=schedule_path)
+            rendered = trial_dir / "rendered"
+            render_condition(source, rendered, ctx.slam)
+            run_dirs = [trial_dir / f"run{repeat}" for repeat, _ in missing]
+            if p["slam_one_process"]:
+                run_slam_repeats(source, run_dirs, ctx.slam, [r for r, _ in missing],
+                                 vocab=ctx.vocab, rendered=rendered)
+            else:
+                for (repeat, _), run_dir in zip(missing, run_dirs, strict=True):
+                    run_slam(source, run_dir, ctx.slam, repeat=repeat, vocab=ctx.vocab,
+                             rendered=rendered)
+            for (repeat, cached), run_dir in zip(missing, run_dirs, strict=True):
+                m = score_run(run_dir, seq.gt, ctx.evaluation)
+                run = {k: m.get(k) for k in ("C", "ATE", "WRMSE", "tracked_fraction",
+                                              "C_per_map", "ATE_per_map")}
+                slots[repeat] = run
+                if cached is not None:
+                    write_text_atomic(cached, json.dumps(run) + "\n")
+        runs: list[dict[str, Any]] = [r for r in slots if r is not None]
+        assert len(runs) == len(slots)
         costs = [run_cost(r["WRMSE"], r["tracked_fraction"], p["wrmse_cap"], p["lost_weight"],
                           p["cost_scale"]) for r in runs]
         mean_level = float(np.mean(ctx.levels[indices]))
