@@ -14,10 +14,15 @@ LED's level and α the mean ambient radiance (if albedo does not follow the dist
 the estimated share is α / mean lum(I). E_L is rendered exactly here (the scene with albedo 1
 and no gloss), an upper bound of what a stereo depth map gives.
 
-It prints per sequence the true and estimated share (median and 10th-90th percentile), their
-logit correlation, and the relit 0 % luminance (share × the capture's mean) against the
-truth, next to what ``bench/ambient_share.py`` printed for CLID. Run it anywhere (it renders
-from the simulator; one core, about a minute per sequence at 160 × 120):
+The same estimator also runs on the irradiance a robot can compute: SGBM disparity of the
+8-bit stereo pair (the pipeline's matcher settings) → depth → points, normals from their
+image gradients, and the LED's law (inverse square, surface cosine, cone profile) from its
+calibration; unmatched pixels count with the fitted pixels' share.
+
+It prints per sequence the true and both estimated shares (median and 10th-90th
+percentile), their logit correlation, and the relit 0 % luminance (share × the capture's
+mean) against the truth, to set beside what ``bench/ambient_share.py`` printed for CLID.
+Run it anywhere (it renders from the simulator; one core, a few minutes at 320 × 240):
 
     .venv/bin/python bench/led_irradiance_cue.py --stride 4
 """
@@ -31,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from lightning_pipe.imaging import LUMA
+from lightning_pipe.imaging import LUMA, linear_to_gray8
 from lightning_pipe.sim.render import render_views
 from lightning_pipe.sim.robot import VirtualRobot
 
@@ -50,10 +55,12 @@ def irradiance_renderer(renderer):
 def estimate_share(image: np.ndarray, irradiance: np.ndarray) -> float | None:
     """The image-level ambient share from the line lum(I) ≈ α + β lum(E_L) fitted over the
     unclipped, LED-lit pixels: α per fitted pixel, all of an unlit pixel (a window, beyond
-    the cone), and the fitted pixels' share of a clipped one."""
+    the cone), and the fitted pixels' share of a pixel that is clipped or has no irradiance
+    (NaN: no stereo match)."""
     lum_i, lum_e = image @ LUMA, irradiance @ LUMA
+    known = np.isfinite(lum_e)
     clipped = image.max(axis=-1) >= WHITE
-    lit = lum_e > 0
+    lit = known & (np.nan_to_num(lum_e) > 0)
     ok = lit & ~clipped
     if ok.sum() < 50 or np.ptp(lum_e[ok]) <= 0 or lum_i.sum() <= 0:
         return None
@@ -62,9 +69,36 @@ def estimate_share(image: np.ndarray, irradiance: np.ndarray) -> float | None:
     if beta <= 0:       # brighter where the LED is weaker: nothing to read; all ambient
         alpha = mean_ok
     share_ok = float(np.clip(alpha, 0.0, mean_ok)) / max(mean_ok, 1e-9)
-    ambient = (share_ok * lum_i[ok].sum() + lum_i[~lit & ~clipped].sum()
-               + share_ok * lum_i[clipped & lit].sum() + lum_i[clipped & ~lit].sum())
+    unlit = known & ~lit
+    unknown = ~unlit & ~ok
+    ambient = share_ok * (lum_i[ok].sum() + lum_i[unknown].sum()) + lum_i[unlit].sum()
     return float(ambient / lum_i.sum())
+
+
+def stereo_irradiance(left8: np.ndarray, right8: np.ndarray, camera, baseline_m: float,
+                      light) -> np.ndarray:
+    """(H, W, 3) LED irradiance (same units as the flat render, NaN where unmatched) from the
+    8-bit stereo pair: SGBM disparity → depth → points, normals from the points' image
+    gradients, then the LED's inverse-square, cosine and cone law from its calibration."""
+    from lightning_pipe.clid.stereo import StereoMatch, _sgbm  # noqa: PLC2701
+
+    disparity = _sgbm(left8, right8, StereoMatch(max_disparity=64, block=5))
+    depth = camera.fx * baseline_m / disparity                     # NaN where unmatched
+    rays = camera.rays()                                           # (H, W, 3), z = 1
+    points = rays * depth[..., None]
+    du = np.gradient(points, axis=1)
+    dv = np.gradient(points, axis=0)
+    normal = np.cross(du, dv)
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True) + 1e-12
+    flip = np.sum(normal * points, axis=-1) > 0                    # face the camera
+    normal[flip] *= -1
+    to_light = np.asarray(light.offset_m)[None, None, :] - points
+    d2 = np.sum(to_light * to_light, axis=-1)
+    ell = to_light / np.sqrt(d2)[..., None]
+    cos_surface = np.clip(np.sum(normal * ell, axis=-1), 0.0, None)
+    emit = light.profile(-ell[..., 2])                             # beam axis: camera z
+    e = light.intensity_cd * emit * cos_surface / (d2 + light.radius_m ** 2)
+    return (e[..., None] * light.colour[None, None, :]).astype(np.float32)
 
 
 def logit(p: np.ndarray) -> np.ndarray:
@@ -76,44 +110,53 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default="config.yaml")
     ap.add_argument("--stride", type=int, default=4, help="every n-th frame")
-    ap.add_argument("--width", type=int, default=160)
-    ap.add_argument("--height", type=int, default=120)
+    ap.add_argument("--width", type=int, default=320)
+    ap.add_argument("--height", type=int, default=240)
     args = ap.parse_args()
     sequences = yaml.safe_load(Path(args.config).read_text())["sequences"]
     level = 0.5
-    every_true, every_est = [], []
+    every: dict[str, list[np.ndarray]] = {"true": [], "exact": [], "stereo": []}
     for name, spec in sequences.items():
         robot = VirtualRobot(spec.get("scenario", name), int(spec.get("seed", 0)),
-                             width=args.width, height=args.height, stereo=False)
+                             width=args.width, height=args.height, stereo=True)
         flat = irradiance_renderer(robot.renderer)
+        light = robot.renderer.light
         frames = range(0, min(len(robot), int(spec.get("frames", len(robot)))), args.stride)
-        true, est, relit_true, relit_est = [], [], [], []
+        rows = []
         for i in frames:
-            (ambient, light), = render_views(robot.renderer, robot.trajectory.matrices[i], False)
-            (_, irradiance), = render_views(flat, robot.trajectory.matrices[i], False)
-            image = np.clip(ambient + level * light, 0.0, 1.0)
-            est_share = estimate_share(image, irradiance)
-            if est_share is None:
+            pose = robot.trajectory.matrices[i]
+            (ambient, led), (ambient_r, led_r) = render_views(robot.renderer, pose, True,
+                                                              robot.rig)
+            (_, irradiance), = render_views(flat, pose, False)
+            image = np.clip(ambient + level * led, 0.0, 1.0)
+            right = np.clip(ambient_r + level * led_r, 0.0, 1.0)
+            stereo = stereo_irradiance(linear_to_gray8(image), linear_to_gray8(right),
+                                       robot.camera, robot.rig.baseline_m, light)
+            exact, from_stereo = estimate_share(image, irradiance), estimate_share(image, stereo)
+            if exact is None or from_stereo is None:
                 continue
             mean_i = float((image @ LUMA).mean())
-            true.append(float((np.clip(ambient, 0, 1) @ LUMA).mean()) / max(mean_i, 1e-9))
-            est.append(est_share)
-            relit_true.append(true[-1] * mean_i)
-            relit_est.append(est_share * mean_i)
-        t, e = np.asarray(true), np.asarray(est)
-        every_true.append(t)
-        every_est.append(e)
-        r = np.corrcoef(logit(t), logit(e))[0, 1] if len(t) > 2 else float("nan")
+            true = float((np.clip(ambient, 0, 1) @ LUMA).mean()) / max(mean_i, 1e-9)
+            rows.append((true, exact, from_stereo, mean_i))
+        t, e, st, mean_i = (np.asarray(c) for c in zip(*rows, strict=True))
+        every["true"].append(t)
+        every["exact"].append(e)
+        every["stereo"].append(st)
+        parts = []
+        for label, est in (("exact irradiance", e), ("stereo irradiance", st)):
+            r = np.corrcoef(logit(t), logit(est))[0, 1]
+            parts.append(f"{label} {np.median(est):.3f} [{np.percentile(est, 10):.3f}, "
+                         f"{np.percentile(est, 90):.3f}] r {r:.2f} relit 0 % "
+                         f"{np.sum(est * mean_i) / np.sum(t * mean_i) - 1:+.0%}")
         print(f"{name} ({spec.get('role')}, {len(t)} frames): share true {np.median(t):.3f} "
-              f"[{np.percentile(t, 10):.3f}, {np.percentile(t, 90):.3f}], LED-irradiance "
-              f"estimate {np.median(e):.3f} [{np.percentile(e, 10):.3f}, "
-              f"{np.percentile(e, 90):.3f}], logit r {r:.2f}; relit 0 % luminance against "
-              f"the truth {np.mean(relit_est) / np.mean(relit_true) - 1:+.0%}", flush=True)
-    t, e = np.concatenate(every_true), np.concatenate(every_est)
-    slope = np.polyfit(logit(t), logit(e), 1)[0]
-    print(f"all {len(t)} frames: logit r {np.corrcoef(logit(t), logit(e))[0, 1]:.2f}, "
-          f"slope {slope:.2f}")
-
+              f"[{np.percentile(t, 10):.3f}, {np.percentile(t, 90):.3f}]; "
+              + "; ".join(parts), flush=True)
+    t = np.concatenate(every["true"])
+    for label in ("exact", "stereo"):
+        est = np.concatenate(every[label])
+        slope = np.polyfit(logit(t), logit(est), 1)[0]
+        print(f"all {len(t)} frames, {label} irradiance: logit r "
+              f"{np.corrcoef(logit(t), logit(est))[0, 1]:.2f}, slope {slope:.2f}")
 
 if __name__ == "__main__":
     main()
