@@ -37,7 +37,7 @@ import numpy as np
 import yaml
 
 from lightning_pipe.imaging import LUMA, linear_to_gray8
-from lightning_pipe.sim.render import render_views
+from lightning_pipe.sim.render import _irradiance, render_views  # the renderer's LED law
 from lightning_pipe.sim.robot import VirtualRobot
 
 WHITE = 0.999
@@ -92,12 +92,11 @@ def stereo_irradiance(left8: np.ndarray, right8: np.ndarray, camera, baseline_m:
     normal /= np.linalg.norm(normal, axis=-1, keepdims=True) + 1e-12
     flip = np.sum(normal * points, axis=-1) > 0                    # face the camera
     normal[flip] *= -1
-    to_light = np.asarray(light.offset_m)[None, None, :] - points
-    d2 = np.sum(to_light * to_light, axis=-1)
-    ell = to_light / np.sqrt(d2)[..., None]
-    cos_surface = np.clip(np.sum(normal * ell, axis=-1), 0.0, None)
-    emit = light.profile(-ell[..., 2])                             # beam axis: camera z
-    e = light.intensity_cd * emit * cos_surface / (d2 + light.radius_m ** 2)
+    flat_points = points.reshape(-1, 3).T.astype(np.float32)       # (3, N), camera frame
+    e, ell = _irradiance(flat_points, normal.reshape(-1, 3).T.astype(np.float32),
+                         np.asarray(light.offset_m, np.float32), light.intensity_cd, None,
+                         0.0, light.radius_m)
+    e = (e * light.profile(-ell[2])).reshape(depth.shape)           # beam axis: camera z
     return (e[..., None] * light.colour[None, None, :]).astype(np.float32)
 
 

@@ -141,12 +141,16 @@ def balance(ambient: np.ndarray, light: np.ndarray, rng: np.random.Generator,
     LED at the camera's one fixed exposure (the sequences' renderer), and only the ambient
     is scaled; the share is redrawn until the capture's median luminance lies in
     ``brightness`` (the range the fixed exposure was set for), and a view with none is
-    rejected (None), so a view the LED alone lights brightly gets only low shares. Why: the robot never changes its exposure or its LED, so on its frames the
-    light's radiance at a given level, distance and albedo is a constant of the hardware,
+    rejected (None), so a view the LED alone lights brightly gets only low shares.
+
+    Why calibrated: the robot never changes its exposure or its LED, so on its frames the light's
+    radiance at a given level, distance and albedo is a constant of the hardware,
     and an image brighter than the LED can explain at the distances in view holds ambient
     light. With relative photometry that cue is absent from training, and the network
     predicted low shares for bright daylight frames (tunnel_in's first 56 frames: true 0.70,
-    CLID 0.16) and high ones for dim corridor frames (true 0.16, CLID 0.69).
+    CLID 0.16) and high ones for dim corridor frames (true 0.16, CLID 0.69). Trained on
+    calibrated stills, with surface or robot viewpoints, CLID's relit sequence frames came
+    out worse still (README, CLID), so relative stays the default.
     """
     a, s = luminance(ambient), luminance(light)
     ok = (a > 0) & (s > 0)

@@ -108,8 +108,9 @@ def _try_view(scene: Scene, qi: int, rng: np.random.Generator,
 
 @dataclass(frozen=True)
 class RobotSampling:
-    """The robot camera's pose distribution, from the scenarios' paths (motion.PathSpec):
-    0.75-0.95 m high, pitched 4 degrees down, a little roll from the gait."""
+    """The robot camera's pose distribution. The scenarios' paths (motion.PathSpec) hold
+    the camera 0.75-0.95 m high, pitched 4 degrees down, with a little roll from the gait;
+    the sampled ranges are a little wider."""
 
     height_m: tuple[float, float] = (0.7, 1.0)
     pitch_deg: tuple[float, float] = (-9.0, 1.0)

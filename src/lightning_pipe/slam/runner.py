@@ -183,21 +183,23 @@ def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
 
 def run_slam_repeats(source: FrameSource, out_dirs: Sequence[str | Path],
                      params: Mapping[str, Any], repeats: Sequence[int],
-                     vocab: str | Path | None = None, rendered: str | Path | None = None
-                     ) -> list[dict[str, Any]]:
+                     vocab: str | Path | None = None, rendered: str | Path | None = None,
+                     one_process: bool = True) -> list[dict[str, Any]]:
     """Several repeats of one condition in one ORB-SLAM3 process; their statuses, in order.
 
     Each ``out_dirs[i]`` is the run directory that :func:`run_slam` would write for
     ``repeats[i]`` (same files, same status keys, plus ``one_process`` and
-    ``engine_attempt``); they appear atomically, together. The system is built once and reset between repeats, which saves
-    each later repeat the interpreter, imports and vocabulary (``bench/slam_one_process.py``:
-    0.78-0.83x the seconds per repeat, C and ATE within the repeat spread). A crash or
-    timeout fails the repeat it happened in, as it would a separate run; the repeats not yet
-    started then run in a fresh process. Other backends run :func:`run_slam` per repeat.
+    ``engine_attempt``); they appear atomically, together. The system is built once and
+    reset between repeats, which saves each later repeat the interpreter, imports and
+    vocabulary (``bench/slam_one_process.py``: 0.78-0.83x the seconds per repeat, C and ATE
+    within the repeat spread). A crash or timeout fails the repeat it happened in, as it
+    would a separate run; the repeats not yet started then run in a fresh process. The
+    process's time limit is the sum of its repeats' limits. With ``one_process`` false, or
+    another backend, each repeat is a :func:`run_slam` of its own.
     """
     if len(out_dirs) != len(repeats):
         raise ValueError("one run directory per repeat")
-    if params["backend"] != "orbslam3" or len(out_dirs) < 2:
+    if not one_process or params["backend"] != "orbslam3" or len(out_dirs) < 2:
         return [run_slam(source, d, params, repeat=r, vocab=vocab, rendered=rendered)
                 for d, r in zip(out_dirs, repeats, strict=True)]
     baseline, noise_seed, frames, timeout = _prepared(source, params, vocab, rendered)
@@ -318,13 +320,12 @@ def _run_orbslam3(source: FrameSource, run_dirs: Sequence[Path], work: Path, voc
                              f"{outcome.describe()} after {fed} of {len(source)} frames",
                              outcome, fed, vocab, pace, fps)
             result["log_tail"] = log_tail(logfile)
-            results.append(result)
             failed = True
-            continue
-        result = _result(source, run_dir, True, "finished", outcome, fed, vocab, pace, fps)
-        result["timing"] = json.loads(done.read_text())
-        if result["timing"].get("position", 0) == 0:
-            result["phases_s"] = worker_phases(result["timing"], spawned, ended)
+        else:
+            result = _result(source, run_dir, True, "finished", outcome, fed, vocab, pace, fps)
+            result["timing"] = json.loads(done.read_text())
+            if result["timing"].get("position", 0) == 0:
+                result["phases_s"] = worker_phases(result["timing"], spawned, ended)
         if len(run_dirs) > 1:
             result["one_process"] = {"repeats": len(run_dirs), "position": i}
         results.append(result)

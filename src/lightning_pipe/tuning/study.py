@@ -232,7 +232,7 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
     from lightning_pipe.oracle.solve import solve_sequence
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import Schedule, write_schedule
-    from lightning_pipe.slam.runner import render_condition, run_slam, run_slam_repeats
+    from lightning_pipe.slam.runner import render_condition, run_slam_repeats
     from lightning_pipe.slam.sources import open_source
 
     if ctx.calibration is None:
@@ -271,13 +271,9 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
             rendered = trial_dir / "rendered"
             render_condition(source, rendered, ctx.slam)
             run_dirs = [trial_dir / f"run{repeat}" for repeat, _ in missing]
-            if p["slam_one_process"]:
-                run_slam_repeats(source, run_dirs, ctx.slam, [r for r, _ in missing],
-                                 vocab=ctx.vocab, rendered=rendered)
-            else:
-                for (repeat, _), run_dir in zip(missing, run_dirs, strict=True):
-                    run_slam(source, run_dir, ctx.slam, repeat=repeat, vocab=ctx.vocab,
-                             rendered=rendered)
+            run_slam_repeats(source, run_dirs, ctx.slam, [r for r, _ in missing],
+                             vocab=ctx.vocab, rendered=rendered,
+                             one_process=p["slam_one_process"])
             for (repeat, cached), run_dir in zip(missing, run_dirs, strict=True):
                 m = score_run(run_dir, seq.gt, ctx.evaluation)
                 run = {k: m.get(k) for k in ("C", "ATE", "WRMSE", "tracked_fraction",
