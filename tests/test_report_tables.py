@@ -116,3 +116,25 @@ def test_share_better_extremes_and_empty():
     assert slam_tables.share_better([math.inf], [0.3]) == 0.0
     with pytest.raises(ValueError):
         slam_tables.share_better([], [1.0])
+
+
+def _online(c_values, light):
+    cond = _cond(c_values, [1.0] * len(c_values), light)
+    cond["runs"] = [{"C": c, "WRMSE": 1.0} for c in c_values]
+    return cond
+
+
+def test_online_table_verdict_and_run_pairs_on_completion():
+    conds = {"tie": {"fixed000": _online([0.50, 0.55], 0.0),
+                     "ilc": _online([0.986, 0.9885, 0.995], 0.95),
+                     "fixed100": _online([0.987, 0.989, 0.997], 1.0)},
+             "win": {"fixed000": _online([0.0, 0.0], 0.0),
+                     "ilc": _online([0.9, 0.95], 0.6),
+                     "fixed100": _online([0.5, 0.6], 1.0)}}
+    df = slam_tables.online_table(conds).set_index("Run")
+    assert df.loc["tie", "ILC tracks further than both"] == "no"   # median 0.9885 < 0.989
+    assert df.loc["tie", "ILC C > 0% (run pairs)"] == "100 %"
+    assert df.loc["tie", "ILC C > 100% (run pairs)"] == "33 %"      # 3 of 9 pairs
+    assert df.loc["win", "ILC tracks further than both"] == "yes"
+    assert df.loc["win", "ILC C > 100% (run pairs)"] == "100 %"
+    assert slam_tables.run_completion({"runs": [{"C": None}, {"C": 0.5}]}) == [0.0, 0.5]

@@ -94,10 +94,21 @@ def share_better(candidate: Sequence[float], baseline: Sequence[float]) -> float
     return float(wins) / (len(candidate) * len(baseline))
 
 
-def _share_cell(conds: Mapping[str, Mapping[str, Any]], candidate: str, baseline: str) -> str:
+def run_completion(cond: Mapping[str, Any]) -> list[float]:
+    """Each repeat's C (0 for a run with no usable trajectory)."""
+    return [0.0 if r.get("C") is None else float(r["C"]) for r in cond["runs"]]
+
+
+def _share_cell(conds: Mapping[str, Mapping[str, Any]], candidate: str, baseline: str,
+                key: str = "WRMSE") -> str:
+    """Run-pair share in which ``candidate`` is better: lower WRMSE, or (``key`` C) higher C."""
     if candidate not in conds or baseline not in conds:
         return "–"
-    share = share_better(run_wrmse(conds[candidate]), run_wrmse(conds[baseline]))
+    if key == "C":  # higher is better: compare the negated completions
+        share = share_better([-c for c in run_completion(conds[candidate])],
+                             [-c for c in run_completion(conds[baseline])])
+    else:
+        share = share_better(run_wrmse(conds[candidate]), run_wrmse(conds[baseline]))
     return f"{100.0 * share:.0f} %"
 
 
@@ -203,7 +214,12 @@ def best_fixed_level(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
 
 
 def online_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> pd.DataFrame:
-    """Table III: per online run, 0 % / ILC / 100 % (C, WRMSE), ILC light and power."""
+    """Table III: per online run, 0 % / ILC / 100 % (C, WRMSE), ILC light and power.
+
+    The verdict compares medians; beside it, the share of (ILC run, baseline run) pairs in
+    which ILC tracks further (ties half), because at the tracker's ceiling (C ≈ 0.99) a
+    median difference of 0.001 is the repeat spread, not a result.
+    """
     rows = []
     for run, c in conds.items():
         row = {"Run": run}
@@ -219,6 +235,8 @@ def online_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> pd.Dat
             row["ILC tracks further than both"] = "yes" if (
                 ilc_c > _median(c["fixed000"], "C") and ilc_c > _median(c["fixed100"], "C")
             ) else "no"
+        for label, name in (("0%", "fixed000"), ("100%", "fixed100")):
+            row[f"ILC C > {label} (run pairs)"] = _share_cell(c, "ilc", name, key="C")
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -257,7 +275,9 @@ def write_online_table(eval_dir: str | Path, out_dir: str | Path, runs: Sequence
     conds = load_conditions(eval_dir, runs, ("fixed000", "ilc", "fixed100"))
     return write_table(online_table(conds), Path(out_dir) / "online",
                        "Active illumination control with ILC, online in the virtual robot "
-                       "(median [min–max] over repeats)")
+                       "(median [min–max] over repeats); run pairs: share of (ILC run, "
+                       "baseline run) pairs in which ILC has the higher C (ties count half; "
+                       "50 % is a coin flip)")
 
 
 def imitation_table(evals: Sequence[str | Path], roles: Mapping[str, str]) -> pd.DataFrame:
