@@ -20,7 +20,8 @@ so their sequence check is out of sample.
   100 % minus the 0 % recording as S, every 4th frame); the stills' split is kept, so
   Table I still uses the held-out stills.
 
-Run it in a finished main job (two threads, about 20 min for 400 steps on an idle machine),
+Run it in a finished main job (two threads; 400 steps on 490 frames took 13 min on an idle
+machine),
 then evaluate the checkpoint as the job's ``relight-eval`` does, with ``--model OUT``:
 
     .venv/bin/python bench/sequence_finetune.py --root JOB --train darklab corridor_window \\
