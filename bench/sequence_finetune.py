@@ -21,8 +21,7 @@ so their sequence check is out of sample.
   Table I still uses the held-out stills.
 
 Run it in a finished main job (two threads; 400 steps on 490 frames took 13 min on an idle
-machine),
-then evaluate the checkpoint as the job's ``relight-eval`` does, with ``--model OUT``:
+machine), then evaluate the checkpoint as the job's ``relight-eval`` does, with ``--model OUT``:
 
     .venv/bin/python bench/sequence_finetune.py --root JOB --train darklab corridor_window \\
         metal_door_entry --out /tmp/seqtune/results/clid/model.pt
