@@ -151,34 +151,7 @@ def run_slam(source: FrameSource, out_dir: str | Path, params: Mapping[str, Any]
     ``rendered``: a directory from :func:`render_condition` for this source and settings
     (checked), so that repeats do not render the same frames again.
     """
-    baseline, noise_seed, frames, timeout = _prepared(source, params, vocab, rendered)
-    status = _initial_status(source, params, repeat, timeout)
-    started = time.perf_counter()
-    clean_stale_temporaries(out_dir)  # left by runs killed outright (SIGKILL, OOM)
-    with atomic_path(out_dir) as tmp:
-        tmp.mkdir(parents=True)
-        work = tmp / WORK_DIR
-        work.mkdir()
-        began = time.perf_counter()
-        if frames is None:
-            frames = render_cameras(source, work, baseline is not None, noise_seed)
-        else:
-            status["rendered"] = str(rendered)
-        status["render_s"] = round(time.perf_counter() - began, 3)
-        if params["backend"] == "orbslam3":
-            assert vocab is not None  # checked above for this backend
-            result = _run_orbslam3(source, [tmp], work, Path(vocab), params, baseline,
-                                   frames, timeout)[0]
-            assert result is not None  # the first run always has a result
-            status.update(result)
-        else:
-            name = "lp_" + hashlib.sha1(str(Path(out_dir).resolve()).encode()).hexdigest()[:12]
-            status.update(_run_external(source, tmp, work, params, frames, timeout, name))
-        shutil.rmtree(work)
-        status["total_s"] = round(time.perf_counter() - started, 3)
-        (tmp / "status.json").write_text(json.dumps(status, indent=2) + "\n")
-    _log_status(params, source, status)
-    return status
+    return _run_in_one_process(source, [out_dir], params, [repeat], vocab, rendered)[0]
 
 
 def run_slam_repeats(source: FrameSource, out_dirs: Sequence[str | Path],
@@ -202,11 +175,19 @@ def run_slam_repeats(source: FrameSource, out_dirs: Sequence[str | Path],
     if not one_process or params["backend"] != "orbslam3" or len(out_dirs) < 2:
         return [run_slam(source, d, params, repeat=r, vocab=vocab, rendered=rendered)
                 for d, r in zip(out_dirs, repeats, strict=True)]
+    return _run_in_one_process(source, out_dirs, params, repeats, vocab, rendered)
+
+
+def _run_in_one_process(source: FrameSource, out_dirs: Sequence[str | Path],
+                        params: Mapping[str, Any], repeats: Sequence[int],
+                        vocab: str | Path | None, rendered: str | Path | None
+                        ) -> list[dict[str, Any]]:
+    """The runs of ``repeats`` in one engine process (an external backend: one run only),
+    each written atomically to its directory with its ``status.json``."""
     baseline, noise_seed, frames, timeout = _prepared(source, params, vocab, rendered)
-    assert vocab is not None  # checked by _prepared for this backend
     started = time.perf_counter()
     for d in out_dirs:
-        clean_stale_temporaries(d)
+        clean_stale_temporaries(d)  # left by runs killed outright (SIGKILL, OOM)
     statuses = [_initial_status(source, params, r, timeout) for r in repeats]
     with contextlib.ExitStack() as stack:
         tmps = [stack.enter_context(atomic_path(d)) for d in out_dirs]
@@ -222,31 +203,51 @@ def run_slam_repeats(source: FrameSource, out_dirs: Sequence[str | Path],
                 status["rendered"] = str(rendered)
         for status in statuses:
             status["render_s"] = round(time.perf_counter() - began, 3)
-        pending = list(range(len(out_dirs)))
-        attempt = 0
-        while pending:  # the first pending repeat always gets a result: this ends
-            attempt_dir = work / f"attempt{attempt}"
-            attempt_dir.mkdir()
-            results = _run_orbslam3(source, [tmps[i] for i in pending], attempt_dir,
-                                    Path(vocab), params, baseline, frames, timeout)
-            unstarted = []
-            for i, result in zip(pending, results, strict=True):
-                if result is None:
-                    unstarted.append(i)
-                else:
-                    statuses[i].update(result)
-                    statuses[i]["total_s"] = round(time.perf_counter() - started, 3)
-                    statuses[i]["engine_attempt"] = attempt
-            if unstarted:
-                log.warning("the engine stopped before repeats %s; running them in a fresh "
-                            "process", [repeats[i] for i in unstarted])
-            pending, attempt = unstarted, attempt + 1
+        if params["backend"] != "orbslam3":
+            if len(out_dirs) != 1:
+                raise ValueError("an external backend runs one repeat per process")
+            name = "lp_" + hashlib.sha1(str(Path(out_dirs[0]).resolve()).encode()).hexdigest()[:12]
+            statuses[0].update(_run_external(source, tmps[0], work, params, frames, timeout,
+                                             name))
+            statuses[0]["total_s"] = round(time.perf_counter() - started, 3)
+        else:
+            assert vocab is not None  # checked by _prepared for this backend
+            _run_attempts(source, tmps, work, Path(vocab), params, baseline, frames, timeout,
+                          statuses, repeats, started)
         shutil.rmtree(work)
         for tmp, status in zip(tmps, statuses, strict=True):
             (tmp / "status.json").write_text(json.dumps(status, indent=2) + "\n")
     for status in statuses:
         _log_status(params, source, status)
     return statuses
+
+
+def _run_attempts(source: FrameSource, tmps: Sequence[Path], work: Path, vocab: Path,
+                  params: Mapping[str, Any], baseline: float | None, frames: RenderedFrames,
+                  timeout: float, statuses: Sequence[dict[str, Any]], repeats: Sequence[int],
+                  started: float) -> None:
+    """Engine processes until every run has a result: the repeats a process never began
+    run in the next one. Fills ``statuses`` in place."""
+    pending = list(range(len(tmps)))
+    attempt = 0
+    while pending:  # the first pending repeat always gets a result: this ends
+        attempt_dir = work / f"attempt{attempt}"
+        attempt_dir.mkdir()
+        results = _run_orbslam3(source, [tmps[i] for i in pending], attempt_dir, vocab,
+                                params, baseline, frames, timeout)
+        unstarted = []
+        for i, result in zip(pending, results, strict=True):
+            if result is None:
+                unstarted.append(i)
+                continue
+            statuses[i].update(result)
+            statuses[i]["total_s"] = round(time.perf_counter() - started, 3)
+            if len(tmps) > 1:
+                statuses[i]["engine_attempt"] = attempt
+        if unstarted:
+            log.warning("the engine stopped before repeats %s; running them in a fresh "
+                        "process", [repeats[i] for i in unstarted])
+        pending, attempt = unstarted, attempt + 1
 
 
 def worker_phases(timing: Mapping[str, Any], spawned: float, ended: float) -> dict[str, float]:
