@@ -76,22 +76,28 @@ def estimate_share(image: np.ndarray, irradiance: np.ndarray) -> float | None:
 
 
 def stereo_irradiance(left8: np.ndarray, right8: np.ndarray, camera, baseline_m: float,
-                      light) -> np.ndarray:
-    """(H, W, 3) LED irradiance (same units as the flat render, NaN where unmatched) from the
+                      light, facing: bool = False) -> np.ndarray:
+    """(H, W, 3) LED irradiance (up to the flat render's scale, NaN where unmatched) from the
     8-bit stereo pair: SGBM disparity → depth → points, normals from the points' image
-    gradients, then the LED's inverse-square, cosine and cone law from its calibration."""
+    gradients, then the LED's inverse-square, cosine and cone law from its calibration.
+    ``facing``: every surface faces the LED (cosine 1), the most light the LED can put on a
+    point at that distance, which needs no normals (the stereo map's weak part)."""
     from lightning_pipe.clid.stereo import StereoMatch, _sgbm  # noqa: PLC2701
 
     disparity = _sgbm(left8, right8, StereoMatch(max_disparity=64, block=5))
     depth = camera.fx * baseline_m / disparity                     # NaN where unmatched
     rays = camera.rays()                                           # (H, W, 3), z = 1
     points = rays * depth[..., None]
-    du = np.gradient(points, axis=1)
-    dv = np.gradient(points, axis=0)
-    normal = np.cross(du, dv)
-    normal /= np.linalg.norm(normal, axis=-1, keepdims=True) + 1e-12
-    flip = np.sum(normal * points, axis=-1) > 0                    # face the camera
-    normal[flip] *= -1
+    if facing:
+        normal = np.asarray(light.offset_m, np.float32)[None, None, :] - points
+        normal /= np.linalg.norm(normal, axis=-1, keepdims=True) + 1e-12
+    else:
+        du = np.gradient(points, axis=1)
+        dv = np.gradient(points, axis=0)
+        normal = np.cross(du, dv)
+        normal /= np.linalg.norm(normal, axis=-1, keepdims=True) + 1e-12
+        flip = np.sum(normal * points, axis=-1) > 0                # face the camera
+        normal[flip] *= -1
     flat_points = points.reshape(-1, 3).T.astype(np.float32)       # (3, N), camera frame
     e, ell = _irradiance(flat_points, normal.reshape(-1, 3).T.astype(np.float32),
                          np.asarray(light.offset_m, np.float32), light.intensity_cd, None,
