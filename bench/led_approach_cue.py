@@ -35,7 +35,7 @@ import yaml
 
 from lightning_pipe.imaging import LUMA
 from lightning_pipe.sim.raycast import cast
-from lightning_pipe.sim.render import render_views
+from lightning_pipe.sim.render import _irradiance, render_views  # the renderer's LED law
 from lightning_pipe.sim.robot import VirtualRobot
 
 WHITE = 0.999
@@ -44,16 +44,16 @@ MIN_LEVERAGE = 0.15
 
 def led_factor(robot: VirtualRobot, pose: np.ndarray, points: np.ndarray, normals: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
-    """The co-located LED's relative irradiance at world ``points`` from camera ``pose``:
-    (cosine · profile / d², profile / d²)."""
+    """The co-located LED's relative irradiance at world ``points`` from camera ``pose``, by
+    the renderer's own law: (with the surface cosine, with every surface facing the LED)."""
     light = robot.renderer.light
-    position = pose[:3, :3] @ np.asarray(light.offset_m) + pose[:3, 3]
-    towards = position[None, :] - points
-    distance = np.linalg.norm(towards, axis=-1)
-    towards /= distance[:, None]
-    profile = light.profile(-(towards @ pose[:3, 2]))
-    cosine = np.abs(np.sum(towards * normals, axis=-1))
-    return cosine * profile / distance**2, profile / distance**2
+    position = (pose[:3, :3] @ np.asarray(light.offset_m) + pose[:3, 3]).astype(np.float32)
+    pts = np.ascontiguousarray(points.T, dtype=np.float32)
+    e, ell = _irradiance(pts, np.ascontiguousarray(normals.T, dtype=np.float32), position,
+                         1.0, None, 0.0, light.radius_m)
+    facing, _ = _irradiance(pts, ell, position, 1.0, None, 0.0, light.radius_m)
+    profile = light.profile(-(pose[:3, 2] @ ell))
+    return e * profile, facing * profile
 
 
 def block_share(ids: np.ndarray, lum0: np.ndarray, lum1: np.ndarray, ratio: np.ndarray,
