@@ -211,6 +211,13 @@ def _metal_door_entry(d: _Design) -> tuple[str, PathSpec]:
         b.panel(side, *corr, x, 0.9, 0.85, 1.7, d.poster())
     b.panel("y1", *wing, 15.0, 1.2, 0.0, 2.1, "metal_door", standoff=0.02)
     b.panel("x0", *wing, 4.5, 0.8, 0.9, 1.7, d.poster())
+    # Notices where the path turns. Without them the turn into the corridor and the one into
+    # the wing face bare paint, and stereo ORB-SLAM3 lost both at every light level, real
+    # captures and relit frames alike (bench/light_independent_loss.py): no schedule could
+    # win there, and one alignment over the two maps that followed cost 4 m of WRMSE.
+    b.panel("y0", *corr, 6.9, 0.9, 0.85, 1.7, d.poster())
+    b.panel("x1", *corr, 1.0, 0.9, 0.85, 1.7, d.poster())
+    b.panel("x1", *wing, 3.4, 0.9, 0.85, 1.7, d.poster())
     b.box((0.3, 1.3), (4.3, 4.8), (0.0, 0.5), "wood")               # bench
     path = d.path([(1.0, 3.6), (4.9, 3.6), (5.0, 1.0), (9.0, 1.0), (15.0, 1.0),
                    (15.0, 6.6)], height_m=0.9)
