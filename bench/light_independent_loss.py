@@ -10,9 +10,10 @@ frame, and one alignment over two maps costs metres, while a baseline that never
 far wins by tracking less (WRMSE's blind spot, ``docs/oracle.md``).
 
 This prints, per offline sequence, the stretches of frames lost in every run of every
-constant condition found (``const*``, ``real*``, ``recording``), and for each stretch how
-many frames it spans, where the robot stands (ground truth) and how many of the runs lost
-each of its frames. It runs nothing and writes nothing. Run it in the main job's directory:
+constant condition found (``const*``, ``real*``, ``recording``), each with its length and
+where the robot stands when it starts (ground truth), and per condition the share of frames
+that all of its runs lost. Runs are compared over the frames the shortest of them holds. It
+runs nothing and writes nothing. Run it in the main job's directory:
 
     .venv/bin/python bench/light_independent_loss.py [--sequence darklab ...]
 """
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from lightning_pipe.evaluation.aggregate import read_states
+from lightning_pipe.evaluation.metrics import OK_STATE, sustained_stretches
 from lightning_pipe.trajectory import read_tum
 
 CONSTANT_PREFIXES = ("const", "real", "recording")
@@ -33,17 +35,9 @@ CONSTANT_PREFIXES = ("const", "real", "recording")
 
 def lost_everywhere(lost: np.ndarray) -> list[tuple[int, int]]:
     """Stretches [start, stop) of frames lost in every run: ``lost`` is (runs, frames)."""
-    every = np.all(lost, axis=0)
-    stretches, start = [], None
-    for i, flag in enumerate(every):
-        if flag and start is None:
-            start = i
-        elif not flag and start is not None:
-            stretches.append((start, i))
-            start = None
-    if start is not None:
-        stretches.append((start, len(every)))
-    return stretches
+    ids = sustained_stretches(np.all(lost, axis=0), min_run=1)
+    return [(int(idx[0]), int(idx[-1]) + 1)
+            for idx in (np.flatnonzero(ids == k) for k in range(int(ids.max(initial=-1)) + 1))]
 
 
 def sequence_losses(slam_dir: Path) -> tuple[list[str], np.ndarray]:
@@ -55,7 +49,7 @@ def sequence_losses(slam_dir: Path) -> tuple[list[str], np.ndarray]:
         for run in sorted(cond.glob("run*/states.csv")):
             _, states = read_states(run)
             names.append(f"{cond.name}/{run.parent.name}")
-            rows.append(np.array([s != "OK" for s in states]))
+            rows.append(np.array([s != OK_STATE for s in states]))
     if not rows:
         raise SystemExit(f"{slam_dir}: no runs of a constant condition")
     frames = min(len(r) for r in rows)
@@ -84,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
             xy = poses[a, :2]
             print(f"  frames {a}-{b - 1} ({b - a}): robot at x {xy[0]:.2f} y {xy[1]:.2f} m"
                   f" when it starts")
-        # Per condition, for contrast: a level that tracks where the others do not.
+        # Per condition: the levels that do track what others lose show up as lower shares.
         per_cond = {c: np.all(lost[[i for i, n in enumerate(names) if n.startswith(c + "/")]],
                               axis=0) for c in conditions}
         frac = {c: float(v.mean()) for c, v in per_cond.items()}
