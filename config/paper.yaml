@@ -1,7 +1,8 @@
 # lightning-pipe at the paper's scale: 10 offline sequences (5 train, 5 eval), 3 online runs,
 # 5 SLAM repeats of the headline conditions, 2 of the level sweep, 40 tuning trials with the
 # median of 3 SLAM runs each and a second tuning seed. Run it with
-#   .venv/bin/snakemake --cores 2 --configfile config/paper.yaml results/tables
+#   .venv/bin/snakemake --cores 2 results/tables --configfile config/paper.yaml
+# (the target first: --configfile takes every word after it as a config file)
 # It stands alone (config.yaml is not merged in). Expect well over an hour on 2 cores: see
 # the README's time budget. Evaluation sequences and online runs come from buildings no
 # training sequence, CLID scene or policy tuple comes from.
