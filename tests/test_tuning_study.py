@@ -138,6 +138,40 @@ def test_shared_study_finds_the_better_region(tmp_path, monkeypatch):
     assert best["objective"] < np.median(values)
 
 
+def test_a_resumed_worker_runs_only_what_its_share_lacks(tmp_path, monkeypatch):
+    """A worker stopped mid-study (two trials done, one left RUNNING by the kill) and rerun
+    with the same index ends with exactly its share complete; the stale trial is FAIL and
+    the other worker's trials are untouched."""
+    import optuna
+
+    calls = []
+
+    def fake_evaluate(weights, ctx, trial_number):
+        calls.append(trial_number)
+        return {"s": {"C": 1.0, "ATE": 0.1, "WRMSE": 0.1, "cost": weights.lambda_D,
+                      "mean_level": 0.5, "power_norm": 0.6, "energy": 0.0}}
+
+    monkeypatch.setattr(tuning, "evaluate_weights", fake_evaluate)
+    params = tuning.tuning_params({"trials": 10, "workers": 2, "startup_trials": 2})
+    ctx = tuning.TrialContext([], np.linspace(0, 1, 3), {}, {}, {}, None, tmp_path, params)
+    storage = str(tmp_path / "study.sqlite")
+    assert tuning.run_worker(storage, "s", ctx, 1, 5) == 5
+    assert tuning.run_worker(storage, "s", ctx, 0, 2) == 2      # stopped after two trials
+    study = optuna.load_study(study_name="s", storage=tuning.open_storage(storage))
+    killed = study.ask()                                          # ... in the middle of a third
+    killed.set_user_attr("worker", 0)
+    calls.clear()
+    assert tuning.run_worker(storage, "s", ctx, 0, 5) == 3
+    assert len(calls) == 3
+    trials = optuna.load_study(study_name="s", storage=tuning.open_storage(storage)).trials
+    state = optuna.trial.TrialState
+    complete = [t for t in trials if t.state == state.COMPLETE]
+    assert sorted(t.user_attrs["worker"] for t in complete) == [0] * 5 + [1] * 5
+    assert [t.state for t in trials if t.number == killed.number] == [state.FAIL]
+    assert tuning.run_worker(storage, "s", ctx, 0, 5) == 0        # a finished worker reruns nothing
+    assert tuning.best_weights(storage, "s")["trials_complete"] == 10
+
+
 def test_best_of_empty_study_is_a_clear_error(tmp_path):
     import optuna
 

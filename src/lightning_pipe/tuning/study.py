@@ -329,7 +329,14 @@ def worker_share(n_trials: int, workers: int, worker: int) -> int:
 
 def run_worker(storage: str, study_name: str, ctx: TrialContext, worker: int,
                n_trials: int) -> int:
-    """Run this worker's share of the trials in the shared study; returns trials run."""
+    """Run what is left of this worker's share of the trials in the shared study.
+
+    Returns the trials run by this call. A worker that was stopped (Snakemake stopped with
+    SIGTERM or killed, a session that ended mid-study) is rerun by the workflow with the
+    same index: its completed trials stay in the study and count towards its share, and a
+    trial it left RUNNING is marked FAIL (no other process holds that index), so the study
+    ends with exactly ``tuning.trials`` completed trials however often it was resumed.
+    """
     import optuna
 
     params = ctx.params
@@ -337,21 +344,40 @@ def run_worker(storage: str, study_name: str, ctx: TrialContext, worker: int,
                                          n_startup_trials=params["startup_trials"])
     study = optuna.create_study(study_name=study_name, storage=open_storage(storage),
                                 direction="minimize", sampler=sampler, load_if_exists=True)
+    remaining = trials_left(study, worker, n_trials)
 
     def objective(trial) -> float:
+        trial.set_user_attr("worker", worker)  # first: an interrupted trial is still ours
         weights = weights_of(trial, params["space"])
         per_seq = evaluate_weights(weights, ctx, trial.number)
         value = objective_value([v["cost"] for v in per_seq.values()],
                                 [v["power_norm"] for v in per_seq.values()],
                                 params["power_weight"])
         trial.set_user_attr("sequences", per_seq)
-        trial.set_user_attr("worker", worker)
         log.info("trial %d (worker %d): %s -> %.4f", trial.number, worker,
                  json.dumps(weights.to_json()), value)
         return value
 
-    study.optimize(objective, n_trials=n_trials, gc_after_trial=True)
-    return n_trials
+    if remaining:
+        study.optimize(objective, n_trials=remaining, gc_after_trial=True)
+    return remaining
+
+
+def trials_left(study: Any, worker: int, n_trials: int) -> int:
+    """This worker's share minus its completed trials; its stale RUNNING trials become FAIL."""
+    import optuna
+
+    state = optuna.trial.TrialState
+    mine = [t for t in study.get_trials(deepcopy=False) if t.user_attrs.get("worker") == worker]
+    for stale in (t for t in mine if t.state == state.RUNNING):
+        study.tell(stale.number, state=state.FAIL)
+        log.warning("worker %d: trial %d was left running by a stopped worker; marked FAIL",
+                    worker, stale.number)
+    done = sum(t.state == state.COMPLETE for t in mine)
+    if done:
+        log.info("worker %d: %d of its %d trials already complete (resumed)", worker,
+                 min(done, n_trials), n_trials)
+    return max(0, n_trials - done)
 
 
 def best_weights(storage: str, study_name: str) -> dict[str, Any]:
