@@ -36,6 +36,8 @@ def words_swallowed(command: str) -> list[str]:
         for extra in words[position + 2 :]:
             if extra.startswith("-") or extra in ("#", "|", "&&", ";"):
                 break
+            if word in ("--config", "-C") and "=" in extra:
+                continue  # a further key=value pair: what --config is meant to take
             swallowed.append(extra)
     return swallowed
 
@@ -62,6 +64,7 @@ def test_words_swallowed_finds_a_target_after_configfile():
     assert words_swallowed("snakemake --cores 2 results/tables --configfile c.yaml") == []
     assert words_swallowed("snakemake --configfile c.yaml -- results/tables") == []
     assert words_swallowed("snakemake -n --configfile c.yaml -p") == []
+    assert words_swallowed("snakemake --config a=1 b=2 results/tables") == ["results/tables"]
 
 
 @pytest.mark.parametrize("document", DOCUMENTS)
