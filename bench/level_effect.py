@@ -155,6 +155,7 @@ def report_sequence(results: Path, seq: str) -> list[str]:
             runs = run_wrmse(conditions[name])
             lines.append(f"  {name}: median {np.median(runs):.3f}, lower than a pool run in "
                          f"{100 * share_better(runs, pool):.0f} % of pairs")
+    constant_points: dict[int, np.ndarray] | None = None  # read once, for both schedules
     for name in ("oracle", "ilc"):
         path = results / "schedules" / seq / f"{name}.parquet"
         if not path.is_file():
@@ -164,8 +165,9 @@ def report_sequence(results: Path, seq: str) -> list[str]:
         runs_dir = results / "slam" / seq / name
         tracked = [read_points(p) for p in sorted(runs_dir.glob("run*/states.csv"))]
         if tracked:
-            bins = point_ratio_by_step(schedule.level_index, tracked,
-                                       _constant_points(results / "slam" / seq, schedule.levels))
+            if constant_points is None:
+                constant_points = _constant_points(results / "slam" / seq, schedule.levels)
+            bins = point_ratio_by_step(schedule.level_index, tracked, constant_points)
             text += "; tracked points / constant run at the same level, by step: " + ", ".join(
                 f"{k} {v[0]:.2f} (n {v[1]})" for k, v in bins.items())
         lines.append(text)
