@@ -36,7 +36,7 @@ SETTINGS = {
     "greedy, 100/1s": ["--scheduler", "greedy"],
     "greedy, 1000/10s": ["--scheduler", "greedy", "--max-jobs-per-timespan", "1000/10s"],
     # A longer timespan: fewer wake-ups still, but up to a minute's wait at exit (measured:
-    # the same own CPU as 1000/10s, 50 s more wall; README, "Time budget").
+    # the same own CPU as 1000/10s, 50 s more wall; docs/performance.md).
     "greedy, 1000/60s": ["--scheduler", "greedy", "--max-jobs-per-timespan", "1000/60s"],
 }
 

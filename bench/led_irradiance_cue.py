@@ -2,7 +2,7 @@
 """Analysis: does the LED's irradiance map (what stereo depth gives) tell the ambient share?
 
 CLID sees one image and gets the image-level ambient share of the robot's frames wrong in a
-scene-dependent way (README, CLID: smoothing, photometry, viewpoints and a global
+scene-dependent way (docs/clid.md: smoothing, photometry, viewpoints and a global
 calibration were measured and fail). A fixed-exposure robot has a cue CLID does not use:
 geometry. Its LED's irradiance at a surface point, E_L = I(θ) cos(θ_s) / d², follows from
 the depth and normal that the stereo pair measures and from the LED's calibration, while the

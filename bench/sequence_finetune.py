@@ -2,14 +2,14 @@
 """Experiment: fine-tune a finished job's CLID on the robot's own training sequences.
 
 CLID's ambient share on the robot's frames is wrong in a way that belongs to the scene
-(README, CLID training data): neither other stills nor a global map of the share fixed it. A
-robot with reference recordings has its own supervision, though: the 0 % and 100 %
-recordings walk the sequence's path with the same poses, so every frame of a training
-sequence is a scene captured at 0, 50 and 100 % (each with its own sensor noise), in the
-robot's own photometry, distances and materials. This fine-tunes the job's CLID on those
-triples and writes a checkpoint that ``relight-eval`` (the sequence check, Table I) and
-``bench/ambient_share.py`` read like the job's own. Evaluation sequences are not touched,
-so their sequence check is out of sample.
+(docs/clid.md, "Levers measured against the ambient share"): neither other stills nor a
+global map of the share fixed it. A robot with reference recordings has its own supervision,
+though: the 0 % and 100 % recordings walk the sequence's path with the same poses, so every
+frame of a training sequence is a scene captured at 0, 50 and 100 % (each with its own
+sensor noise), in the robot's own photometry, distances and materials. This fine-tunes the
+job's CLID on those triples and writes a checkpoint that ``relight-eval`` (the sequence
+check, Table I) and ``bench/ambient_share.py`` read like the job's own. Evaluation sequences
+are not touched, so their sequence check is out of sample.
 
 - No gain augmentation: the sequences' ambient-to-LED ratios are what is to be learnt.
 - Whole frames at the pixel density ``relight`` uses (its input pooling for frames larger
