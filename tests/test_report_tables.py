@@ -4,8 +4,9 @@ import math
 
 import pandas as pd
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.stats import mannwhitneyu
 
 from lightning_pipe.evaluation.aggregate import spread, write_condition
 from lightning_pipe.report import slam_tables
@@ -138,3 +139,67 @@ def test_online_table_verdict_and_run_pairs_on_completion():
     assert df.loc["win", "ILC tracks further than both"] == "yes"
     assert df.loc["win", "ILC C > 100% (run pairs)"] == "100 %"
     assert slam_tables.run_completion({"runs": [{"C": None}, {"C": 0.5}]}) == [0.0, 0.5]
+
+
+def test_permutation_p_value_exact_extremes():
+    # 5 runs a side, every candidate run below every baseline run: 1 split of C(10, 5) = 252
+    assert slam_tables.permutation_p_value([0.1] * 5, [0.2] * 5) == pytest.approx(1 / 252)
+    assert slam_tables.permutation_p_value([0.1, 0.2, 0.3, 0.4, math.inf],
+                                           [0.5, 0.6, 0.7, 0.8, 0.9]) > 0.004  # a lost run
+    # one run a side: a difference can never be shown
+    assert slam_tables.permutation_p_value([0.1], [0.2]) == pytest.approx(0.5)
+    assert slam_tables.permutation_p_value([0.3], [0.2]) == pytest.approx(1.0)
+    # identical conditions: every split scores the same
+    assert slam_tables.permutation_p_value([0.2, 0.2], [0.2, 0.2]) == pytest.approx(1.0)
+    with pytest.raises(ValueError):
+        slam_tables.permutation_p_value([], [1.0])
+
+
+distinct = st.lists(st.integers(0, 10_000), min_size=2, max_size=12, unique=True)
+
+
+@settings(max_examples=60, deadline=None)
+@given(distinct, st.integers(1, 6))
+def test_permutation_p_value_is_the_exact_mann_whitney_test(pooled, n):
+    """Without ties the test is the exact one-sided Mann–Whitney U test (scipy's)."""
+    n = min(n, len(pooled) - 1)
+    candidate, baseline = [float(v) for v in pooled[:n]], [float(v) for v in pooled[n:]]
+    expected = mannwhitneyu(candidate, baseline, alternative="less", method="exact").pvalue
+    assert slam_tables.permutation_p_value(candidate, baseline) == pytest.approx(expected)
+
+
+def test_permutation_p_value_samples_large_pools(monkeypatch):
+    candidate = [0.1, 0.15, 0.2, 0.3, 0.35, 0.5, 0.55]
+    baseline = [0.25, 0.4, 0.45, 0.6, 0.65, 0.7, 0.75]
+    exact = slam_tables.permutation_p_value(candidate, baseline)        # C(14, 7) = 3432
+    monkeypatch.setattr(slam_tables, "EXACT_SPLITS", 3000)
+    sampled = slam_tables.permutation_p_value(candidate, baseline)
+    assert sampled == pytest.approx(exact, abs=0.02)
+    assert sampled == slam_tables.permutation_p_value(candidate, baseline)  # seeded
+
+
+def test_significant_verdicts_need_the_repeats():
+    five = {"const000": _cond([0.5] * 5, [2.0, 2.1, 2.2, 2.3, 2.4], 0.0),
+            "const100": _cond([0.9] * 5, [0.30, 0.31, 0.32, 0.33, 0.34], 1.0),
+            "oracle": _cond([0.9] * 5, [0.20, 0.21, 0.22, 0.23, 0.24], 0.6)}
+    one = {name: _cond([c["summary"]["C"]["median"]], [c["runs"][0]["WRMSE"]])
+           for name, c in five.items()}
+    overlap = dict(five, oracle=_cond([0.9] * 5, [0.20, 0.29, 0.31, 0.335, 0.36], 0.6))
+    df = slam_tables.oracle_table({"five": five, "one": one, "overlap": overlap},
+                                  {}, with_ilc=False).set_index("Sequence")
+    assert list(df["OIS beats both"]) == ["yes", "yes", "yes"]
+    assert list(df["OIS beats both (p < 0.05)"]) == ["yes", "no", "no"]
+    missing = slam_tables.oracle_table({"m": {"oracle": five["oracle"]}}, {}, with_ilc=False)
+    assert missing.loc[0, "OIS beats both (p < 0.05)"] == "–"
+
+
+def test_online_significant_verdict_is_on_completion():
+    conds = {"win": {"fixed000": _online([0.0] * 5, 0.0),
+                     "ilc": _online([0.90, 0.91, 0.92, 0.93, 0.94], 0.6),
+                     "fixed100": _online([0.50, 0.51, 0.52, 0.53, 0.54], 1.0)},
+             "tie": {"fixed000": _online([0.0] * 5, 0.0),
+                     "ilc": _online([0.98, 0.99, 0.99, 0.99, 1.00], 0.8),
+                     "fixed100": _online([0.98, 0.99, 0.99, 0.99, 1.00], 1.0)}}
+    df = slam_tables.online_table(conds).set_index("Run")
+    assert df.loc["win", "ILC tracks further than both (p < 0.05)"] == "yes"
+    assert df.loc["tie", "ILC tracks further than both (p < 0.05)"] == "no"

@@ -3,16 +3,20 @@
 Table II (oracle vs the fixed baselines, per offline sequence), the same comparison on real
 captures only (``oracle_captured``), the level sweep with the feedback controller and the
 real captures, and Table III (online closed-loop runs).
-Every cell is the median over repeats; the spread (min–max) is shown beside it.
+Every cell is the median over repeats; the spread (min–max) is shown beside it. Each verdict
+that compares medians has a twin that asks the repeats too: a one-sided permutation test of
+the run-pair share against every baseline (``permutation_p_value``).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from lightning_pipe.evaluation.aggregate import read_condition
@@ -94,6 +98,62 @@ def share_better(candidate: Sequence[float], baseline: Sequence[float]) -> float
     return float(wins) / (len(candidate) * len(baseline))
 
 
+# The one-sided level at which a run-pair share counts as a difference, not the repeat spread.
+SIGNIFICANCE = 0.05
+# Splits of the pooled runs enumerated exactly up to this many; beyond, a seeded sample.
+EXACT_SPLITS = 20_000
+
+
+def permutation_p_value(candidate: Sequence[float], baseline: Sequence[float],
+                        seed: int = 0) -> float:
+    """One-sided permutation p-value of ``share_better(candidate, baseline)``.
+
+    If both conditions' runs came from one distribution, every split of the pooled runs
+    into groups of the two sizes is equally likely; the p-value is the share of splits that
+    give the candidate a run-pair share at least as high as the one observed (the exact
+    Mann–Whitney test, with ties and lost runs, +inf, counted as ``share_better`` counts
+    them). With 5 runs a side the smallest possible value is 1/252; with one run a side it
+    is 1/2, so a single repeat can never show a difference.
+    """
+    if not candidate or not baseline:
+        raise ValueError("permutation_p_value needs at least one value on each side")
+    pooled = np.asarray([*candidate, *baseline], dtype=float)
+    n, total = len(candidate), len(pooled)
+    # wins[i, j]: what run i scores against run j (1 lower, 1/2 tied, 0 higher)
+    wins = (pooled[:, None] < pooled[None, :]) + 0.5 * (pooled[:, None] == pooled[None, :])
+    row_sums = wins.sum(axis=1)
+
+    def score(members: np.ndarray) -> np.ndarray:
+        """Candidate-against-baseline wins of each split (rows of member indices)."""
+        inner = wins[members[:, :, None], members[:, None, :]].sum(axis=(1, 2))
+        return row_sums[members].sum(axis=1) - inner
+
+    observed = score(np.arange(n)[None, :])[0]
+    if math.comb(total, n) <= EXACT_SPLITS:
+        splits = np.asarray(list(itertools.combinations(range(total), n)), dtype=np.intp)
+    else:
+        rng = np.random.default_rng(seed)
+        splits = np.argsort(rng.random((EXACT_SPLITS, total)), axis=1)[:, :n]
+    return float(np.mean(score(splits) >= observed - 1e-9))
+
+
+def _significant_verdict(conds: Mapping[str, Mapping[str, Any]], candidate: str,
+                         baselines: Sequence[str], key: str = "WRMSE") -> str:
+    """``yes`` if the candidate is better than every baseline at ``SIGNIFICANCE`` (one-sided
+    permutation test of the run-pair share against each), ``no`` if not, ``–`` if one is
+    missing. Lower WRMSE is better; for ``key`` C, higher."""
+    if not all(c in conds for c in (candidate, *baselines)):
+        return "–"
+
+    def runs(name: str) -> list[float]:
+        if key == "C":
+            return [-c for c in run_completion(conds[name])]
+        return run_wrmse(conds[name])
+
+    return _verdict(all(permutation_p_value(runs(candidate), runs(b)) < SIGNIFICANCE
+                        for b in baselines))
+
+
 def run_completion(cond: Mapping[str, Any]) -> list[float]:
     """Each repeat's C (0 for a run with no usable trajectory)."""
     return [0.0 if r.get("C") is None else float(r["C"]) for r in cond["runs"]]
@@ -132,6 +192,8 @@ def oracle_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
         row["OIS light μ (%)"] = f"{oracle['light_mean_percent']:.0f}" if oracle else "–"
         row["OIS power P (W)"] = f"{oracle['power_w']:.1f}" if oracle else "–"
         row["OIS beats both"] = _verdict(beats_both(c, "oracle"))
+        row[f"OIS beats both (p < {SIGNIFICANCE:g})"] = _significant_verdict(
+            c, "oracle", ("const000", "const100"))
         row["OIS < 0% (run pairs)"] = _share_cell(c, "oracle", "const000")
         row["OIS < 100% (run pairs)"] = _share_cell(c, "oracle", "const100")
         rows.append(row)
@@ -164,6 +226,8 @@ def captured_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
         row["capture level (%)"] = f"{recording['light_mean_percent']:.0f}" if recording else "–"
         row["OIS light μ (%)"] = f"{oracle['light_mean_percent']:.0f}" if oracle else "–"
         row["OIS beats both"] = _verdict(beats_both(c, "captured_oracle", "real000", "real100"))
+        row[f"OIS beats both (p < {SIGNIFICANCE:g})"] = _significant_verdict(
+            c, "captured_oracle", ("real000", "real100"))
         row["OIS beats capture level"] = _verdict(beats_all(c, "captured_oracle", ["recording"]))
         for label, name in CAPTURED_CONDITIONS:
             if name != "captured_oracle":
@@ -235,6 +299,8 @@ def online_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> pd.Dat
             row["ILC tracks further than both"] = "yes" if (
                 ilc_c > _median(c["fixed000"], "C") and ilc_c > _median(c["fixed100"], "C")
             ) else "no"
+        row[f"ILC tracks further than both (p < {SIGNIFICANCE:g})"] = _significant_verdict(
+            c, "ilc", ("fixed000", "fixed100"), key="C")
         for label, name in (("0%", "fixed000"), ("100%", "fixed100")):
             row[f"ILC C > {label} (run pairs)"] = _share_cell(c, "ilc", name, key="C")
         rows.append(row)
@@ -253,12 +319,17 @@ def write_slam_tables(eval_dir: str | Path, out_dir: str | Path, sequences: Sequ
                         "C from its path length; tracked: fraction of frames in sustained "
                         "tracking (tells lost tracking from lost scale); run pairs: share of "
                         "(OIS run, baseline run) pairs in which OIS has the lower WRMSE (ties "
-                        "count half; 50 % is a coin flip)")
+                        "count half; 50 % is a coin flip); "
+                        f"p < {SIGNIFICANCE:g}: OIS's share against "
+                        "each baseline passes a one-sided exact permutation test")
     paths += write_table(captured_table(conds, roles), out_dir / "oracle_captured",
                          "OIS against the fixed levels on real captures only (the virtual "
                          "camera re-records the oracle's schedule; 0 % and 100 % are the "
                          "reference recordings, 'capture level' the sequence's own "
-                         "recording): median [min–max] over repeats, no frame relit")
+                         "recording): median [min–max] over repeats, no frame relit; "
+                         f"p < {SIGNIFICANCE:g}: "
+                         "OIS's run-pair share against each baseline passes a one-sided "
+                         "exact permutation test")
     paths += write_table(sweep_table(conds, conditions), out_dir / "oracle_sweep",
                          "Every schedule: constant levels, brightness feedback, oracle, ILC, "
                          "and the real captures (reference recordings, the sequence's own "
@@ -277,7 +348,9 @@ def write_online_table(eval_dir: str | Path, out_dir: str | Path, runs: Sequence
                        "Active illumination control with ILC, online in the virtual robot "
                        "(median [min–max] over repeats); run pairs: share of (ILC run, "
                        "baseline run) pairs in which ILC has the higher C (ties count half; "
-                       "50 % is a coin flip)")
+                       "50 % is a coin flip); "
+                       f"p < {SIGNIFICANCE:g}: ILC's share against each baseline "
+                       "passes a one-sided exact permutation test")
 
 
 def imitation_table(evals: Sequence[str | Path], roles: Mapping[str, str]) -> pd.DataFrame:
