@@ -137,7 +137,7 @@ def test_tune_init_uses_config_storage_and_records_the_seeds(tmp_path):
     assert not (tmp_path / "unused.sqlite").exists()
     attrs = optuna.load_study(study_name=info["study"],
                               storage=st.open_storage(spec)).user_attrs
-    assert attrs["seed"] == 5 and attrs["worker_seeds"] == [5, 6]
+    assert attrs["seed"] == 5 and attrs["worker_seeds"] == [5000, 5001]
     assert attrs["sampler"] == "TPESampler" and attrs["storage_kind"] == "journal"
 
 
@@ -154,3 +154,26 @@ def test_tune_init_bad_storage_is_one_line_exit_2(tmp_path, capsys):
                  json.dumps({"storage": "redis://h"}), "--out", str(out)])
     assert code == 2 and not out.exists()
     assert "tuning.storage" in capsys.readouterr().err
+
+
+def test_worker_seeds_are_distinct_across_studies():
+    """A stability seed's workers never share a sampler with another seed's workers."""
+    seeds = [st.worker_seed(seed, worker) for seed in range(6) for worker in range(8)]
+    assert len(set(seeds)) == len(seeds)
+    assert [st.worker_seed(0, w) for w in range(3)] == [0, 1, 2]
+    with pytest.raises(ValueError, match="tuning.workers"):
+        st.worker_seed(0, st.WORKER_SEED_STRIDE)
+
+
+def test_a_stability_seed_draws_its_own_startup_trials():
+    """seed + worker made seed 1's worker 0 repeat seed 0's worker 1 trial for trial."""
+    import optuna
+
+    def startup_draws(sampler_seed: int) -> list[float]:
+        sampler = optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=10)
+        study = optuna.create_study(sampler=sampler)
+        study.optimize(lambda t: t.suggest_float("x", 0.01, 10.0, log=True), n_trials=3)
+        return [t.params["x"] for t in study.trials]
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    assert startup_draws(st.worker_seed(1, 0)) != startup_draws(st.worker_seed(0, 1))

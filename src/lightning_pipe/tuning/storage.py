@@ -14,7 +14,7 @@ unreliable on network file systems. Three forms are accepted:
     an RDB URL; ``${VAR}`` is expanded from the environment when the storage is opened, so a
     password never has to be written into the config or into the study file.
 
-Reproducibility: every worker's TPE sampler is seeded (``seed + worker``) and
+Reproducibility: every worker's TPE sampler is seeded (:func:`worker_seed`) and
 :func:`record_sampler` writes the seeds into the study's user attributes, so the study itself
 says how its trials were drawn. Workers that run concurrently still see each other's trials in
 an order set by timing; with one worker (or workers run one after another) a rerun draws the
@@ -98,9 +98,24 @@ def open_storage(spec: str | Path) -> Any:
                                       engine_kwargs={"connect_args": {"timeout": 120}})
 
 
+# Workers per study that get distinct TPE seeds from every other study's workers.
+WORKER_SEED_STRIDE = 1000
+
+
 def worker_seed(seed: int, worker: int) -> int:
-    """The TPE seed of one worker: distinct per worker, fixed by the config's seed."""
-    return seed + worker
+    """The TPE seed of one worker: distinct across the workers of every study.
+
+    The stability seeds (``tuning.stability_seeds``) are separate studies that must draw
+    their own trials. ``seed + worker`` gave seed 1's worker 0 the sampler of seed 0's
+    worker 1: in the paper-scale run its first five (random startup) trials were seed 0's
+    trials 1, 2, 4, 7 and 9, weight for weight, and the SLAM cache served them from seed 0's
+    runs, so the two seeds agreed by construction. ``seed·1000 + worker`` is one-to-one over
+    (seed, worker) for fewer than 1000 workers, and leaves seed 0's workers at 0, 1, ….
+    """
+    if not 0 <= worker < WORKER_SEED_STRIDE:
+        raise ValueError(f"tuning.workers: at most {WORKER_SEED_STRIDE} workers get distinct "
+                         f"sampler seeds (worker {worker})")
+    return seed * WORKER_SEED_STRIDE + worker
 
 
 def record_sampler(spec: str, study_name: str, params: dict[str, Any]) -> dict[str, Any]:

@@ -339,8 +339,10 @@ def run_worker(storage: str, study_name: str, ctx: TrialContext, worker: int,
     """
     import optuna
 
+    from lightning_pipe.tuning.storage import worker_seed
+
     params = ctx.params
-    sampler = optuna.samplers.TPESampler(seed=params["seed"] + worker,
+    sampler = optuna.samplers.TPESampler(seed=worker_seed(params["seed"], worker),
                                          n_startup_trials=params["startup_trials"])
     study = optuna.create_study(study_name=study_name, storage=open_storage(storage),
                                 direction="minimize", sampler=sampler, load_if_exists=True)
