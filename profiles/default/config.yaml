@@ -2,7 +2,7 @@
 # `--workflow-profile none` turns it off). Settings here are about the workflow, not about
 # where it runs (that is a `--profile`, e.g. profiles/slurm). Both settings below only cut
 # the CPU the Snakemake process itself spends; which jobs run, and their outputs, are the
-# same. Measured with bench/bench_scheduler.py (README, "Time budget").
+# same. Measured with bench/bench_scheduler.py (docs/performance.md).
 #
 # The greedy job selector instead of the default ILP one: ILP weighs every ready job's input
 # size (a stat of every input file) each time it selects.
@@ -15,5 +15,5 @@ scheduler: greedy
 # timespan makes that ten times rarer; the cost is up to 10 s at exit (Snakemake waits for its
 # last timer). The limit itself (1000 jobs per 10 s) is never reached on a workstation.
 # With both settings the e3f07bb main job's Snakemake process used about 357 CPU-s (the job:
-# 68.0 min wall, against 94.6 min at 07d298c; README, "Time budget").
+# 68.0 min wall, against 94.6 min at 07d298c; docs/performance.md).
 max-jobs-per-timespan: "1000/10s"

@@ -14,7 +14,7 @@ printshellcmds: true
 #  * mem_mb: max_rss of the tiny config's benchmark files (benchmarks/**.tsv of
 #    `snakemake --configfile config/test.yaml`, 2026-12-16: every job <= 470 MB), times ~4
 #    for the default config's 320x240 frames (its run of 2026-12-14 has no memory numbers).
-#  * runtime (minutes): the default config's run of 2026-12-14 (README "Time budget": SLAM
+#  * runtime (minutes): the default config's run of 2026-12-14 (docs/performance.md: SLAM
 #    ~9 s per run, CLID training 776 s for pretrain + finetune, tuning ~150 s per worker,
 #    score caches 386 s in all) times >= 5, at least 10 min: a job killed for time costs a
 #    resubmission, a generous limit only costs queue priority.
