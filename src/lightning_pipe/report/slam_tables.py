@@ -144,14 +144,17 @@ def _significant_verdict(conds: Mapping[str, Mapping[str, Any]], candidate: str,
     missing. Lower WRMSE is better; for ``key`` C, higher."""
     if not all(c in conds for c in (candidate, *baselines)):
         return "–"
+    return _verdict(all(
+        permutation_p_value(_lower_is_better(conds[candidate], key),
+                            _lower_is_better(conds[b], key)) < SIGNIFICANCE
+        for b in baselines))
 
-    def runs(name: str) -> list[float]:
-        if key == "C":
-            return [-c for c in run_completion(conds[name])]
-        return run_wrmse(conds[name])
 
-    return _verdict(all(permutation_p_value(runs(candidate), runs(b)) < SIGNIFICANCE
-                        for b in baselines))
+def _lower_is_better(cond: Mapping[str, Any], key: str) -> list[float]:
+    """Each repeat's WRMSE, or (``key`` C) its negated completion: lower is better for both."""
+    if key == "C":
+        return [-c for c in run_completion(cond)]
+    return run_wrmse(cond)
 
 
 def run_completion(cond: Mapping[str, Any]) -> list[float]:
@@ -164,11 +167,8 @@ def _share_cell(conds: Mapping[str, Mapping[str, Any]], candidate: str, baseline
     """Run-pair share in which ``candidate`` is better: lower WRMSE, or (``key`` C) higher C."""
     if candidate not in conds or baseline not in conds:
         return "–"
-    if key == "C":  # higher is better: compare the negated completions
-        share = share_better([-c for c in run_completion(conds[candidate])],
-                             [-c for c in run_completion(conds[baseline])])
-    else:
-        share = share_better(run_wrmse(conds[candidate]), run_wrmse(conds[baseline]))
+    share = share_better(_lower_is_better(conds[candidate], key),
+                         _lower_is_better(conds[baseline], key))
     return f"{100.0 * share:.0f} %"
 
 
@@ -321,7 +321,7 @@ def write_slam_tables(eval_dir: str | Path, out_dir: str | Path, sequences: Sequ
                         "(OIS run, baseline run) pairs in which OIS has the lower WRMSE (ties "
                         "count half; 50 % is a coin flip); "
                         f"p < {SIGNIFICANCE:g}: OIS's share against "
-                        "each baseline passes a one-sided exact permutation test")
+                        "each baseline passes a one-sided permutation test")
     paths += write_table(captured_table(conds, roles), out_dir / "oracle_captured",
                          "OIS against the fixed levels on real captures only (the virtual "
                          "camera re-records the oracle's schedule; 0 % and 100 % are the "
@@ -329,7 +329,7 @@ def write_slam_tables(eval_dir: str | Path, out_dir: str | Path, sequences: Sequ
                          "recording): median [min–max] over repeats, no frame relit; "
                          f"p < {SIGNIFICANCE:g}: "
                          "OIS's run-pair share against each baseline passes a one-sided "
-                         "exact permutation test")
+                         "permutation test")
     paths += write_table(sweep_table(conds, conditions), out_dir / "oracle_sweep",
                          "Every schedule: constant levels, brightness feedback, oracle, ILC, "
                          "and the real captures (reference recordings, the sequence's own "
@@ -350,7 +350,7 @@ def write_online_table(eval_dir: str | Path, out_dir: str | Path, runs: Sequence
                        "baseline run) pairs in which ILC has the higher C (ties count half; "
                        "50 % is a coin flip); "
                        f"p < {SIGNIFICANCE:g}: ILC's share against each baseline "
-                       "passes a one-sided exact permutation test")
+                       "passes a one-sided permutation test")
 
 
 def imitation_table(evals: Sequence[str | Path], roles: Mapping[str, str]) -> pd.DataFrame:
