@@ -166,3 +166,41 @@ def test_scenario_listing(capsys):
     # 15-25 s of walking, plus each inspection stop's time and its braking (<= 2.5 s).
     assert all(150 <= r["frames"] <= 250 + sum(10 * s + 25 for s in r["stops_s"]) for r in rows)
     assert sum(bool(r["stops_s"]) for r in rows) >= 2
+
+
+def _schedule_file(path: Path, frames: int) -> Path:
+    from lightning_pipe.schedules import Schedule, write_schedule
+
+    levels = np.round(np.arange(11) / 10, 1)
+    index = np.arange(frames) % len(levels)
+    return write_schedule(path, Schedule("oracle", np.arange(frames), np.arange(frames) * 10**8,
+                                         index, levels))
+
+
+def test_replay_covers_a_path_shorter_than_the_frame_cap(tmp_path: Path):
+    """`frames` caps the path; a seed whose path ends sooner records fewer frames, and the
+    schedule chosen on that recording replays on it (the paper config's corridor_b: 217 of
+    225 frames)."""
+    robot = VirtualRobot("corridor_window", seed=17, width=16, height=12)
+    schedule = _schedule_file(tmp_path / "s.parquet", len(robot))
+    bag = tmp_path / "replay.mcap"
+    params = {"width": 16, "height": 12, "frames": len(robot) + 8, "stereo": False}
+    assert main(["simulate-sequence", "--scenario", "corridor_window", "--seed", "17",
+                 "--schedule", str(schedule), "--out", str(bag),
+                 "--params", json.dumps(params)]) == 0
+    levels = [m.data for m in _read_bag(bag)["/light/level"]]
+    np.testing.assert_allclose(levels, (np.arange(len(robot)) % 11) / 10, atol=1e-6)
+
+
+@pytest.mark.parametrize("offset", [-1, 1])
+def test_replay_of_a_schedule_of_another_length_writes_nothing(tmp_path: Path, capsys, offset):
+    robot = VirtualRobot("corridor_window", seed=17, width=16, height=12)
+    schedule = _schedule_file(tmp_path / "s.parquet", len(robot) + offset)
+    bag = tmp_path / "replay.mcap"
+    params = {"width": 16, "height": 12, "frames": len(robot) + 8, "stereo": False}
+    assert main(["simulate-sequence", "--scenario", "corridor_window", "--seed", "17",
+                 "--schedule", str(schedule), "--out", str(bag),
+                 "--params", json.dumps(params)]) == 2
+    err = capsys.readouterr().err
+    assert "s.parquet" in err and f"the run {len(robot)} frames" in err
+    assert not bag.exists()

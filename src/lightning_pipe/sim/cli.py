@@ -73,12 +73,10 @@ def _count_and_seed(args: argparse.Namespace) -> None:
 
 
 def _run_sequence(args: argparse.Namespace) -> int:
-    from dataclasses import replace
-
-    from lightning_pipe.errors import ConfigError
+    from lightning_pipe.errors import ConfigError, InputError
     from lightning_pipe.params import parse_params
     from lightning_pipe.sim import params as p
-    from lightning_pipe.sim.writers import write_sequence
+    from lightning_pipe.sim.writers import LevelCountError, write_sequence
 
     settings = p.sequence_settings(parse_params(args.params, p.SEQUENCE_PARAMS))
     scenario = p.check_scenario(args.scenario)
@@ -86,18 +84,18 @@ def _run_sequence(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise ConfigError("seed", f"must be >= 0, got {args.seed}")
     if args.schedule:
-        from lightning_pipe.errors import InputError
         from lightning_pipe.schedules import read_schedule
 
         schedule = read_schedule(args.schedule)
-        if settings.frames is not None and len(schedule) != settings.frames:
-            raise InputError(args.schedule, f"has {len(schedule)} frames, the run "
-                                            f"{settings.frames}")
         if not (schedule.frame_index == range(len(schedule))).all():
             raise InputError(args.schedule, "frame_index must be 0..T-1 (a simulated sequence)")
         level = [float(v) for v in schedule.level]
-        settings = replace(settings, frames=len(schedule))
-    write_sequence(args.out, scenario, args.seed, level, settings)
+    # `frames` caps the path and a seed's path may be shorter, so the schedule is checked
+    # against the run's own length, which the writer knows (before it opens the bag).
+    try:
+        write_sequence(args.out, scenario, args.seed, level, settings)
+    except LevelCountError as exc:
+        raise InputError(args.schedule, str(exc)) from None
     return 0
 
 

@@ -38,6 +38,11 @@ STATIC_LEVELS: tuple[float, ...] = tuple(float(v) for v in defaults("static")["l
 _SIM = defaults("sim")
 
 
+class LevelCountError(ValueError):
+    """A per-frame level list that does not cover the run frame for frame. The run's length
+    is only known here: ``frames`` caps the path, and a seed's path may end sooner."""
+
+
 @dataclass(frozen=True)
 class SequenceSettings:
     width: int = _SIM["width"]
@@ -66,7 +71,7 @@ def write_sequence(path: str | Path, scenario: str, seed: int, level: float | Se
     per_frame = np.broadcast_to(np.asarray(level, np.float64), (n,)) if np.ndim(level) == 0 \
         else np.asarray(level, np.float64)
     if per_frame.shape != (n,):
-        raise ValueError(f"{len(per_frame)} levels for a run of {n} frames")
+        raise LevelCountError(f"has {len(per_frame)} levels, the run {n} frames")
     sensor = settings.sensor
     with SequenceBagWriter(path, robot.calibration, sensor, topics=settings.topics,
                            stereo=settings.stereo) as bag:
