@@ -1,0 +1,45 @@
+"""bench/tracking_knee.py: runs' tracked shares per frame (a short run's tail counts lost),
+M binned with each value in one bin, and the knee is where every bin from there up tracks."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+
+import tracking_knee as tk  # noqa: E402
+
+
+def _run(tmp_path: Path, name: str, states: list[str]) -> Path:
+    run = tmp_path / name
+    run.mkdir()
+    lines = ["frame_index,timestamp_s,state,tracked_points"]
+    lines += [f"{i},{1.0 + 0.1 * i:.1f},{s},10" for i, s in enumerate(states)]
+    (run / "states.csv").write_text("\n".join(lines) + "\n")
+    return run
+
+
+def test_tracked_share_counts_a_missing_tail_as_lost(tmp_path: Path):
+    runs = [_run(tmp_path, "a", ["OK", "OK", "LOST", "OK"]), _run(tmp_path, "b", ["LOST", "OK"])]
+    np.testing.assert_allclose(tk.tracked_share(runs, 4), [0.5, 1.0, 0.0, 0.5])
+
+
+def test_every_value_falls_in_exactly_one_bin():
+    m = np.array([0.0, 0.01, 0.010001, 0.05, 0.2, 0.2001, 1.0])
+    rows = tk.binned(m, np.ones_like(m))
+    assert sum(n for _, _, n, _ in rows) == len(m)
+    by_bin = {(lo, hi): n for lo, hi, n, _ in rows}
+    assert by_bin[(0.0, 0.01)] == 2 and by_bin[(0.01, 0.02)] == 1 and by_bin[(0.2, 1.0)] == 2
+
+
+@pytest.mark.parametrize(("shares", "expected"), [
+    ([0.3, 0.7, 0.96, 0.99], 0.03),
+    ([0.3, 0.96, 0.94, 0.99], 0.04),   # a later dip moves the knee past it
+    ([0.3, 0.5, 0.6, 0.7], None),
+])
+def test_knee_is_where_every_bin_from_there_up_tracks(shares, expected):
+    edges = [0.0, 0.01, 0.02, 0.03, 0.04]
+    rows = [(lo, hi, 10, s) for lo, hi, s in zip(edges[:-1], edges[1:], shares, strict=True)]
+    assert tk.knee(rows, 0.95) == expected
