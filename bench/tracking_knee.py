@@ -29,6 +29,7 @@ import yaml
 
 from lightning_pipe.evaluation.aggregate import read_states
 from lightning_pipe.evaluation.metrics import OK_STATE
+from lightning_pipe.levels import constant_name
 from lightning_pipe.scores.cache import read_scores
 
 BIN_EDGES = (0.0, 0.01, 0.02, 0.03, 0.04, 0.06, 0.08, 0.12, 0.2, 1.0)
@@ -48,8 +49,8 @@ def level_samples(results: Path, seq: str) -> tuple[np.ndarray, np.ndarray]:
     """(M(k, k) of each frame pair, tracked share of frame t) over every constant level."""
     scores = read_scores(results / "scores" / f"{seq}.npz")
     m_values, tracked = [], []
-    for k, level in enumerate(scores.levels):
-        runs = sorted((results / "slam" / seq / f"const{round(float(level) * 100):03d}")
+    for k, level in enumerate(scores.levels):  # float32 in the cache: back to its decimal
+        runs = sorted((results / "slam" / seq / constant_name(round(float(level), 6)))
                       .glob("run*/states.csv"))
         if not runs:
             continue

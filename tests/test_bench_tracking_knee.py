@@ -43,3 +43,25 @@ def test_knee_is_where_every_bin_from_there_up_tracks(shares, expected):
     edges = [0.0, 0.01, 0.02, 0.03, 0.04]
     rows = [(lo, hi, 10, s) for lo, hi, s in zip(edges[:-1], edges[1:], shares, strict=True)]
     assert tk.knee(rows, 0.95) == expected
+
+
+def test_level_samples_pair_each_level_s_m_with_its_constant_runs(tmp_path: Path):
+    """The cache stores levels as float32 (0.3 is 0.30000001): they still name const030."""
+    from lightning_pipe.scores.cache import SCORES_FORMAT, ScoreChunk, write_scores
+
+    levels = np.asarray([0.0, 0.3, 1.0], np.float32)
+    frames = 3
+    d = np.zeros((frames, 3), np.float32)
+    m = np.zeros((frames - 1, 3, 3), np.float32)
+    m[:, 1, 1], m[:, 2, 2] = 0.05, 0.2
+    (tmp_path / "scores").mkdir()
+    write_scores(tmp_path / "scores" / "s.npz",
+                 ScoreChunk(d, m, levels, 0, frames,
+                            {"format": SCORES_FORMAT, "input": {"frames": frames}}))
+    root = tmp_path / "slam" / "s"
+    for name, states in (("const030", ["OK", "LOST", "OK"]), ("const100", ["OK", "OK", "OK"])):
+        (root / name).mkdir(parents=True)
+        _run(root / name, "run0", states)
+    m_values, tracked = tk.level_samples(tmp_path, "s")   # const000 has no runs: left out
+    np.testing.assert_allclose(m_values, [0.05, 0.05, 0.2, 0.2])
+    np.testing.assert_allclose(tracked, [1.0, 0.0, 1.0, 1.0])
