@@ -28,46 +28,30 @@ import numpy as np
 import yaml
 
 from lightning_pipe.evaluation.aggregate import read_states
-from lightning_pipe.evaluation.metrics import OK_STATE
 from lightning_pipe.levels import constant_name
+from lightning_pipe.oracle.risk import bin_tracked_share, sweep_samples
+from lightning_pipe.params import defaults
 from lightning_pipe.scores.cache import read_scores
 
-BIN_EDGES = (0.0, 0.01, 0.02, 0.03, 0.04, 0.06, 0.08, 0.12, 0.2, 1.0)
-
-
-def tracked_share(run_dirs: list[Path], frames: int) -> np.ndarray:
-    """Per frame, the share of runs in the tracking state (a run's missing tail counts lost)."""
-    ok = np.zeros((len(run_dirs), frames))
-    for i, run in enumerate(run_dirs):
-        _, states = read_states(run / "states.csv")
-        flags = np.array([s == OK_STATE for s in states[:frames]], float)
-        ok[i, :len(flags)] = flags
-    return ok.mean(axis=0)
+BIN_EDGES = tuple(defaults("oracle.calibration.tracking_risk")["bins"])
 
 
 def level_samples(results: Path, seq: str) -> tuple[np.ndarray, np.ndarray]:
-    """(M(k, k) of each frame pair, tracked share of frame t) over every constant level."""
+    """(M(k, k) of each frame pair, tracked share of frame t) over every constant level that
+    has runs: the samples the oracle's tracking risk is fitted on (``oracle/risk.py``)."""
     scores = read_scores(results / "scores" / f"{seq}.npz")
-    m_values, tracked = [], []
-    for k, level in enumerate(scores.levels):  # float32 in the cache: back to its decimal
-        runs = sorted((results / "slam" / seq / constant_name(round(float(level), 6)))
-                      .glob("run*/states.csv"))
-        if not runs:
-            continue
-        diagonal = scores.M[:, k, k]
-        m_values.append(diagonal)
-        tracked.append(tracked_share([r.parent for r in runs], len(diagonal)))
-    return np.concatenate(m_values), np.concatenate(tracked)
+    runs = {}
+    for level in scores.levels:  # float32 in the cache: back to its decimal
+        decimal = round(float(level), 6)
+        found = sorted((results / "slam" / seq / constant_name(decimal)).glob("run*/states.csv"))
+        if found:
+            runs[decimal] = [read_states(path)[1] for path in found]
+    return sweep_samples(scores.M, scores.levels, runs, seq)
 
 
 def binned(m_values: np.ndarray, tracked: np.ndarray) -> list[tuple[float, float, int, float]]:
-    """(lo, hi, count, mean tracked share) per M bin (bins without samples left out)."""
-    rows = []
-    for lo, hi in zip(BIN_EDGES[:-1], BIN_EDGES[1:], strict=True):
-        inside = (m_values > lo) & (m_values <= hi) if lo > 0 else m_values <= hi
-        if inside.any():
-            rows.append((lo, hi, int(inside.sum()), float(tracked[inside].mean())))
-    return rows
+    """(lo, hi, count, mean tracked share) per M bin of the schema's edges."""
+    return bin_tracked_share(m_values, tracked, BIN_EDGES)
 
 
 def knee(rows: list[tuple[float, float, int, float]], threshold: float) -> float | None:

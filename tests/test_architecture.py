@@ -30,6 +30,9 @@ ALLOWED = {
     ("policy", "lightning_pipe.sim.params"): "… with the simulator's checked settings",
     ("policy", "lightning_pipe.sim.writers"): "… and its sequence settings",
     ("oracle", "lightning_pipe.scores.cache"): "the oracle's energy is read from the score cache",
+    ("oracle", "lightning_pipe.evaluation.metrics"): "its tracking risk counts the training "
+                                                     "sweep's tracked frames as evaluation does",
+    ("oracle", "lightning_pipe.evaluation.aggregate"): "… reading the sweep runs' states",
     ("report", "lightning_pipe.evaluation.aggregate"): "the tables print the evaluation's rows",
     ("tuning", "lightning_pipe.oracle.solve"): "a tuning trial solves the oracle for its weights",
     ("tuning", "lightning_pipe.oracle.energy"): "… with the oracle's energy",

@@ -1,5 +1,5 @@
-"""bench/tracking_knee.py: runs' tracked shares per frame (a short run's tail counts lost),
-M binned with each value in one bin, and the knee is where every bin from there up tracks."""
+"""bench/tracking_knee.py: the knee is where every bin from there up tracks, and a finished
+job's constant runs are read with each cache level named as its constant condition."""
 
 import sys
 from pathlib import Path
@@ -19,19 +19,6 @@ def _run(tmp_path: Path, name: str, states: list[str]) -> Path:
     lines += [f"{i},{1.0 + 0.1 * i:.1f},{s},10" for i, s in enumerate(states)]
     (run / "states.csv").write_text("\n".join(lines) + "\n")
     return run
-
-
-def test_tracked_share_counts_a_missing_tail_as_lost(tmp_path: Path):
-    runs = [_run(tmp_path, "a", ["OK", "OK", "LOST", "OK"]), _run(tmp_path, "b", ["LOST", "OK"])]
-    np.testing.assert_allclose(tk.tracked_share(runs, 4), [0.5, 1.0, 0.0, 0.5])
-
-
-def test_every_value_falls_in_exactly_one_bin():
-    m = np.array([0.0, 0.01, 0.010001, 0.05, 0.2, 0.2001, 1.0])
-    rows = tk.binned(m, np.ones_like(m))
-    assert sum(n for _, _, n, _ in rows) == len(m)
-    by_bin = {(lo, hi): n for lo, hi, n, _ in rows}
-    assert by_bin[(0.0, 0.01)] == 2 and by_bin[(0.01, 0.02)] == 1 and by_bin[(0.2, 1.0)] == 2
 
 
 @pytest.mark.parametrize(("shares", "expected"), [
@@ -65,3 +52,4 @@ def test_level_samples_pair_each_level_s_m_with_its_constant_runs(tmp_path: Path
     m_values, tracked = tk.level_samples(tmp_path, "s")   # const000 has no runs: left out
     np.testing.assert_allclose(m_values, [0.05, 0.05, 0.2, 0.2])
     np.testing.assert_allclose(tracked, [1.0, 0.0, 1.0, 1.0])
+    assert tk.binned(m_values, tracked)[0][:2] == (0.04, 0.06)  # the schema's bins

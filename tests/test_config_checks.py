@@ -216,7 +216,9 @@ def test_repeated_real_capture_runs_decode_their_frames_once(tmp_path):
     # -F: plan every job of the targets, whatever the working tree already holds
     dry = _snakemake("-p", "-F", "--", *targets)
     assert dry.returncode == 0, dry.stderr[-2000:]
-    runs = [line for line in dry.stdout.splitlines() if "lightning-pipe slam-run" in line]
+    # (the replay's oracle needs the tracking risk's training sweep runs: relit, not these)
+    runs = [line for line in dry.stdout.splitlines() if "lightning-pipe slam-run" in line
+            and any(f"--out {t} " in line for t in targets)]
     assert len(runs) == len(targets)
     assert all("--rendered results/slam/" in line for line in runs), runs
     renders = [line for line in dry.stdout.splitlines() if "lightning-pipe slam-render --frames" in line]

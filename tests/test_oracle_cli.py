@@ -18,6 +18,7 @@ LEVELS = [0.0, 0.5, 1.0]
 SCORES = {"levels": LEVELS, "scorer": {"cell": 8},
           "matcher": {"nfeatures": 150, "nlevels": 3, "patch_size": 15}}
 WEIGHTS = {"lambda_D": 1.0, "lambda_P": 0.5, "lambda_M": 1.0, "lambda_S": 0.2}
+LINEAR = json.dumps({"calibration": {"tracking_risk": {"weight": 0}}})  # no sweep runs here
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +30,7 @@ def seq(tmp_path_factory):
                  "--params", json.dumps(SCORES), "--no-progress"]) == 0
     (d / "weights.json").write_text(json.dumps(WEIGHTS))
     assert main(["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}",
-                 "--out", str(d / "calibration.json")]) == 0
+                 "--out", str(d / "calibration.json"), "--params", LINEAR]) == 0
     return d, relit
 
 
@@ -147,7 +148,7 @@ def test_degenerate_terms_are_refused_naming_sequence_and_term(seq, tmp_path, ca
                                                    0, 6, good.meta))
     out = tmp_path / "cal.json"
     assert main(["oracle-calibrate", "--sequence", f"deadseq={tmp_path / 'dead.npz'}",
-                 "--out", str(out)]) == 2
+                 "--out", str(out), "--params", LINEAR]) == 2
     err = capsys.readouterr().err
     assert "deadseq" in err and "matching" in err and "degenerate" in err
     assert not out.exists()
@@ -159,6 +160,59 @@ def test_degenerate_terms_are_refused_naming_sequence_and_term(seq, tmp_path, ca
     err = capsys.readouterr().err
     assert "deadseq" in err and "term M" in err
     assert not (tmp_path / "o.parquet").exists()
+
+
+def _sweep_run(root, level, states):
+    run = root / f"const{round(level * 100):03d}" / "run0"
+    run.mkdir(parents=True)
+    rows = [f"{i},{1 + 0.1 * i:.1f},{s},10" for i, s in enumerate(states)]
+    (run / "states.csv").write_text("frame_index,timestamp_s,state,tracked_points\n"
+                                    + "\n".join(rows) + "\n")
+    return ["--sweep-run", "seq", f"{level}", str(run)]
+
+
+def test_calibration_fits_the_tracking_risk_on_the_sweep_runs(seq, tmp_path, capsys):
+    """The default weight needs the sweep; the curve lands in the file, and the oracle's
+    calibrated M is the linear one minus weight × risk."""
+    d, _ = seq
+    runs = [*_sweep_run(tmp_path, 0.0, ["LOST"] * 6), *_sweep_run(tmp_path, 0.5, ["OK"] * 6),
+            *_sweep_run(tmp_path, 1.0, ["OK", "OK", "OK", "LOST", "OK", "OK"])]
+    out = tmp_path / "cal.json"
+    base = ["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out", str(out)]
+    assert main(base) == 2  # the default weight (> 0) without sweep runs
+    err = capsys.readouterr().err
+    assert "oracle.calibration.tracking_risk.weight" in err and "seq" in err
+    assert not out.exists()
+    assert main([*base, *runs]) == 0
+    risky = read_calibration(out)
+    assert risky.risk_weight == 3.0 and risky.tracking is not None
+    assert json.loads(out.read_text())["tracking_risk"]["weight"] == 3.0
+    linear = read_calibration(d / "calibration.json")
+    cache = read_scores(d / "scores.npz")
+    _, m_linear = linear.penalties(cache.D, cache.M)
+    _, m_risky = risky.penalties(cache.D, cache.M)
+    np.testing.assert_allclose(m_linear - m_risky, 3.0 * risky.tracking.risk(cache.M))
+    assert risky.tracking.tracked[-1] > 0 and sum(risky.tracking.samples) == 3 * 5
+
+
+@pytest.mark.parametrize(("spec", "needle"), [
+    (["--sweep-run", "other", "0.5", "RUN"], "'--sweep-run': sequence 'other'"),
+    (["--sweep-run", "seq", "half", "RUN"], "'--sweep-run': level must be a number"),
+    (["--sweep-run", "seq", "0.25", "RUN"], "sweep level 0.25 is not one of"),
+    (["--sweep-run", "seq", "0.5", "MISSING"], "states.csv: sweep run has no states file"),
+])
+def test_bad_sweep_runs_are_refused_naming_them(seq, tmp_path, capsys, spec, needle):
+    d, _ = seq
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "states.csv").write_text("frame_index,timestamp_s,state,tracked_points\n0,1.0,OK,9\n")
+    spec = [str(run) if a == "RUN" else str(tmp_path / "gone") if a == "MISSING" else a
+            for a in spec]
+    out = tmp_path / "cal.json"
+    assert main(["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out",
+                 str(out), *spec]) == 2
+    assert needle in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_energy_terms_table(seq, tmp_path):

@@ -319,6 +319,16 @@ def condition_inputs(wildcards):
             "levels": fill(PATHS.schedule, seq=seq, sched=cond)}
 
 
+def tracking_risk_runs():
+    """(sequence, level, run dir) of each training sequence's constant-level relit SLAM run:
+    the tracking risk's curve (oracle/risk.py). None when the risk's weight is 0."""
+    if not config["oracle"]["calibration"]["tracking_risk"]["weight"] > 0:
+        return []
+    return [(s, k, fill(PATHS.slam_run, seq=s, cond=level_tag("const", k), r=r))
+            for s in TRAIN_SEQUENCES for k in LEVELS
+            for r in range(condition_repeats(level_tag("const", k)))]
+
+
 def tuning_inputs(wildcards):
     return {
         "scores": [fill(PATHS.scores, seq=s) for s in TRAIN_SEQUENCES],

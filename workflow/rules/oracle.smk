@@ -1,15 +1,21 @@
 # The oracle (optimal intensity schedule) and the baseline schedules it is compared with.
 
 
+# The energy terms' ranges come from the training caches; the tracking risk's curve from
+# the training sequences' constant-level SLAM runs (the level sweep, which needs no oracle).
 rule oracle_calibration:
     input:
         scores=[fill(PATHS.scores, seq=s) for s in TRAIN_SEQUENCES],
+        sweep=[run for _, _, run in tracking_risk_runs()],
     output:
         PATHS.calibration,
     params:
         sequences=lambda wc, input: [
             w for s, p in zip(TRAIN_SEQUENCES, input.scores, strict=True)
             for w in ("--sequence", f"{s}={p}")],
+        sweep=lambda wc, input: [
+            w for (s, k, _), p in zip(tracking_risk_runs(), input.sweep, strict=True)
+            for w in ("--sweep-run", s, f"{k}", p)],
         stage=as_json_arg(oracle_params()),
         code=code_version("oracle"),
     log:
@@ -18,7 +24,7 @@ rule oracle_calibration:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe oracle-calibrate {params.sequences:q} --out {output:q} "
+        "lightning-pipe oracle-calibrate {params.sequences:q} {params.sweep:q} --out {output:q} "
         "--params {params.stage:q} > {log:q} 2>&1"
 
 

@@ -10,6 +10,11 @@ from __future__ import annotations
 
 import argparse
 import logging
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from lightning_pipe.oracle.risk import TrackingCurve
+    from lightning_pipe.params import Params
 
 log = logging.getLogger(__name__)
 
@@ -37,6 +42,11 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
                                 help="fit the energy terms' ranges on the training caches")
     cal.add_argument("--sequence", action="append", default=[], required=True,
                      help="name=results/scores/{seq}.npz (training sequences only; repeat)")
+    cal.add_argument("--sweep-run", nargs=3, action="append", default=[],
+                     metavar=("SEQUENCE", "LEVEL", "RUN_DIR"),
+                     help="a training sequence's constant-level relit SLAM run "
+                          "(results/slam/{seq}/const{NNN}/run{r}; repeat): the tracking "
+                          "risk's curve (needed when calibration.tracking_risk.weight > 0)")
     cal.add_argument("--out", required=True, help="results/oracle/calibration.json")
     cal.add_argument("--params", default="{}", help=PARAMS_HELP)
     cal.set_defaults(func=run_calibrate)
@@ -176,7 +186,67 @@ def _named_files(specs: list[str], fields: int, option: str) -> dict[str, list[s
     return out
 
 
+def _sweep_runs(specs: list[list[str]], sequences: set[str]
+                ) -> dict[str, dict[float, list[str]]]:
+    """``--sweep-run SEQ LEVEL DIR`` arguments -> {sequence: {level: [run dirs]}} (checked)."""
+    import math
+    from pathlib import Path
+
+    from lightning_pipe.errors import ConfigError, InputError
+
+    out: dict[str, dict[float, list[str]]] = {}
+    for seq, level_text, run in specs:
+        if seq not in sequences:
+            raise ConfigError("--sweep-run", f"sequence {seq!r} is not one of the --sequence "
+                                             f"caches {sorted(sequences)}")
+        try:
+            level = float(level_text)
+        except ValueError:
+            level = math.nan
+        if not (math.isfinite(level) and 0.0 <= level <= 1.0):
+            raise ConfigError("--sweep-run", f"level must be a number in [0, 1], got "
+                                             f"{level_text!r} (run {run})")
+        if not (Path(run) / "states.csv").is_file():
+            raise InputError(Path(run) / "states.csv", "sweep run has no states file")
+        out.setdefault(seq, {}).setdefault(level, []).append(run)
+    return out
+
+
+def _tracking_curve(risk: Params, sweep: dict[str, dict[float, list[str]]], caches: dict
+                    ) -> TrackingCurve:
+    """The training sweep's tracked share against M (``oracle.risk``), from the runs' states."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from lightning_pipe.errors import ConfigError
+    from lightning_pipe.evaluation.aggregate import read_states
+    from lightning_pipe.oracle.risk import fit_tracking_curve, sweep_samples
+
+    missing = sorted(set(caches) - set(sweep))
+    if missing:
+        raise ConfigError(risk.key("weight"), f"is > 0 but training sequences {missing} have "
+                                              "no --sweep-run: the tracking risk needs their "
+                                              "constant-level SLAM runs")
+    m_values, tracked = [], []
+    for seq, by_level in sweep.items():
+        runs = {level: [read_states(Path(r) / "states.csv")[1] for r in dirs]
+                for level, dirs in by_level.items()}
+        m, t = sweep_samples(caches[seq].M, caches[seq].levels, runs, seq)
+        m_values.append(m)
+        tracked.append(t)
+    edges = risk.data["bins"]
+    if not (isinstance(edges, list) and len(edges) >= 2
+            and all(isinstance(e, int | float) and not isinstance(e, bool) for e in edges)
+            and all(a < b for a, b in zip(edges[:-1], edges[1:], strict=False))):
+        raise ConfigError(risk.key("bins"), f"must be at least two increasing numbers, got "
+                                            f"{edges!r}")
+    return fit_tracking_curve(np.concatenate(m_values), np.concatenate(tracked),
+                              [float(e) for e in edges], ", ".join(sorted(sweep)))
+
+
 def run_calibrate(args: argparse.Namespace) -> int:
+    import dataclasses
     import json
 
     from lightning_pipe.atomic import write_text_atomic
@@ -185,11 +255,21 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
     params = _params(args.params)
     block = params.block("calibration")
-    block.check_known({"percentiles"})
+    block.check_known({"percentiles", "tracking_risk"})
     pct = block.data["percentiles"]
     files = _named_files(args.sequence, 1, "--sequence")
     caches = {name: load_cache(paths[0]) for name, paths in files.items()}
     calibration = fit_calibration(caches, pct)
+    risk = block.block("tracking_risk")
+    risk.check_known({"weight", "bins"})
+    weight = risk.number("weight", minimum=0.0)
+    sweep = _sweep_runs(args.sweep_run, set(caches))
+    if weight > 0:
+        curve = _tracking_curve(risk, sweep, caches)
+        calibration = dataclasses.replace(calibration, tracking=curve, risk_weight=weight)
+        log.info("tracking risk (weight %g) from %d sweep runs: M %s, tracked %s", weight,
+                 sum(len(d) for by in sweep.values() for d in by.values()),
+                 [round(m, 3) for m in curve.matching], [round(p, 3) for p in curve.tracked])
     write_text_atomic(args.out, json.dumps(calibration.to_json(), indent=2) + "\n")
     log.info("calibration from %s: utility [%.4f, %.4f], matching [%.4f, %.4f]",
              ", ".join(caches), calibration.utility.lo, calibration.utility.hi,
@@ -239,7 +319,12 @@ def run_energy_terms(args: argparse.Namespace) -> int:
                "each term, raw (score cache) and calibrated (range fitted on the training "
                f"sequences {', '.join(calibration.sequences)}, percentiles "
                f"{calibration.percentiles[0]:g}-{calibration.percentiles[1]:g}); weighted "
-               "swings with the tuned weights; the oracle's mean light level.")
+               "swings with the tuned weights; the oracle's mean light level. "
+               + (f"Calibrated M includes the tracking risk at weight "
+                  f"{calibration.risk_weight:g} (1 - p(M)/p_max, p the training sweep's "
+                  "tracked share), so its swing can exceed 1."
+                  if calibration.risk_weight > 0 else "Calibrated M is linear (no tracking "
+                  "risk)."))
     stem = Path(args.out_stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=stem.parent, prefix=".energy-") as tmp:

@@ -20,6 +20,13 @@ same order as the power term, so λ's found by tuning mean what they say. A perc
 range is a linear map, so the oracle's ranking of *levels within a term* never changes;
 only the trade-off between terms does. The hinge at the top end says "more than the
 training sequences' typical best buys nothing": the tracker needs enough matches, not all.
+
+**The tracking risk.** A linear M̃ cannot see the tracker's knee (a few verified matches
+fewer and the map is lost; :mod:`lightning_pipe.oracle.risk`). With a tracking curve fitted
+on the training sweep's SLAM runs and a weight ``w > 0``, the calibrated matching score is
+``M̃ − w · risk(M)``: in [−w, 1], and the matching penalty ``λ_M (1 − M̃)`` rises by
+``λ_M · w · risk(M)`` where the sweep lost the map at that M. With ``w = 0`` (or no curve)
+the calibration is exactly the linear one.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ import numpy as np
 from lightning_pipe.errors import InputError
 from lightning_pipe.oracle.dp import optimal_schedule, schedule_energy
 from lightning_pipe.oracle.energy import PowerModel, Weights, energy_terms
+from lightning_pipe.oracle.risk import TrackingCurve
 from lightning_pipe.params import defaults
 
 CALIBRATION_FORMAT = "lightning_pipe.energy_calibration/1"
@@ -59,16 +67,33 @@ class EnergyCalibration:
     matching: TermScale
     percentiles: tuple[float, float]
     sequences: tuple[str, ...]
+    tracking: TrackingCurve | None = None  # the training sweep's tracked share against M
+    risk_weight: float = 0.0               # w: the tracking risk's weight beside linear M̃
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.risk_weight) and self.risk_weight >= 0):
+            raise ValueError(f"risk weight must be finite and >= 0, got {self.risk_weight}")
+        if self.risk_weight > 0 and self.tracking is None:
+            raise ValueError("a tracking-risk weight > 0 needs a tracking curve")
 
     def penalties(self, D: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(D̃ (T, K), M̃ (T−1, K, K)) in [0, 1] from the raw cache's D and M."""
+        """(D̃ (T, K) in [0, 1], M̃ (T−1, K, K)) from the raw cache's D and M.
+
+        M̃ is in [0, 1]; with a tracking risk it is ``M̃ − w · risk(M)``, in [−w, 1]."""
         d_unit = 1.0 - self.utility.unit(1.0 - np.asarray(D, np.float64))
-        return d_unit, self.matching.unit(M)
+        m_unit = self.matching.unit(M)
+        if self.risk_weight > 0 and self.tracking is not None:
+            m_unit = m_unit - self.risk_weight * self.tracking.risk(M)
+        return d_unit, m_unit
 
     def to_json(self) -> dict[str, Any]:
-        return {"format": CALIBRATION_FORMAT, "utility": asdict(self.utility),
-                "matching": asdict(self.matching), "percentiles": list(self.percentiles),
-                "sequences": list(self.sequences)}
+        data: dict[str, Any] = {
+            "format": CALIBRATION_FORMAT, "utility": asdict(self.utility),
+            "matching": asdict(self.matching), "percentiles": list(self.percentiles),
+            "sequences": list(self.sequences)}
+        if self.tracking is not None:
+            data["tracking_risk"] = {"weight": self.risk_weight, **self.tracking.to_json()}
+        return data
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any], source: str = "calibration") -> EnergyCalibration:
@@ -87,7 +112,18 @@ class EnergyCalibration:
             raise InputError(source, f"malformed energy calibration ({exc})") from exc
         if len(pct) != 2:
             raise InputError(source, "percentiles must be [lo, hi]")
-        return cls(scales["utility"], scales["matching"], (pct[0], pct[1]), seqs)
+        tracking, weight = None, 0.0
+        if "tracking_risk" in data:  # absent in a calibration without the risk term
+            block = data["tracking_risk"]
+            tracking = TrackingCurve.from_json(block, f"{source}: tracking_risk")
+            given = block.get("weight") if isinstance(block, Mapping) else None
+            if isinstance(given, bool) or not isinstance(given, int | float) \
+                    or not np.isfinite(given) or given < 0:
+                raise InputError(source, f"tracking_risk.weight must be a finite number >= 0, "
+                                         f"got {given!r}")
+            weight = float(given)
+        return cls(scales["utility"], scales["matching"], (pct[0], pct[1]), seqs,
+                   tracking, weight)
 
 
 def read_calibration(path: str | Path) -> EnergyCalibration:

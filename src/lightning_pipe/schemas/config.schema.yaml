@@ -280,6 +280,30 @@ properties:
             minItems: 2
             maxItems: 2
             default: [5.0, 95.0]
+          tracking_risk:
+            type: object
+            default: {}
+            additionalProperties: false
+            description: >-
+              The tracking risk beside the linear matching term (oracle/risk.py): the
+              calibrated M is lowered by weight * (1 - p(M)/p_max), p the tracked share of the
+              training sequences' constant-level relit SLAM runs per M bin. Fixed, not tuned:
+              the training sequences track at every tried weight, so tuning cannot tell
+              weights apart (docs/oracle.md); 3 is the paper config's training choice
+            properties:
+              weight:
+                type: number
+                minimum: 0
+                default: 3.0
+                description: w relative to the linear M term (lambda_M = 1); 0 turns the term off
+              bins:
+                type: array
+                items: {type: number, minimum: 0, maximum: 1}
+                minItems: 2
+                default: [0.0, 0.01, 0.02, 0.03, 0.04, 0.06, 0.08, 0.12, 0.2, 1.0]
+                description: >-
+                  M bin edges (verified matches / 500) of the tracked share; fine below the
+                  knee (15-30 matches), where the share changes fastest
   slam:
     type: object
     default: {}
