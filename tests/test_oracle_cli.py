@@ -230,3 +230,13 @@ def test_energy_terms_table(seq, tmp_path):
         assert 0.0 <= table[term][0] <= 1.0
     assert table["P swing"][0] == pytest.approx(21.3636 / (21.3636 + 9.5455))
     assert all(stem.with_suffix(ext).is_file() for ext in (".md", ".tex"))
+
+
+def test_bins_that_do_not_increase_are_refused_naming_the_key(seq, tmp_path, capsys):
+    d, _ = seq
+    out = tmp_path / "cal.json"
+    params = json.dumps({"calibration": {"tracking_risk": {"bins": [0.0, 0.05, 0.02, 1.0]}}})
+    assert main(["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out", str(out),
+                 *_sweep_run(tmp_path, 0.5, ["OK"] * 6), "--params", params]) == 2
+    assert "oracle.calibration.tracking_risk.bins" in capsys.readouterr().err
+    assert not out.exists()

@@ -321,7 +321,7 @@ def condition_inputs(wildcards):
 
 def tracking_risk_runs():
     """(sequence, level, run dir) of each training sequence's constant-level relit SLAM run:
-    the tracking risk's curve (oracle/risk.py). None when the risk's weight is 0."""
+    the tracking risk's curve (oracle/risk.py). Empty when the risk's weight is 0."""
     if not config["oracle"]["calibration"]["tracking_risk"]["weight"] > 0:
         return []
     return [(s, k, fill(PATHS.slam_run, seq=s, cond=level_tag("const", k), r=r))

@@ -223,6 +223,12 @@ def _tracking_curve(risk: Params, sweep: dict[str, dict[float, list[str]]], cach
     from lightning_pipe.evaluation.aggregate import read_states
     from lightning_pipe.oracle.risk import fit_tracking_curve, sweep_samples
 
+    edges = risk.data["bins"]
+    if not (isinstance(edges, list) and len(edges) >= 2
+            and all(isinstance(e, int | float) and not isinstance(e, bool) for e in edges)
+            and all(a < b for a, b in zip(edges[:-1], edges[1:], strict=False))):
+        raise ConfigError(risk.key("bins"), f"must be at least two increasing numbers, got "
+                                            f"{edges!r}")
     missing = sorted(set(caches) - set(sweep))
     if missing:
         raise ConfigError(risk.key("weight"), f"is > 0 but training sequences {missing} have "
@@ -235,12 +241,6 @@ def _tracking_curve(risk: Params, sweep: dict[str, dict[float, list[str]]], cach
         m, t = sweep_samples(caches[seq].M, caches[seq].levels, runs, seq)
         m_values.append(m)
         tracked.append(t)
-    edges = risk.data["bins"]
-    if not (isinstance(edges, list) and len(edges) >= 2
-            and all(isinstance(e, int | float) and not isinstance(e, bool) for e in edges)
-            and all(a < b for a, b in zip(edges[:-1], edges[1:], strict=False))):
-        raise ConfigError(risk.key("bins"), f"must be at least two increasing numbers, got "
-                                            f"{edges!r}")
     return fit_tracking_curve(np.concatenate(m_values), np.concatenate(tracked),
                               [float(e) for e in edges], ", ".join(sorted(sweep)))
 

@@ -288,8 +288,8 @@ properties:
               The tracking risk beside the linear matching term (oracle/risk.py): the
               calibrated M is lowered by weight * (1 - p(M)/p_max), p the tracked share of the
               training sequences' constant-level relit SLAM runs per M bin. Fixed, not tuned:
-              the training sequences track at every tried weight, so tuning cannot tell
-              weights apart (docs/oracle.md); 3 is the paper config's training choice
+              at the paper config's tuned weights its training grid (0, 1, 3, 10) tracked
+              every frame and chose 3; the term acts at power-heavy weights (docs/oracle.md)
             properties:
               weight:
                 type: number
