@@ -265,3 +265,44 @@ def test_slam_records_relit_frames_with_the_score_caches_seed(tmp_path):
         elif words[1:2] == ["tune-worker"]:
             seeds["tune-worker"] = json.loads(words[words.index("--slam-params") + 1])["seed"]
     assert seeds == {"slam-run": 7, "slam-render": 7, "scores": 7, "tune-worker": 7}, seeds
+
+
+def test_changing_the_oracle_reruns_none_of_the_baseline_schedules(tmp_path):
+    """The constant and feedback schedules get only the keys they read (and a code version
+    without the solver): recalibrating or reweighting the oracle changes the oracle's job and
+    leaves the baselines', and so their SLAM runs, as they were."""
+    import shlex
+
+    from lightning_pipe.import_graph import import_closure
+    from lightning_pipe.workflow_support import PACKAGE_ROOT, _module
+
+    closure = {p.relative_to(PACKAGE_ROOT).as_posix()
+               for p in import_closure([_module("oracle/baselines_cli.py")], PACKAGE_ROOT)}
+    assert "oracle/baselines.py" in closure
+    assert not closure & {"oracle/cli.py", "oracle/solve.py", "oracle/risk.py"}, closure
+
+    config = _config("config.yaml")
+    config["oracle"]["weights"] = {"lambda_D": 1.0, "lambda_P": 0.5, "lambda_M": 1.0,
+                                   "lambda_S": 0.2}
+    config["oracle"]["calibration"] = {"tracking_risk": {"weight": 0.0}}
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump(config))
+    targets = [f"results/schedules/office_loop/{s}.parquet"
+               for s in ("const020", "feedback", "oracle")]
+
+    def commands(*args: str) -> dict[str, list[str]]:
+        dry = _snakemake("-p", "-F", *args, "--", *targets)
+        assert dry.returncode == 0, dry.stderr[-2000:]
+        out = {}
+        for line in dry.stdout.splitlines():
+            at = line.find("lightning-pipe ")
+            words = shlex.split(line[at:]) if at >= 0 else []
+            if words[1:2] in (["schedule-constant"], ["schedule-feedback"], ["oracle"]):
+                out[words[1]] = words
+        return out
+
+    before, after = commands(), commands("--configfile", str(changed))
+    assert set(before) == {"schedule-constant", "schedule-feedback", "oracle"}, before
+    assert before["schedule-constant"] == after["schedule-constant"]
+    assert before["schedule-feedback"] == after["schedule-feedback"]
+    assert before["oracle"] != after["oracle"]

@@ -35,9 +35,9 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "lightning_pipe"
 
 def test_oracle_params_and_feedback_are_the_schema_defaults():
     from lightning_pipe.oracle.baselines import FeedbackParams
-    from lightning_pipe.oracle.cli import _params
+    from lightning_pipe.oracle.stage_params import parse_params
 
-    params = _params("{}")
+    params = parse_params("{}")
     oracle = defaults("oracle")
     for key in ("feedback", "figure", "calibration"):
         assert params.data[key] == oracle[key]

@@ -84,7 +84,8 @@ def write_schedule(path: str | Path, schedule: Schedule) -> Path:
     return Path(path)
 
 
-def read_schedule(path: str | Path, levels: Sequence[float] | None = None) -> Schedule:
+def read_schedule(path: str | Path, levels: Sequence[float] | np.ndarray | None = None
+                  ) -> Schedule:
     """Read and check a schedule; with ``levels``, also that it refers to that candidate set."""
     import pyarrow.parquet as pq
 

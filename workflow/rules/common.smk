@@ -207,6 +207,18 @@ def oracle_params():
     return {**block, "levels": LEVELS, "power": config["power"], "seed": config["seed"]}
 
 
+def baseline_schedule_params(*keys):
+    """The keys of oracle_params() that a baseline schedule reads (schedule-constant: levels;
+    schedule-feedback: levels, feedback, seed). Not the weights, calibration or tracking risk:
+    tuning or recalibrating the oracle must rerun none of the fixed baselines' schedules, nor
+    their SLAM runs, whose bytes it cannot change."""
+    block = oracle_params()
+    return {k: block[k] for k in keys}
+
+
+BASELINES_CODE = "oracle/baselines_cli.py"  # their commands' import closure: not the solver
+
+
 def oracle_weights_file():
     """Tuned weights (Optuna) unless the config fixes them by hand."""
     if config["oracle"]["weights"] == "tuned":

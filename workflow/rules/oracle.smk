@@ -82,8 +82,8 @@ rule schedule_constant:
     output:
         fill(PATHS.schedule, sched="const{percent,\\d{3}}"),
     params:
-        stage=as_json_arg(oracle_params()),
-        code=code_version("oracle"),
+        stage=as_json_arg(baseline_schedule_params("levels")),
+        code=code_version(BASELINES_CODE),
     log:
         "logs/schedules/{seq}/const{percent}.log",
     threads: 1
@@ -101,8 +101,8 @@ rule schedule_feedback:
     output:
         fill(PATHS.schedule, sched="feedback"),
     params:
-        stage=as_json_arg(oracle_params()),
-        code=code_version("oracle"),
+        stage=as_json_arg(baseline_schedule_params("levels", "feedback", "seed")),
+        code=code_version(BASELINES_CODE),
     log:
         "logs/schedules/{seq}/feedback.log",
     threads: 1

@@ -1,9 +1,9 @@
-"""Commands ``oracle``, ``schedule-constant``, ``schedule-feedback`` and ``schedule-figure``.
+"""Commands ``oracle``, ``oracle-calibrate``, ``energy-terms`` and ``schedule-figure``; the
+baseline schedules' commands (``schedule-constant``, ``schedule-feedback``) are registered
+from :mod:`.baselines_cli`, which does not import this module (see there for why).
 
-All four take the oracle block of the config as ``--params`` and read only their keys:
-``levels``, ``weights`` {lambda_D, lambda_P, lambda_M, lambda_S}, ``power`` {slope,
-intercept}, ``feedback`` {target, kp, ki, period_frames, initial_level, deadband},
-``figure`` {insets}, ``seed``.
+All of them take the oracle block of the config as ``--params`` and read only their keys
+(:mod:`.stage_params`).
 """
 
 from __future__ import annotations
@@ -12,15 +12,14 @@ import argparse
 import logging
 from typing import TYPE_CHECKING
 
+from lightning_pipe.oracle import baselines_cli
+from lightning_pipe.oracle.stage_params import PARAMS_HELP, parse_params
+
 if TYPE_CHECKING:
     from lightning_pipe.oracle.risk import TrackingCurve
     from lightning_pipe.params import Params
 
 log = logging.getLogger(__name__)
-
-ORACLE_KEYS = {"levels", "weights", "power", "feedback", "figure", "seed", "calibration"}
-PARAMS_HELP = ("the oracle block as JSON: levels, weights {lambda_D, lambda_P, lambda_M, "
-               "lambda_S}, power {slope, intercept}, feedback {...}, figure {insets}, seed")
 
 
 def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
@@ -62,22 +61,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     et.add_argument("--params", default="{}", help=PARAMS_HELP)
     et.set_defaults(func=run_energy_terms)
 
-    c = subparsers.add_parser("schedule-constant", parents=[common],
-                              help="a constant-level schedule (const000 ... const100)")
-    c.add_argument("--decomposition", required=True, help="results/relit/{seq}.parquet")
-    which = c.add_mutually_exclusive_group(required=True)
-    which.add_argument("--level", type=float, help="light level in [0, 1], one of params.levels")
-    which.add_argument("--name", help="schedule name const000 ... const100")
-    c.add_argument("--out", required=True, help="results/schedules/{seq}/const{LLL}.parquet")
-    c.add_argument("--params", default="{}", help=PARAMS_HELP)
-    c.set_defaults(func=run_constant)
-
-    f = subparsers.add_parser("schedule-feedback", parents=[common],
-                              help="brightness-feedback (PI, auto-exposure-like) schedule")
-    f.add_argument("--decomposition", required=True, help="results/relit/{seq}.parquet")
-    f.add_argument("--out", required=True, help="results/schedules/{seq}/feedback.parquet")
-    f.add_argument("--params", default="{}", help=PARAMS_HELP)
-    f.set_defaults(func=run_feedback_command)
+    baselines_cli.register(subparsers, common)
 
     g = subparsers.add_parser("schedule-figure", parents=[common],
                               help="schedule over time with representative frames (Fig. 1a)")
@@ -88,16 +72,6 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     g.add_argument("--title", default="", help="figure title (e.g. the sequence name)")
     g.add_argument("--params", default="{}", help=PARAMS_HELP)
     g.set_defaults(func=run_figure)
-
-
-def _params(text: str):
-    from lightning_pipe.params import Params, parse_json_object
-
-    # defaults from the schema (the oracle block, levels, power, seed); weights stay absent
-    # unless given: absent means "--weights FILE" (the tuned weights)
-    return Params.from_schema("oracle", parse_json_object(text), known=ORACLE_KEYS,
-                              skip=("weights",),
-                              extra={"levels": "levels", "power": "power", "seed": "seed"})
 
 
 def _check_frames(schedule_path, schedule, table) -> None:
@@ -121,7 +95,7 @@ def run_oracle(args: argparse.Namespace) -> int:
     from lightning_pipe.schedules import Schedule, write_schedule
     from lightning_pipe.scores.cache import file_sha256, load_cache
 
-    params = _params(args.params)
+    params = parse_params(args.params)
     levels = params.levels()
     weights = _weights(args, params)
     power = PowerModel.from_mapping(params.data.get("power"), "oracle.power")
@@ -253,7 +227,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from lightning_pipe.oracle.solve import fit_calibration
     from lightning_pipe.scores.cache import load_cache
 
-    params = _params(args.params)
+    params = parse_params(args.params)
     block = params.block("calibration")
     block.check_known({"percentiles", "tracking_risk"})
     pct = block.data["percentiles"]
@@ -291,7 +265,7 @@ def run_energy_terms(args: argparse.Namespace) -> int:
     from lightning_pipe.scores.cache import load_cache
     from lightning_pipe.tables import write_table
 
-    params = _params(args.params)
+    params = parse_params(args.params)
     levels = params.levels()
     power = PowerModel.from_mapping(params.data.get("power"), "oracle.power")
     calibration = read_calibration(args.calibration)
@@ -335,45 +309,12 @@ def run_energy_terms(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_constant(args: argparse.Namespace) -> int:
-    from lightning_pipe.levels import constant_level
-    from lightning_pipe.oracle.baselines import constant_schedule
-    from lightning_pipe.relight import DecompositionTable
-    from lightning_pipe.schedules import write_schedule
-
-    params = _params(args.params)
-    levels = params.levels()
-    level = constant_level(args.name) if args.name is not None else float(args.level)
-    table = DecompositionTable(args.decomposition)
-    schedule = constant_schedule(level, levels, table.table.column("frame_index"),
-                                 table.timestamps_ns)
-    write_schedule(args.out, schedule)
-    log.info("wrote %s (%s)", args.out, schedule.name)
-    return 0
-
-
-def run_feedback_command(args: argparse.Namespace) -> int:
-    from lightning_pipe.oracle.baselines import FeedbackParams, feedback_schedule
-    from lightning_pipe.relight import DecompositionTable
-    from lightning_pipe.schedules import write_schedule
-
-    params = _params(args.params)
-    levels = params.levels()
-    settings = FeedbackParams.from_mapping(params.data.get("feedback"), "oracle.feedback")
-    seed = params.integer("seed", minimum=0)
-    table = DecompositionTable(args.decomposition)
-    schedule = feedback_schedule(table, levels, settings, seed)
-    write_schedule(args.out, schedule)
-    log.info("feedback %s: mean level %.2f", args.out, float(schedule.level.mean()))
-    return 0
-
-
 def run_figure(args: argparse.Namespace) -> int:
     from lightning_pipe.oracle.figure import plot_schedule
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import read_schedule
 
-    params = _params(args.params)
+    params = parse_params(args.params)
     levels = params.levels()
     insets = params.block("figure")
     insets.check_known({"insets"})
