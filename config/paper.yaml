@@ -116,7 +116,7 @@ tuning:
   cost_scale: linear         # config.yaml says why
   power_weight: 0.1          # per unit of P/P(100 %): stereo WRMSE moves ~0.05-0.1 between 20 % and 100 %
   lost_weight: 2.0           # cost of a run that tracks no frame, beyond the WRMSE cap
-  slam_repeats: 3            # SLAM runs per training sequence and trial; the median counts
+  slam_repeats: 3            # SLAM runs per training sequence and trial; their mean counts
   # The calibrated terms all live in [0, 1], so the weights' ranges can be alike (λ_M = 1).
   space: {lambda_D: [0.01, 10.0], lambda_P: [0.01, 10.0], lambda_S: [0.01, 5.0]}
 

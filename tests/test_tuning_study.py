@@ -29,6 +29,27 @@ def test_log_cost_is_ln_of_the_capped_wrmse_plus_the_lost_charge():
         tuning.run_cost(0.5, 1.0, 5.0, 2.0, "sqrt")
 
 
+def test_the_mean_over_runs_charges_a_lost_map_that_the_median_hides():
+    """The measured case (80caa01 study): trial 0 lost metal_door_entry's map in one run of
+    three and won under the median; a trial that kept every run wins under the mean."""
+    cost = lambda w, f: tuning.run_cost(w, f, 5.0, 2.0, "linear")  # noqa: E731
+    lucky = [[cost(0.13, 1.0)] * 3, [cost(0.18, 1.0)] * 3,
+             [cost(0.194, 1.0), cost(0.187, 1.0), cost(5.57, 0.84)]]
+    steady = [[cost(0.11, 1.0)] * 3, [cost(0.17, 1.0)] * 3, [cost(0.18, 1.0)] * 3]
+    assert tuning.tuning_params({})["run_aggregate"] == "mean"
+
+    power = {"lucky": [0.51, 0.35, 0.55], "steady": [0.81, 0.64, 0.87]}  # the trials' P/P(1)
+
+    def value(name, runs, how):
+        agg = tuning.RUN_AGGREGATES[how]
+        return tuning.objective_value([agg(r) for r in runs], power[name], 0.1)
+
+    assert value("lucky", lucky, "median") < value("steady", steady, "median")
+    assert value("steady", steady, "mean") < value("lucky", lucky, "mean")
+    assert tuning.RUN_AGGREGATES["mean"]([cost(0.194, 1.0), cost(5.57, 0.84)]) == \
+        pytest.approx((0.194 + 5.0 + 2.0 * 0.16) / 2)
+
+
 def test_log_cost_stops_a_capped_sequence_deciding_the_argmin():
     """The measured case: weights A and B track the good sequences alike but A halves their
     WRMSE; B is luckier at the capped one (4.4 m against the cap). In metres B wins on that
@@ -108,6 +129,7 @@ def test_worker_shares_add_up(n, workers):
     ({"stability_seeds": [-1]}, "tuning.stability_seeds"),
     ({"lost_weight": -1}, "tuning.lost_weight"),
     ({"cost_scale": "sqrt"}, "tuning.cost_scale"),
+    ({"run_aggregate": "max"}, "tuning.run_aggregate"),
 ])
 def test_bad_params_name_the_key(raw, key):
     with pytest.raises(ConfigError) as err:

@@ -391,7 +391,8 @@ properties:
       power_weight: {type: number, minimum: 0, default: 0.1, description: "cost per unit of P/P(100 %), in the units of the run cost"}
       lost_weight: {type: number, minimum: 0, default: 2.0, description: "cost of a run that tracks no frame, times (1 - tracked fraction)"}
       storage: {type: string, default: "", description: "'' = the SQLite file; journal:PATH or a *.journal path = Optuna journal file (works across nodes on a shared FS); or an RDB URL (${VAR} expanded from the environment)"}
-      slam_repeats: {type: integer, minimum: 1, default: 3, description: SLAM runs per training sequence and trial (the median counts)}
+      slam_repeats: {type: integer, minimum: 1, default: 3, description: SLAM runs per training sequence and trial}
+      run_aggregate: {type: string, enum: [mean, median], default: mean, description: "a training sequence's cost in a trial from its runs' costs. mean: the expected cost, so a schedule that loses the map in one run of three pays for it (the cap bounds that run); median: that run is ignored (the 80caa01 study's best trial hid such a loss; docs/oracle.md, 'The median hid a lost map')"}
       slam_one_process: {type: boolean, default: true, description: "a trial's SLAM repeats of one schedule run in one ORB-SLAM3 process, reset between them (bench/slam_one_process.py: 0.78-0.83x the seconds per repeat, C and ATE within the repeat spread); false: one process per repeat"}
       recheck:
         type: object

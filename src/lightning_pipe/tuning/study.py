@@ -10,13 +10,22 @@ sequence, runs SLAM ``slam_repeats`` times on each schedule and scores every run
 
 (``cost_scale: log``; ``linear`` drops the logarithm) and the trial's objective is
 
-    mean over training sequences of median(cost over runs)  +  power_weight · mean P(μ)/P(1).
+    mean over training sequences of mean(cost over runs)  +  power_weight · mean P(μ)/P(1)
+
+(``run_aggregate: mean``; ``median`` takes the median over runs instead).
 
 Why these terms: WRMSE is the paper's headline (one Sim(3) alignment of the whole estimate,
 C from its path length), so scale collapse and fragmented maps cost through C²; but a capped
 WRMSE makes a half-tracked run cost the same as a lost one, and identical inputs spread
 0.24–10.3 in WRMSE between runs. The tracked fraction charges lost tracking explicitly and
-is far less noisy, and the median of ≥ 3 runs damps ORB-SLAM3's thread nondeterminism.
+is far less noisy. Why the mean of the ≥ 3 runs and not their median: the median hides a
+schedule that loses the map in one run of three, and such schedules won. In the 80caa01 main
+job the study's best trial (λ_P 1.40) lost metal_door_entry's map in one of its three runs
+(cost 5.32 against 0.19 and 0.19); trial 1, with nearly its weights and schedules (λ_P 1.45,
+the same light within 4 points on every training sequence), lost it in two. The median
+ranked trial 0 first (0.215); the mean ranks it eleventh (0.786) and every trial that kept
+all nine of its runs ahead of it. The cap bounds what one lost run can cost, so the mean
+stays a bounded, robust expected cost: what a robot that runs the schedule pays on average.
 The logarithm makes every training sequence count by the relative change of its WRMSE: in
 metres, one sequence that sits at the cap (metal_door_entry, 4.4–6.7 m between identical
 runs, as it passes its door or not) moved the mean by more than every tracked sequence's
@@ -36,7 +45,7 @@ import json
 import logging
 import math
 import shutil
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -104,6 +113,9 @@ def tuning_params(raw: Mapping[str, Any] | None, prefix: str = "tuning.") -> dic
     if not isinstance(params["slam_one_process"], bool):
         raise ConfigError(f"{prefix}slam_one_process",
                           f"must be true or false, got {params['slam_one_process']!r}")
+    if params["run_aggregate"] not in RUN_AGGREGATES:
+        raise ConfigError(f"{prefix}run_aggregate", f"must be one of {sorted(RUN_AGGREGATES)}, "
+                                                    f"got {params['run_aggregate']!r}")
     if params["cost_scale"] not in ("log", "linear"):
         raise ConfigError(f"{prefix}cost_scale",
                           f"must be log or linear, got {params['cost_scale']!r}")
@@ -113,6 +125,12 @@ def tuning_params(raw: Mapping[str, Any] | None, prefix: str = "tuning.") -> dic
             raise ConfigError(f"{prefix}{key}", f"must be a finite number >= 0, got {v!r}")
     return params
 
+
+RUN_AGGREGATES: dict[str, Callable[[Sequence[float]], float]] = {
+    "mean": lambda costs: float(np.mean(costs)),
+    "median": lambda costs: float(np.median(costs)),
+}
+"""How a sequence's run costs become its cost in a trial (see the module docstring)."""
 
 WRMSE_FLOOR_M = 1e-3
 """The smallest WRMSE the log cost tells apart (1 mm: far below any run's spread)."""
@@ -137,7 +155,8 @@ def run_cost(wrmse: float | None, tracked_fraction: float | None, wrmse_cap: flo
 
 def objective_value(costs: Sequence[float], power_norm: Sequence[float],
                     power_weight: float) -> float:
-    """The tuning objective of one trial (lower is better) from per-sequence median costs."""
+    """The tuning objective of one trial (lower is better) from per-sequence costs (each the
+    ``run_aggregate`` of its runs' costs)."""
     if len(costs) == 0 or len(costs) != len(power_norm):
         raise ValueError("need one cost and one power per training sequence")
     return float(np.mean(costs) + power_weight * np.mean(power_norm))
@@ -293,7 +312,8 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
             return float(np.median(values)) if values else None
 
         per_seq[seq.name] = {
-            "cost": float(np.median(costs)), "costs": costs, "runs_reused": reused,
+            "cost": RUN_AGGREGATES[p["run_aggregate"]](costs), "costs": costs,
+            "runs_reused": reused,
             # each run's raw metrics, so the objective can be recomputed under other costs
             "run_metrics": [{k: r.get(k) for k in ("WRMSE", "tracked_fraction")} for r in runs],
             "C": median("C"), "WRMSE": median("WRMSE"), "ATE": median("ATE"),
@@ -410,7 +430,7 @@ def best_weights(storage: str, study_name: str) -> dict[str, Any]:
 def recheck_best(best: Mapping[str, Any], ctx: TrialContext) -> dict[str, Any]:
     """Choose among the study's ``recheck.trials`` best trials after more SLAM runs.
 
-    Why: a trial's objective is the median of a few SLAM runs per sequence, and the study
+    Why: a trial's objective aggregates a few SLAM runs per sequence, and the study
     keeps the minimum of many such noisy values: the winner is, on average, luckier than it
     is good. Each of the top trials runs ``slam_repeats + recheck.repeats`` times per training
     sequence (its first ``slam_repeats`` runs come from the run cache), and the lowest
