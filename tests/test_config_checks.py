@@ -291,13 +291,18 @@ def test_changing_the_oracle_reruns_none_of_the_baseline_schedules(tmp_path):
                for s in ("const020", "feedback", "oracle")]
 
     def commands(*args: str) -> dict[str, list[str]]:
+        """The planned command that writes each target, by kind. ``-F`` also plans the
+        calibration's sweep schedules of the training sequences (with the tracking risk on),
+        in an order a dry run does not fix, so a command is picked by the file it writes."""
         dry = _snakemake("-p", "-F", *args, "--", *targets)
         assert dry.returncode == 0, dry.stderr[-2000:]
         out = {}
         for line in dry.stdout.splitlines():
             at = line.find("lightning-pipe ")
             words = shlex.split(line[at:]) if at >= 0 else []
-            if words[1:2] in (["schedule-constant"], ["schedule-feedback"], ["oracle"]):
+            if (words[1:2] in (["schedule-constant"], ["schedule-feedback"], ["oracle"])
+                    and set(words) & set(targets)):
+                assert words[1] not in out, (out[words[1]], words)
                 out[words[1]] = words
         return out
 
