@@ -311,3 +311,36 @@ def test_changing_the_oracle_reruns_none_of_the_baseline_schedules(tmp_path):
     assert before["schedule-constant"] == after["schedule-constant"]
     assert before["schedule-feedback"] == after["schedule-feedback"]
     assert before["oracle"] != after["oracle"]
+
+
+def test_adding_a_stability_seed_reruns_none_of_the_primary_study(tmp_path):
+    """A stability seed is a study of its own: adding one to a finished run must leave the
+    primary study's jobs (and so its oracle schedules and their SLAM runs) as they were, and
+    only the report must see the new seed."""
+    import shlex
+
+    config = _config("config.yaml")
+    assert config["tuning"].get("stability_seeds", []) == []
+    config["tuning"]["stability_seeds"] = [1]
+    changed = tmp_path / "seed1.yaml"
+    changed.write_text(yaml.safe_dump(config, sort_keys=False))  # the sequences' order is theirs
+    study_kinds = ("tune-init", "tune-worker", "tune-best")
+
+    def commands(*args: str) -> dict[str, set[tuple[str, ...]]]:
+        dry = _snakemake("-p", "-F", *args, "--", "results/eval/tuning/tuning_seeds.csv")
+        assert dry.returncode == 0, dry.stderr[-2000:]
+        out: dict[str, set[tuple[str, ...]]] = {}
+        for line in dry.stdout.splitlines():
+            at = line.find("lightning-pipe ")
+            words = shlex.split(line[at:]) if at >= 0 else []
+            if words[1:2] in ([k] for k in (*study_kinds, "tune-report")):
+                out.setdefault(words[1], set()).add(tuple(words))
+        return out
+
+    before, after = commands(), commands("--configfile", str(changed))
+    for kind in study_kinds:
+        assert before[kind], kind
+        seed0 = {c for c in after[kind] if any("seed0" in w for w in c)}
+        assert seed0 == before[kind], kind
+        assert any("seed1" in w for c in after[kind] - seed0 for w in c), kind
+    assert before["tune-report"] != after["tune-report"]

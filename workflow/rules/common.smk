@@ -364,8 +364,17 @@ TUNING_SEEDS = [config["tuning"]["seed"], *config["tuning"].get("stability_seeds
 
 
 def tuning_params_for(seed):
-    """The tuning block with the study's seed (the primary seed or a stability seed)."""
-    return {**config["tuning"], "seed": seed}
+    """One study's tuning block: its seed (the primary seed or a stability seed), and no list
+    of stability seeds. Each stability seed is a study of its own that reads nothing of the
+    others, so adding or removing one must rerun none of the others, nor the primary study's
+    oracle and SLAM runs downstream; only the report, which lists every seed, reads the list."""
+    return {**config["tuning"], "seed": seed, "stability_seeds": []}
+
+
+def tuning_report_params():
+    """The whole tuning block: the report puts the primary seed and every stability seed side
+    by side."""
+    return config["tuning"]
 
 
 def clid_params():
