@@ -29,20 +29,21 @@ from typing import Any
 
 import numpy as np
 
-from lightning_pipe.tuning.study import objective_value, run_cost, tuning_params
+from lightning_pipe.tuning.study import RUN_AGGREGATES, objective_value, run_cost, tuning_params
 
 
 def trial_objective(seqs: Mapping[str, Mapping[str, Any]], params: Mapping[str, Any],
                     scale: str, pick: Mapping[str, Sequence[int]] | None = None) -> float:
     """A trial's objective under ``scale`` from its stored runs (``pick``: run indices per
-    sequence, for a resample; all runs by default)."""
+    sequence, for a resample; all runs by default), the runs aggregated as the study did
+    (``tuning.run_aggregate``)."""
     costs, power = [], []
     for name in sorted(seqs):
         runs = seqs[name]["run_metrics"]
         chosen = [runs[i] for i in pick[name]] if pick is not None else runs
-        costs.append(float(np.median([run_cost(r["WRMSE"], r["tracked_fraction"],
-                                               params["wrmse_cap"], params["lost_weight"],
-                                               scale) for r in chosen])))
+        costs.append(RUN_AGGREGATES[params["run_aggregate"]](
+            [run_cost(r["WRMSE"], r["tracked_fraction"], params["wrmse_cap"],
+                      params["lost_weight"], scale) for r in chosen]))
         power.append(float(seqs[name]["power_norm"]))
     return objective_value(costs, power, params["power_weight"])
 
