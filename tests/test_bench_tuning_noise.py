@@ -22,12 +22,17 @@ def _trial(number, wrmse_a, wrmse_b, level=0.5):
     return {"number": number, "sequences": {"a": seq(wrmse_a), "b": seq(wrmse_b)}}
 
 
+@pytest.mark.parametrize("aggregate", ["mean", "median"])
 @pytest.mark.parametrize("scale", ["log", "linear"])
-def test_trial_objective_is_the_studys(scale):
+def test_trial_objective_is_the_studys(scale, aggregate):
+    """The runs of a sequence are aggregated as the study did (tuning.run_aggregate)."""
+    params = tuning_params({"cost_scale": "log", "power_weight": 0.5,
+                            "run_aggregate": aggregate})
     t = _trial(0, [0.1, 0.2, 0.15], [4.4, 6.6, 5.0])
-    costs = [sorted(run_cost(w, 1.0, 5.0, 2.0, scale) for w in ws)[1]
-             for ws in ([0.1, 0.2, 0.15], [4.4, 6.6, 5.0])]
-    assert tuning_noise.trial_objective(t["sequences"], PARAMS, scale) == pytest.approx(
+    run_costs = [sorted(run_cost(w, 1.0, 5.0, 2.0, scale) for w in ws)
+                 for ws in ([0.1, 0.2, 0.15], [4.4, 6.6, 5.0])]
+    costs = [sum(c) / 3 if aggregate == "mean" else c[1] for c in run_costs]
+    assert tuning_noise.trial_objective(t["sequences"], params, scale) == pytest.approx(
         objective_value(costs, [0.6, 0.6], 0.5))
 
 
