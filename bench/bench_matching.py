@@ -28,10 +28,10 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from fixtures.scores import write_synthetic_decomposition  # noqa: E402
 
+from lightning_pipe.capture import sensor_from_metadata  # noqa: E402
 from lightning_pipe.relight import DecompositionTable  # noqa: E402
-from lightning_pipe.scores import capture as capture_module  # noqa: E402
+from lightning_pipe.scores import cache as cache_module  # noqa: E402
 from lightning_pipe.scores.cache import compute_chunk  # noqa: E402
-from lightning_pipe.scores.capture import sensor_from_metadata  # noqa: E402
 from lightning_pipe.scores.matching import build_matcher  # noqa: E402
 from lightning_pipe.scores.utility import build_scorer  # noqa: E402
 
@@ -75,7 +75,7 @@ def main() -> None:
                                                        args.height // 2), specular_gain=6.0)
         table = DecompositionTable(path)
         clock: dict[str, float] = {}
-        record = capture_module.record_gray8
+        record = cache_module.frame_captures
 
         def timed_record(*a, **kw):
             t = time.process_time()
@@ -84,16 +84,16 @@ def main() -> None:
             finally:
                 clock["record"] = clock.get("record", 0.0) + time.process_time() - t
 
-        capture_module.record_gray8 = timed_record
+        cache_module.frame_captures = timed_record
         scorer = Timed(build_scorer(params.get("scorer")), ["utility"], clock)
         matcher = Timed(build_matcher(params.get("matcher")), ["encode", "score"], clock)
         wall, cpu = time.perf_counter(), time.process_time()
         chunk = compute_chunk(table, levels, scorer, matcher, sensor_from_metadata(table.metadata),
                               seed=0, start=0, stop=len(table), batch_frames=4, progress=False)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        capture_module.record_gray8 = record
-    # Recordings are made lazily, first by the scorer (draws 0 and 1); the matcher reuses
-    # draw 0, so all of their time sits inside the scorer's: report it separately.
+        cache_module.frame_captures = record
+    # Every candidate is recorded once through the capture model (frame_captures), before the
+    # scorer and the matcher see it; both then read the same images.
     draws = clock.get("record", 0.0)
     stats = chunk.meta["stats"]
     k = len(levels)
@@ -105,13 +105,13 @@ def main() -> None:
         "pairs": pairs, "pairs_per_cpu_s": round(pairs / clock["score"], 1),
         "extractions": stats["extractions"], "naive_extractions": stats["naive_extractions"],
         "extraction_saving": round(stats["naive_extractions"] / stats["extractions"], 1),
-        "cpu_s_by_part": {"sensor_recordings_2_per_image": round(draws, 2),
-                          "utility_scorer_excl_recordings": round(clock["utility"] - draws, 2),
+        "cpu_s_by_part": {"sensor_recordings": round(draws, 2),
+                          "utility_scorer": round(clock["utility"], 2),
                           "orb_encode": round(clock["encode"], 2),
                           "pair_scoring": round(clock["score"], 2)},
         "extrapolated_200_frames_cpu_s": round(per_frame * 200, 1),
         "extrapolated_200_frames_matching_only_cpu_s": round(
-            200 / args.frames * (clock["encode"] + clock["score"] + draws / 2), 1),
+            200 / args.frames * (clock["encode"] + clock["score"] + draws), 1),
         "D_mean_by_level": [round(float(v), 3) for v in chunk.D.mean(axis=0)],
         "M_diag_mean_by_level": [round(float(v), 3)
                                  for v in np.diagonal(chunk.M, axis1=1, axis2=2).mean(0)],
