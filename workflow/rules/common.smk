@@ -371,12 +371,6 @@ def tuning_params_for(seed):
     return {**config["tuning"], "seed": seed, "stability_seeds": []}
 
 
-def tuning_report_params():
-    """The whole tuning block: the report puts the primary seed and every stability seed side
-    by side."""
-    return config["tuning"]
-
-
 def clid_params():
     return {**config["clid"], "seed": config["seed"]}
 

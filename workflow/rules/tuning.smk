@@ -114,7 +114,7 @@ rule tune_report:
         stem=lambda wc, output: output.tables[0].removesuffix("_seeds.csv"),
         levels=as_json(LEVELS),
         power=as_json(config["power"]),
-        stage=as_json(tuning_report_params()),
+        stage=as_json(config["tuning"]),  # the whole block: the report lists every seed
         code=TUNING_CODE,
     log:
         "logs/tuning/report.log",
