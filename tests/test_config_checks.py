@@ -221,7 +221,10 @@ def test_repeated_real_capture_runs_decode_their_frames_once(tmp_path):
             and any(f"--out {t} " in line for t in targets)]
     assert len(runs) == len(targets)
     assert all("--rendered results/slam/" in line for line in runs), runs
-    renders = [line for line in dry.stdout.splitlines() if "lightning-pipe slam-render --frames" in line]
+    # (the oracle's calibration also plans the training sequences' reference runs: not these)
+    renders = [line for line in dry.stdout.splitlines()
+               if "lightning-pipe slam-render --frames" in line
+               and any(f"--out {t.rsplit('/', 1)[0]}/rendered " in line for t in targets)]
     assert len(renders) == len(targets)
     single = _config("config.yaml")
     single["slam"]["repeats"] = 1

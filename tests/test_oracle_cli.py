@@ -18,7 +18,10 @@ LEVELS = [0.0, 0.5, 1.0]
 SCORES = {"levels": LEVELS, "scorer": {"cell": 8},
           "matcher": {"nfeatures": 150, "nlevels": 3, "patch_size": 15}}
 WEIGHTS = {"lambda_D": 1.0, "lambda_P": 0.5, "lambda_M": 1.0, "lambda_S": 0.2}
-LINEAR = json.dumps({"calibration": {"tracking_risk": {"weight": 0}}})  # no sweep runs here
+# no sweep or reference-level runs here: the linear calibration without the relit check
+LINEAR = json.dumps({"calibration": {"tracking_risk": {"weight": 0},
+                                     "relit_trust": {"enabled": False}}})
+NO_TRUST = json.dumps({"calibration": {"relit_trust": {"enabled": False}}})
 
 
 @pytest.fixture(scope="module")
@@ -162,8 +165,8 @@ def test_degenerate_terms_are_refused_naming_sequence_and_term(seq, tmp_path, ca
     assert not (tmp_path / "o.parquet").exists()
 
 
-def _sweep_run(root, level, states):
-    run = root / f"const{round(level * 100):03d}" / "run0"
+def _sweep_run(root, level, states, cond="const", r=0):
+    run = root / f"{cond}{round(level * 100):03d}" / f"run{r}"
     run.mkdir(parents=True)
     rows = [f"{i},{1 + 0.1 * i:.1f},{s},10" for i, s in enumerate(states)]
     (run / "states.csv").write_text("frame_index,timestamp_s,state,tracked_points\n"
@@ -178,7 +181,8 @@ def test_calibration_fits_the_tracking_risk_on_the_sweep_runs(seq, tmp_path, cap
     runs = [*_sweep_run(tmp_path, 0.0, ["LOST"] * 6), *_sweep_run(tmp_path, 0.5, ["OK"] * 6),
             *_sweep_run(tmp_path, 1.0, ["OK", "OK", "OK", "LOST", "OK", "OK"])]
     out = tmp_path / "cal.json"
-    base = ["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out", str(out)]
+    base = ["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out", str(out),
+            "--params", NO_TRUST]
     assert main(base) == 2  # the default weight (> 0) without sweep runs
     err = capsys.readouterr().err
     assert "oracle.calibration.tracking_risk.weight" in err and "seq" in err
@@ -210,7 +214,7 @@ def test_bad_sweep_runs_are_refused_naming_them(seq, tmp_path, capsys, spec, nee
             for a in spec]
     out = tmp_path / "cal.json"
     assert main(["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out",
-                 str(out), *spec]) == 2
+                 str(out), *spec, "--params", NO_TRUST]) == 2
     assert needle in capsys.readouterr().err
     assert not out.exists()
 
@@ -235,8 +239,76 @@ def test_energy_terms_table(seq, tmp_path):
 def test_bins_that_do_not_increase_are_refused_naming_the_key(seq, tmp_path, capsys):
     d, _ = seq
     out = tmp_path / "cal.json"
-    params = json.dumps({"calibration": {"tracking_risk": {"bins": [0.0, 0.05, 0.02, 1.0]}}})
+    params = json.dumps({"calibration": {"tracking_risk": {"bins": [0.0, 0.05, 0.02, 1.0]},
+                                         "relit_trust": {"enabled": False}}})
     assert main(["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out", str(out),
                  *_sweep_run(tmp_path, 0.5, ["OK"] * 6), "--params", params]) == 2
     assert "oracle.calibration.tracking_risk.bins" in capsys.readouterr().err
     assert not out.exists()
+
+
+def _trust_runs(root, level, relit, recorded):
+    """--trust-run words: one relit and one recorded run of the sequence at ``level``."""
+    words = []
+    for source, cond, states in (("relit", "const", relit), ("recorded", "real", recorded)):
+        run = _sweep_run(root, level, states, cond)[-1]
+        words += ["--trust-run", "seq", f"{level}", source, run]
+    return words
+
+
+def test_a_reference_level_whose_relit_frames_track_where_the_recording_does_not_is_left_out(
+        seq, tmp_path, capsys):
+    """Relit 0 % tracks 3 of 6 frames that the 0 % recording loses: 0 % is untrusted, and the
+    oracle, even with power far dearer than anything else, never picks it. The same runs
+    within tolerance leave every level in. Missing runs are refused naming the key."""
+    d, relit = seq
+    out = tmp_path / "cal.json"
+    params = json.dumps({"calibration": {"tracking_risk": {"weight": 0}}})
+    base = ["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out", str(out),
+            "--params", params]
+    assert main(base) == 2
+    err = capsys.readouterr().err
+    assert "oracle.calibration.relit_trust.enabled" in err and "seq" in err
+    assert not out.exists()
+    ok, lost = ["OK"] * 6, ["LOST"] * 3 + ["OK"] * 3
+    assert main([*base, *_trust_runs(tmp_path / "a", 0.0, ok, lost),
+                 *_trust_runs(tmp_path / "a", 1.0, ok, ok)]) == 0
+    cal = read_calibration(out)
+    assert cal.untrusted == (0.0,) and cal.trust_tolerance == 0.05
+    assert {(c.level, c.optimistic_share) for c in cal.trust_checks} == {(0.0, 0.5), (1.0, 0.0)}
+    cheap = tmp_path / "w.json"
+    cheap.write_text(json.dumps({**WEIGHTS, "lambda_P": 50.0}))
+    assert _oracle_with(d, relit, tmp_path / "o.parquet", out, "--weights", str(cheap)) == 0
+    assert read_schedule(tmp_path / "o.parquet", LEVELS).level_index.min() == 1
+    lenient = json.dumps({"calibration": {"tracking_risk": {"weight": 0},
+                                          "relit_trust": {"tolerance": 0.5}}})
+    assert main([*base[:-1], lenient, *_trust_runs(tmp_path / "b", 0.0, ok, lost)]) == 0
+    assert read_calibration(out).untrusted == ()
+    assert _oracle_with(d, relit, tmp_path / "o2.parquet", out, "--weights", str(cheap)) == 0
+    assert read_schedule(tmp_path / "o2.parquet", LEVELS).level_index.min() == 0
+
+
+@pytest.mark.parametrize(("spec", "needle"), [
+    (["--trust-run", "other", "0", "relit", "RUN"], "'--trust-run': sequence 'other'"),
+    (["--trust-run", "seq", "none", "relit", "RUN"], "'--trust-run': level must be a number"),
+    (["--trust-run", "seq", "0", "rendered", "RUN"], "source must be relit or recorded"),
+    (["--trust-run", "seq", "0", "relit", "MISSING"], "reference-level run has no states"),
+    (["--trust-run", "seq", "0", "relit", "RUN"], "seq at level 0 has no recorded runs"),
+])
+def test_bad_trust_runs_are_refused_naming_them(seq, tmp_path, capsys, spec, needle):
+    d, _ = seq
+    run = _sweep_run(tmp_path, 0.0, ["OK"] * 6)[-1]
+    spec = [run if a == "RUN" else str(tmp_path / "gone") if a == "MISSING" else a
+            for a in spec]
+    out = tmp_path / "cal.json"
+    assert main(["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out",
+                 str(out), *spec, "--params",
+                 json.dumps({"calibration": {"tracking_risk": {"weight": 0}}})]) == 2
+    assert needle in capsys.readouterr().err
+    assert not out.exists()
+
+
+def _oracle_with(d, relit, out, calibration, *extra):
+    return main(["oracle", "--scores", str(d / "scores.npz"), "--decomposition", str(relit),
+                 "--out", str(out), "--calibration", str(calibration),
+                 "--params", json.dumps({"levels": LEVELS}), *extra])

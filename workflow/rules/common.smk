@@ -341,6 +341,29 @@ def tracking_risk_runs():
             for r in range(condition_repeats(level_tag("const", k)))]
 
 
+def relit_trust_runs():
+    """(sequence, level, source, run dir) of each training sequence's SLAM runs at its
+    reference levels other than the capture's: the relit constant schedule and the real
+    recording of the same path (oracle/trust.py). Empty when the check is off."""
+    if not config["oracle"]["calibration"]["relit_trust"]["enabled"]:
+        return []
+    out = []
+    for s in TRAIN_SEQUENCES:
+        settings = seq_settings(s)
+        if abs(settings["capture_level"] - config["recording"]["capture_level"]) > 1e-9:
+            raise ValueError(f"sequences.{s}.capture_level: the relit-trust check "
+                             "(oracle.calibration.relit_trust) needs every training sequence "
+                             "captured at recording.capture_level")
+        for k in settings["references"]:
+            if abs(k - settings["capture_level"]) < 1e-9:
+                continue
+            for source, cond in (("relit", level_tag("const", k)),
+                                 ("recorded", level_tag("real", k))):
+                out += [(s, k, source, fill(PATHS.slam_run, seq=s, cond=cond, r=r))
+                        for r in range(condition_repeats(cond))]
+    return out
+
+
 def tuning_inputs(wildcards):
     return {
         "scores": [fill(PATHS.scores, seq=s) for s in TRAIN_SEQUENCES],

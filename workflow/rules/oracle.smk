@@ -7,6 +7,7 @@ rule oracle_calibration:
     input:
         scores=[fill(PATHS.scores, seq=s) for s in TRAIN_SEQUENCES],
         sweep=[run for _, _, run in tracking_risk_runs()],
+        trust=[run for *_, run in relit_trust_runs()],
     output:
         PATHS.calibration,
     params:
@@ -16,6 +17,10 @@ rule oracle_calibration:
         sweep=lambda wc, input: [
             w for (s, k, _), p in zip(tracking_risk_runs(), input.sweep, strict=True)
             for w in ("--sweep-run", s, f"{k}", p)],
+        trust=lambda wc, input: [
+            w for (s, k, source, _), p in zip(relit_trust_runs(), input.trust, strict=True)
+            for w in ("--trust-run", s, f"{k}", source, p)],
+        capture_level=config["recording"]["capture_level"],
         stage=as_json_arg(oracle_params()),
         code=code_version("oracle"),
     log:
@@ -24,7 +29,8 @@ rule oracle_calibration:
     conda:
         CONDA_ENV
     shell:
-        "lightning-pipe oracle-calibrate {params.sequences:q} {params.sweep:q} --out {output:q} "
+        "lightning-pipe oracle-calibrate {params.sequences:q} {params.sweep:q} {params.trust:q} "
+        "--capture-level {params.capture_level:q} --out {output:q} "
         "--params {params.stage:q} > {log:q} 2>&1"
 
 

@@ -17,6 +17,7 @@ from lightning_pipe.oracle.stage_params import PARAMS_HELP, parse_params
 
 if TYPE_CHECKING:
     from lightning_pipe.oracle.risk import TrackingCurve
+    from lightning_pipe.oracle.solve import EnergyCalibration
     from lightning_pipe.params import Params
 
 log = logging.getLogger(__name__)
@@ -46,6 +47,14 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
                      help="a training sequence's constant-level relit SLAM run "
                           "(results/slam/{seq}/const{NNN}/run{r}; repeat): the tracking "
                           "risk's curve (needed when calibration.tracking_risk.weight > 0)")
+    cal.add_argument("--trust-run", nargs=4, action="append", default=[],
+                     metavar=("SEQUENCE", "LEVEL", "SOURCE", "RUN_DIR"),
+                     help="a training sequence's SLAM run at a reference level, SOURCE relit "
+                          "(results/slam/{seq}/const{NNN}/run{r}) or recorded "
+                          "(results/slam/{seq}/real{NNN}/run{r}); repeat: the relit-trust "
+                          "check (needed when calibration.relit_trust.enabled)")
+    cal.add_argument("--capture-level", type=float, default=0.5,
+                     help="the level the relit frames were captured at (recording.capture_level)")
     cal.add_argument("--out", required=True, help="results/oracle/calibration.json")
     cal.add_argument("--params", default="{}", help=PARAMS_HELP)
     cal.set_defaults(func=run_calibrate)
@@ -219,6 +228,71 @@ def _tracking_curve(risk: Params, sweep: dict[str, dict[float, list[str]]], cach
                               [float(e) for e in edges], ", ".join(sorted(sweep)))
 
 
+def _relit_trust(trust: Params, specs: list[list[str]], capture_level: float, caches: dict,
+                 calibration: EnergyCalibration) -> EnergyCalibration:
+    """The calibration with its untrusted levels (``oracle.trust``), from the reference runs."""
+    import dataclasses
+    import math
+    from pathlib import Path
+
+    import numpy as np
+
+    from lightning_pipe.errors import ConfigError, InputError
+    from lightning_pipe.evaluation.aggregate import read_states
+    from lightning_pipe.oracle.risk import tracked_per_frame
+    from lightning_pipe.oracle.trust import checks_from_runs, untrusted_levels
+
+    tolerance = trust.number("tolerance", minimum=0.0, maximum=1.0)
+    relit_min = trust.number("relit_tracked", minimum=0.0, maximum=1.0)
+    recorded_max = trust.number("recorded_tracked", minimum=0.0, maximum=1.0)
+    runs: dict[tuple[str, float], dict[str, list[str]]] = {}
+    for seq, level_text, source, run in specs:
+        if seq not in caches:
+            raise ConfigError("--trust-run", f"sequence {seq!r} is not one of the --sequence "
+                                             f"caches {sorted(caches)}")
+        try:
+            level = float(level_text)
+        except ValueError:
+            level = math.nan
+        if not (math.isfinite(level) and 0.0 <= level <= 1.0):
+            raise ConfigError("--trust-run", f"level must be a number in [0, 1], got "
+                                             f"{level_text!r} (run {run})")
+        if source not in ("relit", "recorded"):
+            raise ConfigError("--trust-run", f"source must be relit or recorded, got "
+                                             f"{source!r} (run {run})")
+        states = Path(run) / "states.csv"
+        if not states.is_file():
+            raise InputError(states, "reference-level run has no states file")
+        runs.setdefault((seq, level), {"relit": [], "recorded": []})[source].append(run)
+    missing = sorted(set(caches) - {seq for seq, _ in runs})
+    if missing:
+        raise ConfigError(trust.key("enabled"), f"is true but training sequences {missing} "
+                                                "have no --trust-run: the check needs their "
+                                                "reference recordings' runs")
+    tracked = {}
+    for (seq, level), by_source in runs.items():
+        for source, dirs in by_source.items():
+            if not dirs:
+                raise ConfigError("--trust-run", f"{seq} at level {level:g} has no {source} "
+                                                 "runs to compare with")
+        frames = int(caches[seq].D.shape[0])
+        tracked[(seq, level)] = tuple(
+            tracked_per_frame([read_states(Path(r) / "states.csv")[1] for r in by_source[s]],
+                              frames) for s in ("relit", "recorded"))
+    checks = checks_from_runs(tracked, relit_min, recorded_max)
+    levels = np.asarray(next(iter(caches.values())).levels, np.float64)
+    untrusted = untrusted_levels(levels, capture_level, checks, tolerance)
+    for c in checks:
+        log.info("relit trust: %s at %g: optimistic on %.3f of %d frames", c.sequence, c.level,
+                 c.optimistic_share, c.frames)
+    log.info("relit trust (tolerance %g): untrusted levels %s", tolerance, list(untrusted))
+    if len(untrusted) >= len(levels):
+        raise InputError(", ".join(sorted(caches)), "every level is untrusted by the relit "
+                                                    "check: nothing left to schedule")
+    return dataclasses.replace(calibration, untrusted=untrusted, trust_checks=tuple(checks),
+                               trust_tolerance=tolerance)
+
+
 def run_calibrate(args: argparse.Namespace) -> int:
     import dataclasses
     import json
@@ -229,7 +303,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
     params = parse_params(args.params)
     block = params.block("calibration")
-    block.check_known({"percentiles", "tracking_risk"})
+    block.check_known({"percentiles", "tracking_risk", "relit_trust"})
     pct = block.data["percentiles"]
     files = _named_files(args.sequence, 1, "--sequence")
     caches = {name: load_cache(paths[0]) for name, paths in files.items()}
@@ -244,6 +318,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
         log.info("tracking risk (weight %g) from %d sweep runs: M %s, tracked %s", weight,
                  sum(len(d) for by in sweep.values() for d in by.values()),
                  [round(m, 3) for m in curve.matching], [round(p, 3) for p in curve.tracked])
+    trust = block.block("relit_trust")
+    trust.check_known({"enabled", "tolerance", "relit_tracked", "recorded_tracked"})
+    if trust.boolean("enabled"):
+        calibration = _relit_trust(trust, args.trust_run, args.capture_level, caches,
+                                   calibration)
     write_text_atomic(args.out, json.dumps(calibration.to_json(), indent=2) + "\n")
     log.info("calibration from %s: utility [%.4f, %.4f], matching [%.4f, %.4f]",
              ", ".join(caches), calibration.utility.lo, calibration.utility.hi,

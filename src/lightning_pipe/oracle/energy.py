@@ -118,7 +118,8 @@ def schedule_energy_from_scores(scores: Mapping[str, np.ndarray], level_index: n
 
     w = weights if isinstance(weights, Weights) else Weights.from_mapping(weights)
     p = power if isinstance(power, PowerModel) else PowerModel.from_mapping(power)
-    d, m = (scores["D"], scores["M"]) if calibration is None \
-        else calibration.penalties(scores["D"], scores["M"])
-    unary, pairwise = energy_terms(d, m, levels, w, p)
+    if calibration is None:
+        unary, pairwise = energy_terms(scores["D"], scores["M"], levels, w, p)
+    else:  # the oracle's own energy, untrusted levels priced out
+        unary, pairwise = calibration.energy(scores["D"], scores["M"], levels, w, p)
     return schedule_energy(level_index, unary, pairwise)

@@ -27,6 +27,11 @@ on the training sweep's SLAM runs and a weight ``w > 0``, the calibrated matchin
 ``M̃ − w · risk(M)``: in [−w, 1], and the matching penalty ``λ_M (1 − M̃)`` rises by
 ``λ_M · w · risk(M)`` where the sweep lost the map at that M. With ``w = 0`` (or no curve)
 the calibration is exactly the linear one.
+
+**Trusted levels.** The calibration also carries the levels whose relit frames the training
+sequences' real recordings contradicted (:mod:`lightning_pipe.oracle.trust`);
+:meth:`EnergyCalibration.energy` prices them out of every schedule, so the oracle, the
+tuning trials and the policy's targets all choose among the trusted levels only.
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ from lightning_pipe.errors import InputError
 from lightning_pipe.oracle.dp import optimal_schedule, schedule_energy
 from lightning_pipe.oracle.energy import PowerModel, Weights, energy_terms
 from lightning_pipe.oracle.risk import TrackingCurve
+from lightning_pipe.oracle.trust import TrustCheck, exclude_levels, level_mask
 from lightning_pipe.params import defaults
 
 CALIBRATION_FORMAT = "lightning_pipe.energy_calibration/1"
@@ -69,12 +75,31 @@ class EnergyCalibration:
     sequences: tuple[str, ...]
     tracking: TrackingCurve | None = None  # the training sweep's tracked share against M
     risk_weight: float = 0.0               # w: the tracking risk's weight beside linear M̃
+    untrusted: tuple[float, ...] = ()      # levels the oracle may not use (oracle.trust)
+    trust_checks: tuple[TrustCheck, ...] = ()  # the evidence behind them (diagnostics)
+    trust_tolerance: float | None = None   # None: no check was made
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.risk_weight) and self.risk_weight >= 0):
             raise ValueError(f"risk weight must be finite and >= 0, got {self.risk_weight}")
         if self.risk_weight > 0 and self.tracking is None:
             raise ValueError("a tracking-risk weight > 0 needs a tracking curve")
+        if not all(np.isfinite(k) and 0.0 <= k <= 1.0 for k in self.untrusted):
+            raise ValueError(f"untrusted levels must lie in [0, 1], got {list(self.untrusted)}")
+
+    def energy(self, D: np.ndarray, M: np.ndarray, levels: np.ndarray, weights: Weights,
+               power: PowerModel) -> tuple[np.ndarray, np.ndarray]:
+        """(unary (T, K), pairwise (T−1, K, K)): the oracle's energy of a raw cache, with the
+        untrusted levels priced out. The one energy every schedule is solved and scored in."""
+        d_unit, m_unit = self.penalties(D, M)
+        unary, pairwise = energy_terms(d_unit, m_unit, levels, weights, power)
+        mask = level_mask(levels, self.untrusted)
+        if mask.all():
+            raise InputError("calibration", f"every level {list(np.round(levels, 6))} is "
+                                            "untrusted: the relit frames' check left nothing")
+        if mask.any():
+            unary = exclude_levels(unary, pairwise, mask)
+        return unary, pairwise
 
     def penalties(self, D: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(D̃ (T, K) in [0, 1], M̃ (T−1, K, K)) from the raw cache's D and M.
@@ -93,6 +118,10 @@ class EnergyCalibration:
             "sequences": list(self.sequences)}
         if self.tracking is not None:
             data["tracking_risk"] = {"weight": self.risk_weight, **self.tracking.to_json()}
+        if self.trust_tolerance is not None:
+            data["relit_trust"] = {
+                "tolerance": self.trust_tolerance, "untrusted_levels": list(self.untrusted),
+                "checks": [asdict(c) for c in self.trust_checks]}
         return data
 
     @classmethod
@@ -122,8 +151,24 @@ class EnergyCalibration:
                 raise InputError(source, f"tracking_risk.weight must be a finite number >= 0, "
                                          f"got {given!r}")
             weight = float(given)
+        untrusted: tuple[float, ...] = ()
+        checks: tuple[TrustCheck, ...] = ()
+        tolerance = None
+        if "relit_trust" in data:  # absent in a calibration without the check
+            try:
+                block = data["relit_trust"]
+                tolerance = float(block["tolerance"])
+                untrusted = tuple(float(k) for k in block["untrusted_levels"])
+                checks = tuple(TrustCheck(str(c["sequence"]), float(c["level"]),
+                                          float(c["optimistic_share"]), int(c["frames"]))
+                               for c in block["checks"])
+            except (KeyError, TypeError, ValueError) as exc:
+                raise InputError(source, f"malformed relit_trust block ({exc})") from exc
+            if not all(np.isfinite(k) and 0.0 <= k <= 1.0 for k in untrusted):
+                raise InputError(source, f"relit_trust.untrusted_levels must lie in [0, 1], "
+                                         f"got {list(untrusted)}")
         return cls(scales["utility"], scales["matching"], (pct[0], pct[1]), seqs,
-                   tracking, weight)
+                   tracking, weight, untrusted, checks, tolerance)
 
 
 def read_calibration(path: str | Path) -> EnergyCalibration:
@@ -198,7 +243,7 @@ def solve_sequence(D: np.ndarray, M: np.ndarray, levels: np.ndarray, weights: We
     """The optimal schedule of one sequence under the calibrated energy (exact DP)."""
     d_unit, m_unit = calibration.penalties(D, M)
     check_term_ranges(d_unit, m_unit, sequence)
-    unary, pairwise = energy_terms(d_unit, m_unit, levels, weights, power)
+    unary, pairwise = calibration.energy(D, M, levels, weights, power)
     indices, energy = optimal_schedule(unary, pairwise)
     check = schedule_energy(indices, unary, pairwise)
     if not np.isclose(check, energy, rtol=1e-9, atol=1e-9):

@@ -304,6 +304,38 @@ properties:
                 description: >-
                   M bin edges (verified matches / 500) of the tracked share; fine below the
                   knee (15-30 matches), where the share changes fastest
+          relit_trust:
+            type: object
+            default: {}
+            additionalProperties: false
+            description: >-
+              Levels whose relit frames the training sequences' real reference recordings
+              contradict are left out of every schedule (oracle/trust.py): at each reference
+              level other than the capture's, a frame is optimistic when the relit constant
+              runs track it in at least relit_tracked of their runs and the recorded runs in
+              at most recorded_tracked; a share of optimistic frames above tolerance on any
+              training sequence makes that level, and every level beyond it away from the
+              capture level, untrusted (docs/oracle.md, "Trusted levels")
+            properties:
+              enabled: {type: boolean, default: true}
+              tolerance:
+                type: number
+                minimum: 0
+                maximum: 1
+                default: 0.05
+                description: largest share of optimistic frames a trusted level may have
+              relit_tracked:
+                type: number
+                minimum: 0
+                maximum: 1
+                default: 0.6
+                description: share of relit runs that must track a frame (3 of 5)
+              recorded_tracked:
+                type: number
+                minimum: 0
+                maximum: 1
+                default: 0.2
+                description: share of recorded runs that may track it at most (1 of 5)
   slam:
     type: object
     default: {}
