@@ -9,7 +9,8 @@ import pytest
 from fixtures.scores import write_synthetic_decomposition
 
 from lightning_pipe.cli import main
-from lightning_pipe.oracle import PowerModel, Weights, energy_terms, schedule_energy
+from lightning_pipe.oracle.dp import schedule_energy
+from lightning_pipe.oracle.energy import PowerModel, Weights, energy_terms
 from lightning_pipe.oracle.solve import read_calibration
 from lightning_pipe.schedules import read_schedule
 from lightning_pipe.scores.cache import ScoreChunk, read_scores, write_scores

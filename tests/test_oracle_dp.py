@@ -12,15 +12,6 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from lightning_pipe.errors import ConfigError, InputError
-from lightning_pipe.oracle import (
-    PowerModel,
-    Weights,
-    energy_terms,
-    optimal_schedule,
-    read_weights_file,
-    schedule_energy,
-    schedule_energy_from_scores,
-)
 from lightning_pipe.oracle.dp import (
     _chain_kernel_py,
     _optimal_schedule_numpy,
@@ -29,6 +20,15 @@ from lightning_pipe.oracle.dp import (
     cost_to_go,
     held_level_regret,
     kernel_available,
+    optimal_schedule,
+    schedule_energy,
+)
+from lightning_pipe.oracle.energy import (
+    PowerModel,
+    Weights,
+    energy_terms,
+    read_weights_file,
+    schedule_energy_from_scores,
 )
 
 costs = st.floats(-10, 10, allow_nan=False, width=32)

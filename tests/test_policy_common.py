@@ -84,7 +84,7 @@ def write_oracle_with_scores(source: SequenceSource, seed: int = 0) -> tuple[Pat
     the schedule carries its weights, power and calibration as the oracle command writes
     them. Returns (scores, schedule).
     """
-    from lightning_pipe.oracle import PowerModel, Weights
+    from lightning_pipe.oracle.energy import PowerModel, Weights
     from lightning_pipe.oracle.solve import EnergyCalibration, TermScale, solve_sequence
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import read_schedule

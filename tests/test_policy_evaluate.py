@@ -8,7 +8,8 @@ from test_policy_common import LEVELS, tiny_params
 
 from lightning_pipe.cli import main
 from lightning_pipe.errors import InputError
-from lightning_pipe.oracle import PowerModel, Weights, energy_terms, optimal_schedule
+from lightning_pipe.oracle.dp import optimal_schedule
+from lightning_pipe.oracle.energy import PowerModel, Weights, energy_terms
 from lightning_pipe.policy.evaluate import evaluate_policy
 from lightning_pipe.schedules import Schedule, write_schedule
 from lightning_pipe.scores.cache import SCORES_FORMAT, ScoreChunk, write_scores

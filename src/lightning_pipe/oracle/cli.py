@@ -269,18 +269,19 @@ def _relit_trust(trust: Params, specs: list[list[str]], capture_level: float, ca
         raise ConfigError(trust.key("enabled"), f"is true but training sequences {missing} "
                                                 "have no --trust-run: the check needs their "
                                                 "reference recordings' runs")
-    tracked = {}
+    tracked: dict[tuple[str, float], tuple[np.ndarray, np.ndarray]] = {}
     for (seq, level), by_source in runs.items():
         for source, dirs in by_source.items():
             if not dirs:
                 raise ConfigError("--trust-run", f"{seq} at level {level:g} has no {source} "
                                                  "runs to compare with")
         frames = int(caches[seq].D.shape[0])
-        tracked[(seq, level)] = tuple(
+        relit, recorded = (
             tracked_per_frame([read_states(Path(r) / "states.csv")[1] for r in by_source[s]],
                               frames) for s in ("relit", "recorded"))
+        tracked[(seq, level)] = (relit, recorded)
     checks = checks_from_runs(tracked, relit_min, recorded_max)
-    levels = np.asarray(next(iter(caches.values())).levels, np.float64)
+    levels = [float(k) for k in next(iter(caches.values())).levels]
     untrusted = untrusted_levels(levels, capture_level, checks, tolerance)
     for c in checks:
         log.info("relit trust: %s at %g: optimistic on %.3f of %d frames", c.sequence, c.level,

@@ -109,7 +109,7 @@ def cmd_online(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from lightning_pipe.oracle import Weights, read_weights_file
+    from lightning_pipe.oracle.energy import Weights, read_weights_file
     from lightning_pipe.policy.evaluate import evaluate_policy
     from lightning_pipe.power import PowerModel
 

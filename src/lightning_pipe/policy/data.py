@@ -197,7 +197,7 @@ def oracle_energy(schedule_path: str | Path, scores_path: str | Path,
     The schedule file carries its weights, power model and calibration; the DP is solved
     again and must give the very schedule stored, or the cache is not the oracle's input.
     """
-    from lightning_pipe.oracle import PowerModel, Weights
+    from lightning_pipe.oracle.energy import PowerModel, Weights
     from lightning_pipe.oracle.solve import EnergyCalibration, solve_sequence
     from lightning_pipe.scores.cache import file_sha256, load_cache
 

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from lightning_pipe.errors import ConfigError, InputError
-from lightning_pipe.oracle import PowerModel, Weights, schedule_energy_from_scores
+from lightning_pipe.oracle.energy import PowerModel, Weights, schedule_energy_from_scores
 from lightning_pipe.oracle.solve import EnergyCalibration
 from lightning_pipe.policy.metrics import (
     agreement,
