@@ -282,12 +282,14 @@ def test_changing_the_oracle_reruns_none_of_the_baseline_schedules(tmp_path):
     closure = {p.relative_to(PACKAGE_ROOT).as_posix()
                for p in import_closure([_module("oracle/baselines_cli.py")], PACKAGE_ROOT)}
     assert "oracle/baselines.py" in closure
-    assert not closure & {"oracle/cli.py", "oracle/solve.py", "oracle/risk.py"}, closure
+    assert not closure & {"oracle/cli.py", "oracle/solve.py", "oracle/risk.py",
+                          "oracle/trust.py", "oracle/dp.py", "oracle/energy.py"}, closure
 
     config = _config("config.yaml")
     config["oracle"]["weights"] = {"lambda_D": 1.0, "lambda_P": 0.5, "lambda_M": 1.0,
                                    "lambda_S": 0.2}
-    config["oracle"]["calibration"] = {"tracking_risk": {"weight": 0.0}}
+    config["oracle"]["calibration"] = {"tracking_risk": {"weight": 0.0},
+                                       "relit_trust": {"enabled": False}}
     changed = tmp_path / "changed.yaml"
     changed.write_text(yaml.safe_dump(config))
     targets = [f"results/schedules/office_loop/{s}.parquet"
@@ -347,3 +349,25 @@ def test_adding_a_stability_seed_reruns_none_of_the_primary_study(tmp_path):
         assert seed0 == before[kind], kind
         assert any("seed1" in w for c in after[kind] - seed0 for w in c), kind
     assert before["tune-report"] != after["tune-report"]
+
+
+def test_the_calibration_compares_each_training_reference_with_its_relit_runs():
+    """The relit-trust check gets, for every training sequence and reference level other
+    than the capture's, the relit constant runs and the recorded runs of that level; no eval
+    sequence's run (the check is training data only)."""
+    import shlex
+
+    dry = _snakemake("-p", "-F", "--", "results/oracle/calibration.json")
+    assert dry.returncode == 0, dry.stderr[-2000:]
+    line = next(x for x in dry.stdout.splitlines() if "lightning-pipe oracle-calibrate" in x)
+    words = shlex.split(line.split("Shell command:", 1)[-1])
+    runs = [tuple(words[i + 1:i + 5]) for i, w in enumerate(words) if w == "--trust-run"]
+    config = _config("config.yaml")
+    train = [s for s, e in config["sequences"].items() if e.get("role") == "train"]
+    repeats = config["slam"]["repeats"]
+    expected = {(s, f"{k}", source, f"results/slam/{s}/{cond}{round(k * 100):03d}/run{r}")
+                for s in train for k in (0.0, 1.0)
+                for source, cond in (("relit", "const"), ("recorded", "real"))
+                for r in range(repeats)}
+    assert set(runs) == expected and len(runs) == len(expected)
+    assert "--capture-level 0.5" in line

@@ -281,6 +281,12 @@ def test_a_reference_level_whose_relit_frames_track_where_the_recording_does_not
     cheap.write_text(json.dumps({**WEIGHTS, "lambda_P": 50.0}))
     assert _oracle_with(d, relit, tmp_path / "o.parquet", out, "--weights", str(cheap)) == 0
     assert read_schedule(tmp_path / "o.parquet", LEVELS).level_index.min() == 1
+    stem = tmp_path / "energy" / "energy_terms"
+    assert main(["energy-terms", "--sequence", f"seq={d / 'scores.npz'},{tmp_path / 'o.parquet'}",
+                 "--calibration", str(out), "--out-stem", str(stem),
+                 "--params", json.dumps({"levels": LEVELS})]) == 0
+    caption = stem.with_suffix(".md").read_text()
+    assert "0 %: 0.50 (seq)" in caption and "tolerance 0.05): 0 %." in caption
     lenient = json.dumps({"calibration": {"tracking_risk": {"weight": 0},
                                           "relit_trust": {"tolerance": 0.5}}})
     assert main([*base[:-1], lenient, *_trust_runs(tmp_path / "b", 0.0, ok, lost)]) == 0

@@ -378,7 +378,8 @@ def run_energy_terms(args: argparse.Namespace) -> int:
                   f"{calibration.risk_weight:g} (1 - p(M)/p_max, p the training sweep's "
                   "tracked share), so its swing can exceed 1."
                   if calibration.risk_weight > 0 else "Calibrated M is linear (no tracking "
-                  "risk)."))
+                  "risk).")
+               + _trust_caption(calibration))
     stem = Path(args.out_stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=stem.parent, prefix=".energy-") as tmp:
@@ -387,6 +388,23 @@ def run_energy_terms(args: argparse.Namespace) -> int:
             os.replace(path, stem.parent / path.name)
     log.info("wrote %s.{csv,md,tex}", stem)
     return 0
+
+
+def _trust_caption(calibration: EnergyCalibration) -> str:
+    """The energy-terms caption's sentence on the relit-trust check (``oracle.trust``)."""
+    if calibration.trust_tolerance is None:
+        return " No relit-trust check: every level may be chosen."
+    worst: dict[float, tuple[float, str]] = {}
+    for c in calibration.trust_checks:
+        if c.level not in worst or c.optimistic_share > worst[c.level][0]:
+            worst[c.level] = (c.optimistic_share, c.sequence)
+    evidence = "; ".join(f"{100 * k:g} %: {share:.2f} ({seq})"
+                         for k, (share, seq) in sorted(worst.items()))
+    left_out = (", ".join(f"{100 * k:g} %" for k in calibration.untrusted)
+                if calibration.untrusted else "none")
+    return (f" Levels left out because relit frames tracked where the training sequences' "
+            f"real recordings did not (largest share of such frames per reference level: "
+            f"{evidence}; tolerance {calibration.trust_tolerance:g}): {left_out}.")
 
 
 def run_figure(args: argparse.Namespace) -> int:
