@@ -16,6 +16,8 @@ from lightning_pipe.oracle import baselines_cli
 from lightning_pipe.oracle.stage_params import PARAMS_HELP, parse_params
 
 if TYPE_CHECKING:
+    from collections.abc import Iterable
+
     from lightning_pipe.oracle.risk import TrackingCurve
     from lightning_pipe.oracle.solve import EnergyCalibration
     from lightning_pipe.params import Params
@@ -172,27 +174,37 @@ def _named_files(specs: list[str], fields: int, option: str) -> dict[str, list[s
 def _sweep_runs(specs: list[list[str]], sequences: set[str]
                 ) -> dict[str, dict[float, list[str]]]:
     """``--sweep-run SEQ LEVEL DIR`` arguments -> {sequence: {level: [run dirs]}} (checked)."""
+
+
+    out: dict[str, dict[float, list[str]]] = {}
+    for seq, level_text, run in specs:
+        level = _run_level("--sweep-run", seq, level_text, run, sequences, "sweep run")
+        out.setdefault(seq, {}).setdefault(level, []).append(run)
+    return out
+
+
+def _run_level(option: str, seq: str, level_text: str, run: str, sequences: Iterable[str],
+               what: str) -> float:
+    """The level of one ``option SEQ LEVEL … RUN`` argument, checked: a known sequence, a
+    level in [0, 1], a run with a states file."""
     import math
     from pathlib import Path
 
     from lightning_pipe.errors import ConfigError, InputError
 
-    out: dict[str, dict[float, list[str]]] = {}
-    for seq, level_text, run in specs:
-        if seq not in sequences:
-            raise ConfigError("--sweep-run", f"sequence {seq!r} is not one of the --sequence "
-                                             f"caches {sorted(sequences)}")
-        try:
-            level = float(level_text)
-        except ValueError:
-            level = math.nan
-        if not (math.isfinite(level) and 0.0 <= level <= 1.0):
-            raise ConfigError("--sweep-run", f"level must be a number in [0, 1], got "
-                                             f"{level_text!r} (run {run})")
-        if not (Path(run) / "states.csv").is_file():
-            raise InputError(Path(run) / "states.csv", "sweep run has no states file")
-        out.setdefault(seq, {}).setdefault(level, []).append(run)
-    return out
+    if seq not in sequences:
+        raise ConfigError(option, f"sequence {seq!r} is not one of the --sequence "
+                                  f"caches {sorted(sequences)}")
+    try:
+        level = float(level_text)
+    except ValueError:
+        level = math.nan
+    if not (math.isfinite(level) and 0.0 <= level <= 1.0):
+        raise ConfigError(option, f"level must be a number in [0, 1], got {level_text!r} "
+                                  f"(run {run})")
+    if not (Path(run) / "states.csv").is_file():
+        raise InputError(Path(run) / "states.csv", f"{what} has no states file")
+    return level
 
 
 def _tracking_curve(risk: Params, sweep: dict[str, dict[float, list[str]]], caches: dict
@@ -232,7 +244,6 @@ def _relit_trust(trust: Params, specs: list[list[str]], capture_level: float, ca
                  calibration: EnergyCalibration) -> EnergyCalibration:
     """The calibration with its untrusted levels (``oracle.trust``), from the reference runs."""
     import dataclasses
-    import math
     from pathlib import Path
 
     import numpy as np
@@ -247,22 +258,11 @@ def _relit_trust(trust: Params, specs: list[list[str]], capture_level: float, ca
     recorded_max = trust.number("recorded_tracked", minimum=0.0, maximum=1.0)
     runs: dict[tuple[str, float], dict[str, list[str]]] = {}
     for seq, level_text, source, run in specs:
-        if seq not in caches:
-            raise ConfigError("--trust-run", f"sequence {seq!r} is not one of the --sequence "
-                                             f"caches {sorted(caches)}")
-        try:
-            level = float(level_text)
-        except ValueError:
-            level = math.nan
-        if not (math.isfinite(level) and 0.0 <= level <= 1.0):
-            raise ConfigError("--trust-run", f"level must be a number in [0, 1], got "
-                                             f"{level_text!r} (run {run})")
         if source not in ("relit", "recorded"):
             raise ConfigError("--trust-run", f"source must be relit or recorded, got "
                                              f"{source!r} (run {run})")
-        states = Path(run) / "states.csv"
-        if not states.is_file():
-            raise InputError(states, "reference-level run has no states file")
+        level = _run_level("--trust-run", seq, level_text, run, caches,
+                           "reference-level run")
         runs.setdefault((seq, level), {"relit": [], "recorded": []})[source].append(run)
     missing = sorted(set(caches) - {seq for seq, _ in runs})
     if missing:
