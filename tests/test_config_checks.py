@@ -371,3 +371,17 @@ def test_the_calibration_compares_each_training_reference_with_its_relit_runs():
                 for r in range(repeats)}
     assert set(runs) == expected and len(runs) == len(expected)
     assert "--capture-level 0.5" in line
+
+
+def test_a_training_sequence_captured_at_another_level_is_refused_naming_its_key(tmp_path):
+    """The relit-trust check compares every training sequence against one capture level."""
+    config = _config("config.yaml")
+    config["sequences"]["darklab"]["capture_level"] = 0.4
+    path = tmp_path / "mixed.yaml"
+    path.write_text(yaml.safe_dump(config))
+    result = _snakemake("--configfile", str(path))
+    assert result.returncode != 0
+    assert "config key 'sequences.darklab.capture_level'" in result.stdout + result.stderr
+    config["oracle"]["calibration"] = {"relit_trust": {"enabled": False}}
+    path.write_text(yaml.safe_dump(config))
+    assert _snakemake("--configfile", str(path)).returncode == 0

@@ -10,6 +10,7 @@ import re
 import shlex
 from types import SimpleNamespace
 
+from lightning_pipe.errors import ConfigError
 from lightning_pipe.levels import level_tag
 from lightning_pipe.workflow_support import (
     check_config,
@@ -351,9 +352,9 @@ def relit_trust_runs():
     for s in TRAIN_SEQUENCES:
         settings = seq_settings(s)
         if abs(settings["capture_level"] - config["recording"]["capture_level"]) > 1e-9:
-            raise ValueError(f"sequences.{s}.capture_level: the relit-trust check "
-                             "(oracle.calibration.relit_trust) needs every training sequence "
-                             "captured at recording.capture_level")
+            raise ConfigError(f"sequences.{s}.capture_level",
+                              "the relit-trust check (oracle.calibration.relit_trust) needs "
+                              "every training sequence captured at recording.capture_level")
         for k in settings["references"]:
             if abs(k - settings["capture_level"]) < 1e-9:
                 continue

@@ -174,8 +174,6 @@ def _named_files(specs: list[str], fields: int, option: str) -> dict[str, list[s
 def _sweep_runs(specs: list[list[str]], sequences: set[str]
                 ) -> dict[str, dict[float, list[str]]]:
     """``--sweep-run SEQ LEVEL DIR`` arguments -> {sequence: {level: [run dirs]}} (checked)."""
-
-
     out: dict[str, dict[float, list[str]]] = {}
     for seq, level_text, run in specs:
         level = _run_level("--sweep-run", seq, level_text, run, sequences, "sweep run")

@@ -92,6 +92,11 @@ class EnergyCalibration:
         """(unary (T, K), pairwise (T−1, K, K)): the oracle's energy of a raw cache, with the
         untrusted levels priced out. The one energy every schedule is solved and scored in."""
         d_unit, m_unit = self.penalties(D, M)
+        return self.terms_energy(d_unit, m_unit, levels, weights, power)
+
+    def terms_energy(self, d_unit: np.ndarray, m_unit: np.ndarray, levels: np.ndarray,
+                     weights: Weights, power: PowerModel) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`energy` from terms already calibrated by :meth:`penalties`."""
         unary, pairwise = energy_terms(d_unit, m_unit, levels, weights, power)
         mask = level_mask(levels, self.untrusted)
         if mask.all():
@@ -243,7 +248,7 @@ def solve_sequence(D: np.ndarray, M: np.ndarray, levels: np.ndarray, weights: We
     """The optimal schedule of one sequence under the calibrated energy (exact DP)."""
     d_unit, m_unit = calibration.penalties(D, M)
     check_term_ranges(d_unit, m_unit, sequence)
-    unary, pairwise = calibration.energy(D, M, levels, weights, power)
+    unary, pairwise = calibration.terms_energy(d_unit, m_unit, levels, weights, power)
     indices, energy = optimal_schedule(unary, pairwise)
     check = schedule_energy(indices, unary, pairwise)
     if not np.isclose(check, energy, rtol=1e-9, atol=1e-9):
