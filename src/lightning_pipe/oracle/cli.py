@@ -282,9 +282,10 @@ def _relit_trust(trust: Params, specs: list[list[str]], capture_level: float, ca
     levels = [float(k) for k in next(iter(caches.values())).levels]
     untrusted = untrusted_levels(levels, capture_level, checks, tolerance)
     for c in checks:
-        log.info("relit trust: %s at %g: optimistic on %.3f of %d frames", c.sequence, c.level,
-                 c.optimistic_share, c.frames)
-    log.info("relit trust (tolerance %g): untrusted levels %s", tolerance, list(untrusted))
+        log.info("relit trust: %s at %g %%: relit tracks where the recording does not on "
+                 "%.3f of %d frames", c.sequence, 100 * c.level, c.optimistic_share, c.frames)
+    log.info("relit trust (tolerance %g): levels left out %s", tolerance,
+             [f"{100 * k:g} %" for k in untrusted])
     if len(untrusted) >= len(levels):
         raise InputError(", ".join(sorted(caches)), "every level is untrusted by the relit "
                                                     "check: nothing left to schedule")
