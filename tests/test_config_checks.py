@@ -385,3 +385,35 @@ def test_a_training_sequence_captured_at_another_level_is_refused_naming_its_key
     config["oracle"]["calibration"] = {"relit_trust": {"enabled": False}}
     path.write_text(yaml.safe_dump(config))
     assert _snakemake("--configfile", str(path)).returncode == 0
+
+
+def test_changing_fine_tuning_leaves_the_pretraining_command_as_it_was(tmp_path):
+    """Pre-training gets only the keys it reads, so a longer fine-tuning (or another relight
+    or evaluation setting) retrains the fine-tuning alone; a pre-training key changes both."""
+    import shlex
+
+    def commands(config: dict, name: str) -> dict[str, list[str]]:
+        path = tmp_path / name
+        path.write_text(yaml.safe_dump(config))
+        dry = _snakemake("-p", "-F", "--configfile", str(path), "--", "results/clid/model.pt")
+        assert dry.returncode == 0, dry.stderr[-2000:]
+        out = {}
+        for line in dry.stdout.splitlines():
+            at = line.find("lightning-pipe clid-train ")
+            if at >= 0:
+                words = shlex.split(line[at:])
+                out["finetune" if "--static" in words else "pretrain"] = words
+        assert set(out) == {"pretrain", "finetune"}, dry.stdout[-2000:]
+        return out
+
+    config = _config("config.yaml")
+    before = commands(config, "default.yaml")
+    longer = copy.deepcopy(config)
+    longer["clid"]["finetune"]["steps"] = 2 * config["clid"]["finetune"]["steps"]
+    longer["clid"]["denoise"]["window"] = 3
+    after = commands(longer, "longer.yaml")
+    assert after["pretrain"] == before["pretrain"]
+    assert after["finetune"] != before["finetune"]
+    lr = copy.deepcopy(config)
+    lr["clid"]["pretrain"]["lr"] = config["clid"]["pretrain"]["lr"] / 2
+    assert commands(lr, "lr.yaml")["pretrain"] != before["pretrain"]

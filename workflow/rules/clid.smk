@@ -9,7 +9,7 @@ rule clid_pretrain:
         model=PATHS.clid_pretrained,
         log_csv=PATHS.clid_pretrain_log,
     params:
-        stage=as_json_arg(clid_params()),
+        stage=as_json_arg(clid_pretrain_params()),
         code=code_version("clid"),
     log:
         "logs/clid/pretrain.log",

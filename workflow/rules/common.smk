@@ -73,6 +73,8 @@ PATHS = SimpleNamespace(
     relit="results/relit/{seq}.parquet",
     relighting_dir="results/eval/relighting",
     relighting_figure="results/figures/relighting.png",
+    clid_curve="results/eval/clid/learning_curve",
+    clid_curve_figure="results/figures/clid_learning_curve.png",
     # scores, oracle, tuning
     score_chunk="results/scores/{seq}/chunk{chunk}.npz",
     scores="results/scores/{seq}.npz",
@@ -399,6 +401,19 @@ def clid_params():
     return {**config["clid"], "seed": config["seed"]}
 
 
+# The keys pre-training reads (clid/train.py): a change of fine-tuning, relighting or the
+# evaluation must not retrain it (the other keys take their defaults in the command).
+CLID_PRETRAIN_KEYS = ("device", "model", "pretrain", "loss")
+
+
+def clid_pretrain_params():
+    return {**{k: config["clid"][k] for k in CLID_PRETRAIN_KEYS}, "seed": config["seed"]}
+
+
+def clid_curve_enabled():
+    return config["clid"]["finetune"]["curve_every"] > 0
+
+
 def sequences_with_references():
     return [s for s in SEQUENCES if {0.0, 1.0} <= set(seq_settings(s)["references"])]
 
@@ -491,6 +506,8 @@ def table_inputs(wildcards):
         extra += [fill(PATHS.policy_eval, seq=s) for s in SEQUENCES]
         extra += [PATHS.policy_onnx, PATHS.policy_train_summary]
     copied += [PATHS.energy_terms + ext for ext in TABLE_FORMATS]
+    if clid_curve_enabled():
+        copied += [PATHS.clid_curve + ext for ext in TABLE_FORMATS]
     if config["oracle"]["weights"] == "tuned":
         copied += [f"{PATHS.tuning_tables}_{t}{ext}" for t in ("seeds", "loso")
                    for ext in TABLE_FORMATS]
@@ -502,6 +519,8 @@ def table_inputs(wildcards):
 
 def figure_inputs():
     figures = [PATHS.relighting_figure]
+    if clid_curve_enabled():
+        figures.append(PATHS.clid_curve_figure)
     figures += [fill(PATHS.oracle_figure, seq=s) for s in SEQUENCES]
     figures += [fill(PATHS.online_figure, run=r) for r in ONLINE_RUNS]
     if config["oracle"]["weights"] == "tuned":

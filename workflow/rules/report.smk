@@ -28,6 +28,31 @@ rule tables:
         "--out-dir {output:q} > {log:q} 2>&1"
 
 
+rule clid_learning_curve:
+    input:
+        pretrain=rules.clid_pretrain.output.log_csv,
+        finetune=rules.clid_finetune.output.log_csv,
+    output:
+        tables=multiext(PATHS.clid_curve, *TABLE_FORMATS),
+        figure=report(
+            PATHS.clid_curve_figure,
+            caption="../report/clid_learning_curve.rst",
+            category="CLID relighting",
+        ),
+    params:
+        stem=lambda wc, output: os.path.splitext(output.tables[0])[0],
+        code=code_version("report"),
+    log:
+        "logs/report/clid_learning_curve.log",
+    threads: 1
+    conda:
+        CONDA_ENV
+    shell:
+        "lightning-pipe learning-curve --pretrain-log {input.pretrain:q} "
+        "--finetune-log {input.finetune:q} --out {params.stem:q} --figure {output.figure:q} "
+        "> {log:q} 2>&1"
+
+
 rule figures:
     input:
         figure_inputs(),

@@ -1,5 +1,6 @@
 """``tables``: assemble every table of the paper into one directory (``results/tables``);
-``budget``: the time budget by stage from Snakemake's benchmark files."""
+``budget``: the time budget by stage from Snakemake's benchmark files; ``learning-curve``:
+what CLID's training time bought, from its two training logs."""
 
 from __future__ import annotations
 
@@ -47,6 +48,13 @@ def cmd_budget(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_learning_curve(args: argparse.Namespace) -> int:
+    from lightning_pipe.report.learning_curve import write_learning_curve
+
+    write_learning_curve(args.pretrain_log, args.finetune_log, args.out, args.figure)
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     p = subparsers.add_parser("tables", parents=[common],
                               help="assemble the paper's tables (csv, md, tex) in one directory")
@@ -72,3 +80,12 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     b.add_argument("--depth", type=int, default=1, choices=range(1, 6), metavar="N",
                    help="group by the first N folders below --benchmarks (default 1: stage)")
     b.set_defaults(func=cmd_budget)
+
+    c = subparsers.add_parser("learning-curve", parents=[common],
+                              help="CLID's held-out PSNR/SSIM against training steps and time")
+    c.add_argument("--pretrain-log", required=True, help="results/clid/pretrain_log.csv")
+    c.add_argument("--finetune-log", required=True, help="results/clid/finetune_log.csv")
+    c.add_argument("--out", required=True,
+                   help="output stem: writes STEM.csv, STEM.md and STEM.tex")
+    c.add_argument("--figure", required=True, help="PNG: training loss and held-out PSNR")
+    c.set_defaults(func=cmd_learning_curve)
