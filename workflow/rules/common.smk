@@ -73,7 +73,7 @@ PATHS = SimpleNamespace(
     relit="results/relit/{seq}.parquet",
     relighting_dir="results/eval/relighting",
     relighting_figure="results/figures/relighting.png",
-    clid_curve="results/eval/clid/learning_curve",
+    clid_curve="results/eval/clid/clid_learning_curve",
     clid_curve_figure="results/figures/clid_learning_curve.png",
     # scores, oracle, tuning
     score_chunk="results/scores/{seq}/chunk{chunk}.npz",
