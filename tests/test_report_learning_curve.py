@@ -17,6 +17,7 @@ from lightning_pipe.report.learning_curve import (
     learning_curve,
     read_training_log,
     smoothed_loss,
+    write_learning_curve,
 )
 
 
@@ -71,7 +72,6 @@ def test_a_log_without_probes_is_refused_naming_the_file(tmp_path, logs):
     write_log_csv(fine, rows("finetune", 10, 0.1))
     stem, figure = tmp_path / "lc", tmp_path / "lc.png"
     with pytest.raises(InputError, match="no_probe.csv.*curve_every"):
-        from lightning_pipe.report.learning_curve import write_learning_curve
         write_learning_curve(logs[0], fine, stem, figure)
     assert not figure.exists() and not stem.with_suffix(".csv").exists()
 

@@ -45,6 +45,11 @@ def read_training_log(path: str | Path, stage: str) -> pd.DataFrame:
     return log
 
 
+def step_count(log: pd.DataFrame) -> int:
+    """Steps a stage ran: its last step index plus one (steps start at 0)."""
+    return int(log["step"].iloc[-1]) + 1
+
+
 def learning_curve(pretrain: pd.DataFrame, finetune: pd.DataFrame) -> pd.DataFrame:
     """The held-out probes of fine-tuning on the whole training's step and time axis.
 
@@ -53,7 +58,7 @@ def learning_curve(pretrain: pd.DataFrame, finetune: pd.DataFrame) -> pd.DataFra
     pre-training's steps and seconds too, since both are what a better model costs.
     ``gain_db`` is each probe's PSNR minus the previous probe's (NaN for the first).
     """
-    pre_steps = int(pretrain["step"].iloc[-1]) + 1
+    pre_steps = step_count(pretrain)
     pre_seconds = float(pretrain["elapsed_s"].iloc[-1])
     probes = finetune.dropna(subset=["heldout_psnr"])
     curve = pd.DataFrame({
@@ -78,8 +83,8 @@ def curve_caption(curve: pd.DataFrame, pretrain: pd.DataFrame, finetune: pd.Data
     fine_s = float(finetune["elapsed_s"].iloc[-1])
     text = (f"CLID's learning curve: held-out PSNR/SSIM of the fine-tuning probes (against the "
             f"noisy capture and, *_clean, the noise-free target) over the whole training; "
-            f"pre-training {len(pretrain)} steps in {pre_s:.0f} s, fine-tuning {len(finetune)} "
-            f"steps in {fine_s:.0f} s")
+            f"pre-training {step_count(pretrain)} steps in {pre_s:.0f} s, fine-tuning "
+            f"{step_count(finetune)} steps in {fine_s:.0f} s")
     halfway = curve[curve["finetune_step"] <= curve["finetune_step"].iloc[-1] / 2]
     if not halfway.empty:
         first, last = halfway.iloc[-1], curve.iloc[-1]
@@ -114,7 +119,7 @@ def _plot(curve: pd.DataFrame, pretrain: pd.DataFrame, finetune: pd.DataFrame,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    pre_steps = len(pretrain)
+    pre_steps = step_count(pretrain)
     fig, (loss_ax, psnr_ax) = plt.subplots(1, 2, figsize=(9, 3.4), dpi=120)
     loss_ax.plot(pretrain["step"] + 1, smoothed_loss(pretrain), label="pre-training (MIT pairs)")
     loss_ax.plot(pre_steps + finetune["step"] + 1, smoothed_loss(finetune),
