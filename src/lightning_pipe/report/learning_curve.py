@@ -9,6 +9,7 @@ training bought and what it cost. Pure maths apart from :func:`write_learning_cu
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,8 @@ import pandas as pd
 from lightning_pipe.errors import InputError
 
 REQUIRED_COLUMNS = ("stage", "step", "total", "elapsed_s")
+logger = logging.getLogger(__name__)
+
 HELDOUT_COLUMNS = ("heldout_psnr", "heldout_ssim", "heldout_psnr_clean", "heldout_ssim_clean")
 
 
@@ -106,7 +109,11 @@ def write_learning_curve(pretrain_csv: str | Path, finetune_csv: str | Path,
         raise InputError(finetune_csv, "no held-out probe in the fine-tuning log "
                                        "(clid.finetune.curve_every is 0)")
     _plot(curve, pretrain, finetune, figure)
-    write_table(curve, out_stem, caption=curve_caption(curve, pretrain, finetune))
+    written = write_table(curve, out_stem, caption=curve_caption(curve, pretrain, finetune))
+    last = curve.iloc[-1]
+    logger.info("learning curve: %d probes, held-out PSNR %.2f dB / SSIM %.3f after %d steps "
+             "(%.0f s of training); wrote %s and %s", len(curve), last["psnr"], last["ssim"],
+             int(last["total_steps"]), last["training_s"], ", ".join(map(str, written)), figure)
     return curve
 
 
