@@ -197,3 +197,38 @@ def test_exposure_calibration_finds_the_neutral_gain():
     brighter = calibrate_exposure(["darklab", "kitchen_loop"], stride=40, camera=camera,
                                   target=0.3)
     assert brighter > gain
+
+
+def _glass_in_view(scenario, pose: np.ndarray) -> tuple[float, float]:
+    """Share of the view on a glass-fronted display, and the camera's distance to the
+    plane of the display at the centre of the view (inf where the centre is not glass)."""
+    camera = PinholeCamera.scaled(48, 36)
+    ids = Renderer(scenario.scene, camera).surface_ids(pose)
+    glass = np.array([q.material.startswith("glass_") for q in scenario.scene.quads] + [False])
+    centre = ids[ids.shape[0] // 2, ids.shape[1] // 2]
+    if not glass[centre]:
+        return float(glass[ids].mean()), float("inf")
+    quad = scenario.scene.quads[centre]
+    return float(glass[ids].mean()), float(abs((pose[:3, 3] - quad.centre) @ quad.normal))
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("seed", [0, 15])
+def test_every_glass_display_a_path_ends_at_or_stops_for_is_faced_from_one_metre(name, seed):
+    # The rule of the world (docs/preregistered/end-of-path-stops.md): a glass display is
+    # inspected by standing 3 s in front of it at 1.0 m, whether it sits mid-path or ends it;
+    # a path never ends facing one without stopping. Mid-path stops are approached on a
+    # seeded, jittered path, so the robot stands 0.2-0.5 m from `stop.at` and 0.84-1.04 m
+    # from the glass at seeds 0 and 15 (0.94-1.00 m at the config's seeds); end-of-path stops stand on `stop.at`, at 0.99 m.
+    scenario = build_scenario(name, seed)
+    trajectory = scenario.trajectory()
+    xy = trajectory.positions[:, :2]
+    still = np.flatnonzero(np.linalg.norm(np.diff(xy, axis=0), axis=1) < 1e-6)
+    for stop in scenario.path.stops:
+        away = np.linalg.norm(xy[still] - np.asarray(stop.at), axis=1)
+        near = still[away <= away.min() + 0.01]  # the frames standing at this stop
+        share, distance = _glass_in_view(scenario, trajectory.matrices[near[len(near) // 2]])
+        assert share > 0.3 and 0.8 <= distance <= 1.2, (name, stop, share, distance)
+    share, _ = _glass_in_view(scenario, trajectory.matrices[-1])
+    if share > 0.3:
+        assert len(still) and still[-1] == len(trajectory) - 2, f"{name} ends at a display"
