@@ -18,9 +18,8 @@ sequences:
   # Training sequences (oracle-weight tuning, the energy calibration, policy tuples) come from
   # three buildings; the evaluation sequences and the online runs from buildings that no
   # training sequence, CLID scene or policy tuple comes from. `frames` covers each path up
-  # to its glass-fronted display (the glare stretch), where the sequence has one: every one
-  # stops 3 s in front of it from 1.0 m (an inspection stop: ~57-65 more frames), darklab and
-  # office_loop mid-path, corridor_window and tunnel_in at the end of the path.
+  # to its glass-fronted display (the glare stretch), where the sequence has one; darklab and
+  # office_loop stop 3 s in front of theirs mid-path (an inspection stop: 65 more frames).
   darklab:
     source: sim
     scenario: darklab
@@ -31,7 +30,7 @@ sequences:
     source: sim
     scenario: corridor_window
     role: train
-    frames: 282
+    frames: 225
     seed: 12
   metal_door_entry:
     source: sim
@@ -49,7 +48,7 @@ sequences:
     source: sim
     scenario: tunnel_in
     role: eval
-    frames: 275
+    frames: 218
     seed: 15
 
 # Recording defaults for every sequence (a sequence entry may override any of them).

@@ -30,8 +30,7 @@ from lightning_pipe.sim.robot import VirtualRobot, capture_dn, decode, noise_rng
 from lightning_pipe.sim.scenarios import build_scenario, scenario_names
 
 # The default config's seeds (sequences, then online runs).
-DEFAULT_SEEDS = {"darklab": 11, "corridor_window": 12, "tunnel_in": 15, "office_loop": 14,
-                 "kitchen_loop": 21, "dark_hall": 22}
+DEFAULT_SEEDS = {"darklab": 11, "office_loop": 14, "kitchen_loop": 21, "dark_hall": 22}
 
 
 def stop_pose(robot: VirtualRobot) -> tuple[np.ndarray, int]:

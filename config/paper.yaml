@@ -20,12 +20,12 @@ power:
 # Offline sequences. role: train (oracle tuning and policy training) or eval (held out).
 sequences:
   darklab:          {source: sim, scenario: darklab, role: train, frames: 265, seed: 11}
-  corridor_window:  {source: sim, scenario: corridor_window, role: train, frames: 282, seed: 12}
+  corridor_window:  {source: sim, scenario: corridor_window, role: train, frames: 225, seed: 12}
   metal_door_entry: {source: sim, scenario: metal_door_entry, role: train, frames: 200, seed: 13}
   darklab_b:        {source: sim, scenario: darklab, role: train, frames: 265, seed: 16}
-  corridor_b:       {source: sim, scenario: corridor_window, role: train, frames: 282, seed: 17}
+  corridor_b:       {source: sim, scenario: corridor_window, role: train, frames: 225, seed: 17}
   office_loop:      {source: sim, scenario: office_loop, role: eval, frames: 295, seed: 14}
-  tunnel_in:        {source: sim, scenario: tunnel_in, role: eval, frames: 275, seed: 15}
+  tunnel_in:        {source: sim, scenario: tunnel_in, role: eval, frames: 218, seed: 15}
   kitchen_eval:     {source: sim, scenario: kitchen_loop, role: eval, seed: 18}
   dark_hall_eval:   {source: sim, scenario: dark_hall, role: eval, seed: 19}
   office_loop_b:    {source: sim, scenario: office_loop, role: eval, frames: 295, seed: 20}

@@ -214,12 +214,13 @@ def _glass_in_view(scenario, pose: np.ndarray) -> tuple[float, float]:
 
 @pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("seed", [0, 15])
-def test_every_glass_display_a_path_ends_at_or_stops_for_is_faced_from_one_metre(name, seed):
-    # The rule of the world (docs/preregistered/end-of-path-stops.md): a glass display is
-    # inspected by standing 3 s in front of it at 1.0 m, whether it sits mid-path or ends it;
-    # a path never ends facing one without stopping. Mid-path stops are approached on a
-    # seeded, jittered path, so the robot stands 0.2-0.5 m from `stop.at` and 0.84-1.04 m
-    # from the glass at seeds 0 and 15 (0.94-1.00 m at the config's seeds); end-of-path stops stand on `stop.at`, at 0.99 m.
+def test_every_inspection_stop_faces_its_glass_display_from_about_one_metre(name, seed):
+    # The rule of the world: a glass display in the middle of a path is inspected by
+    # standing 3 s in front of it at 1.0 m (the distance chosen on darklab alone). The stops
+    # are approached on a seeded, jittered path, so the robot stands 0.2-0.5 m from
+    # `stop.at` and 0.84-1.04 m from the glass at seeds 0 and 15 (0.94-1.00 m at the
+    # config's seeds). Displays that end a path have no stop: the pre-registered trial of
+    # one (docs/preregistered/end-of-path-stops.md) failed its decision rule.
     scenario = build_scenario(name, seed)
     trajectory = scenario.trajectory()
     xy = trajectory.positions[:, :2]
@@ -229,6 +230,3 @@ def test_every_glass_display_a_path_ends_at_or_stops_for_is_faced_from_one_metre
         near = still[away <= away.min() + 0.01]  # the frames standing at this stop
         share, distance = _glass_in_view(scenario, trajectory.matrices[near[len(near) // 2]])
         assert share > 0.3 and 0.8 <= distance <= 1.2, (name, stop, share, distance)
-    share, _ = _glass_in_view(scenario, trajectory.matrices[-1])
-    if share > 0.3:
-        assert len(still) and still[-1] == len(trajectory) - 2, f"{name} ends at a display"

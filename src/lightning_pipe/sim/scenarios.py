@@ -106,11 +106,7 @@ def _rng(name: str, seed: int, purpose: str) -> np.random.Generator:
 
 # --------------------------------------------------------------------------- scenarios
 def inspection_stop(at: tuple[float, float], look_at: tuple[float, float]) -> Stop:
-    """The inspection stop every glass display on a path gets: 3 s facing it from 1.0 m.
-
-    Mid-path displays got it first (fe9dad1); the two that end a path (corridor_window,
-    tunnel_in) since docs/preregistered/end-of-path-stops.md: the path's last point is
-    the stop, so the robot stands there instead of ending its walk 1.1 m short.
+    """The inspection stop every mid-path glass display gets: 3 s facing it from 1.0 m.
 
     The distance was chosen on the training sequence darklab alone, from rendered frames
     at the stop (``bench/inspection_stop.py``): at 0.8 m even 50 % clips 77 % of the view and
@@ -183,12 +179,10 @@ def _corridor_window(d: _Design) -> tuple[str, PathSpec]:
     b.panel("x0", *office, 4.8, 0.9, 0.9, 1.8, d.poster(glossy=True))
     b.box((23.2, 24.8), (5.4, 6.9), (0.0, 0.75), "wood")           # desk
     path = d.path([(2.6, 1.1), (9.0, 1.25), (15.0, 0.95), (21.4, 1.1), (22.0, 3.6),
-                   (22.2, 6.0)], cruise_mps=1.05, height_m=0.85,
-                  stops=(inspection_stop(at=(22.2, 6.0), look_at=(22.2, 7.0)),))
+                   (22.2, 5.9)], cruise_mps=1.05, height_m=0.85)
     return ("Dim corridor (sparse, half of them off) walking towards a bright window, "
-            "then left into a daylight office, ending with a 3 s stop facing a glass-fronted "
-            "notice board from 1.0 m: 0 % starves the first half, 100 % blows out the bright "
-            "end and the board."), path
+            "then left into a daylight office ending ~1.1 m before a glass-fronted notice board: "
+            "0 % starves the first half, 100 % blows out the bright end and the board."), path
 
 
 def _metal_door_entry(d: _Design) -> tuple[str, PathSpec]:
@@ -256,12 +250,10 @@ def _tunnel_in(d: _Design) -> tuple[str, PathSpec]:
     b.box((0.4, 1.2), (6.6, 7.6), (0.0, 0.5), "grass_mat", top="grass_mat")  # planter
     b.box((6.2, 7.6), (0.3, 0.8), (0.0, 0.45), "wood")                      # bench
     path = d.path([(1.4, 1.6), (3.0, 1.7), (4.8, 3.0), (6.5, 4.1), (12.0, 4.0), (16.0, 4.2),
-                   (21.0, 4.1)], height_m=0.8,
-                  stops=(inspection_stop(at=(21.0, 4.1), look_at=(22.0, 4.1)),))
+                   (20.9, 4.1)], height_m=0.8)
     return ("Bright daylight atrium (glossy floor, a glazed display case passed at ~0.7 m) "
-            "into a dark service tunnel with one dim lamp, ending with a 3 s stop facing a "
-            "glass display case from 1.0 m: 100 % saturates the atrium and the case, 0 % "
-            "leaves the tunnel black."), path
+            "into a dark service tunnel with one dim lamp, ending ~1.1 m before a glass display "
+            "case: 100 % saturates the atrium and the case, 0 % leaves the tunnel black."), path
 
 
 def _office_loop(d: _Design) -> tuple[str, PathSpec]:
