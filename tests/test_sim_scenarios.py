@@ -212,7 +212,15 @@ def _glass_in_view(scenario, pose: np.ndarray) -> tuple[float, float]:
     return float(glass[ids].mean()), float(abs((pose[:3, 3] - quad.centre) @ quad.normal))
 
 
-@pytest.mark.parametrize("name", NAMES)
+# The scenarios whose path has an inspection stop: the mid-path glass displays.
+STOPPING = ("darklab", "office_loop", "kitchen_loop", "dark_hall")
+
+
+def test_the_scenarios_with_an_inspection_stop_are_the_mid_path_displays():
+    assert tuple(name for name in NAMES if build_scenario(name, 0).path.stops) == STOPPING
+
+
+@pytest.mark.parametrize("name", STOPPING)
 @pytest.mark.parametrize("seed", [0, 15])
 def test_every_inspection_stop_faces_its_glass_display_from_about_one_metre(name, seed):
     # The rule of the world: a glass display in the middle of a path is inspected by
@@ -222,6 +230,7 @@ def test_every_inspection_stop_faces_its_glass_display_from_about_one_metre(name
     # config's seeds). Displays that end a path have no stop: the pre-registered trial of
     # one (docs/preregistered/end-of-path-stops.md) failed its decision rule.
     scenario = build_scenario(name, seed)
+    assert scenario.path.stops, f"{name} has no inspection stop"
     trajectory = scenario.trajectory()
     xy = trajectory.positions[:, :2]
     still = np.flatnonzero(np.linalg.norm(np.diff(xy, axis=0), axis=1) < 1e-6)
