@@ -34,6 +34,10 @@ ONLINE_CONDITIONS = ["fixed000", "ilc", "fixed100"]
 # CLID asks a cluster for a GPU only when config says so (clid.device: cuda); the plugin
 # turns gpu=1 into --gpus=1 and ignores 0. Locally the resource is unlimited, so it is inert.
 CLID_GPUS = 1 if str(config["clid"]["device"]).startswith("cuda") else 0
+# Cores every job that runs ORB-SLAM3 claims (SLAM runs, tuning workers and the recheck): a
+# stereo run keeps about 2.3 cores busy, and runs sharing 2 cores lost frames that runs alone
+# kept, so at --cores 2 nothing runs beside one (slam.threads; docs/performance.md).
+SLAM_THREADS = config["slam"]["threads"]
 
 
 localrules: tune_init, tune_best, fixed_weights, schedule_constant, score_merge, evaluate_condition, evaluate_online, policy_export, oracle_figure, online_figure, tables, figures  # cheap: not worth a cluster job (profiles/slurm)
@@ -235,7 +239,7 @@ def slam_params():
     capture-noise seed is the master seed, the one the score caches and the sequence check
     draw relit frames with: one capture model, one image per frame, level and seed."""
     block = {k: v for k, v in config["slam"].items()
-             if k not in ("vocabulary", "repeats", "sweep_repeats", "vocabulary_path")}
+             if k not in ("vocabulary", "repeats", "sweep_repeats", "threads", "vocabulary_path")}
     return {**block, "seed": config["seed"]}
 
 

@@ -62,9 +62,7 @@ rule slam_relit:
         "logs/slam/{seq}/{sched}/run{r}.log",
     benchmark:
         "benchmarks/slam/{seq}/{sched}/run{r}.tsv"
-    threads: 1
-    resources:
-        slam_slots=1,
+    threads: SLAM_THREADS
     conda:
         CONDA_ENV
     shell:
@@ -111,9 +109,7 @@ rule slam_real:
         "logs/slam/{seq}/{cond}/run{r}.log",
     benchmark:
         "benchmarks/slam/{seq}/{cond}/run{r}.tsv"
-    threads: 1
-    resources:
-        slam_slots=1,
+    threads: SLAM_THREADS
     conda:
         CONDA_ENV
     shell:

@@ -47,9 +47,7 @@ rule tune_worker:
         "logs/tuning/seed{s}/worker{w}.log",
     benchmark:
         "benchmarks/tuning/seed{s}/worker{w}.tsv"
-    threads: 1
-    resources:
-        slam_slots=1,
+    threads: SLAM_THREADS
     conda:
         CONDA_ENV
     shell:
@@ -84,9 +82,7 @@ rule tune_best:
         "logs/tuning/seed{s}/best.log",
     benchmark:
         "benchmarks/tuning/seed{s}/best.tsv"
-    threads: 1
-    resources:
-        slam_slots=1,
+    threads: SLAM_THREADS
     conda:
         CONDA_ENV
     shell:

@@ -345,6 +345,18 @@ properties:
       mode: {enum: [mono, stereo], default: mono, description: stereo needs recording.stereo}
       repeats: {type: integer, minimum: 1, maximum: 100, default: 3, description: runs of each headline condition}
       sweep_repeats: {type: integer, minimum: 1, default: 1, description: runs of each other constant level}
+      threads:
+        type: integer
+        minimum: 1
+        maximum: 256
+        default: 2
+        description: >-
+          cores a SLAM job claims from the scheduler (runs, tuning workers, the tuning recheck).
+          One stereo ORB-SLAM3 run keeps about 2.3 cores busy (tracking, local mapping, loop
+          closing, the two extractors), and runs that shared 2 cores lost frames that runs
+          alone kept (docs/performance.md), so at --cores 2 a SLAM job runs with nothing
+          beside it. A scheduling claim only: no output depends on it, and changing it reruns
+          nothing.
       seed: {type: integer, minimum: 0, maximum: 2147483647, default: 0, description: "set by the workflow from the master seed (the capture noise of relit frames, as in the score caches)"}
       pace_ms:
         type: [number, "null"]

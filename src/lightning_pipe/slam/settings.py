@@ -25,7 +25,7 @@ BACKENDS = ("orbslam3", "external")
 
 # The stage's own keys of the ``slam`` block; every default comes from the config schema
 # (lightning_pipe/schemas/config.schema.yaml), the workflow-only keys are left out.
-WORKFLOW_KEYS = ("sweep_repeats", "vocabulary", "vocabulary_path")
+WORKFLOW_KEYS = ("sweep_repeats", "threads", "vocabulary", "vocabulary_path")
 DEFAULTS: dict[str, Any] = {k: v for k, v in schema_defaults("slam").items()
                             if k not in WORKFLOW_KEYS}
 
