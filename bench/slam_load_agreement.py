@@ -20,20 +20,30 @@ costs), and the two-sided exact permutation p-value of the WRMSE difference (the
 Table II uses, both directions). Conditions with fewer than 5 runs a side are listed but not
 tested: with 2 runs a side no split can reach p < 0.05.
 
+Then, for the tuning, the trials the two primary studies share: a seeded TPE proposes the
+same startup trials in every study, and the same weights on the same score caches give the
+same schedules (checked by each training sequence's mean level). Per shared trial and
+sequence it prints each study's runs (WRMSE, tracked fraction); the sum is the dropped-frame
+runs and the runs' spread (max/min WRMSE of a trial's runs on one sequence), what decides
+how much of the objective is luck.
+
     .venv/bin/python bench/slam_load_agreement.py --a /tmp/jobA --b /tmp/jobB \
-        [--label-a parallel --label-b alone]
+        [--label-a shared --label-b alone]
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import json
+import math
 import statistics
 import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import pyarrow.parquet as pq
 
@@ -43,6 +53,7 @@ from lightning_pipe.report.slam_tables import SIGNIFICANCE, permutation_p_value,
 LOST_FRAMES = 0.97    # a run "lost frames" below this tracked fraction
 DROPPED = 0.03        # a run "dropped frames" this far below the condition's best repeat
 TESTED_RUNS = 5       # runs a side from which a condition's difference is tested
+STUDY_FILE = Path("results/tuning/seed0/study.json")
 REAL_FRAMES = {"real000": "ref000", "real100": "ref100", "recording": "capture",
                "captured_oracle": "replay_oracle", "captured_ilc": "replay_ilc"}
 
@@ -95,6 +106,60 @@ def same_content(a: Path, b: Path) -> bool:
 
 def same_inputs(cond: Condition, job_a: Path, job_b: Path) -> bool:
     return all(same_content(job_a / rel, job_b / rel) for rel in cond.inputs)
+
+
+def study_trials(job: Path) -> dict[tuple[tuple[str, float], ...], dict[str, Any]]:
+    """The primary study's completed trials with stored runs, keyed by their weights."""
+    import optuna
+
+    from lightning_pipe.tuning.storage import open_storage
+
+    info = json.loads((job / STUDY_FILE).read_text())
+    spec = str(info["storage"])
+    if "://" not in spec:           # a file path, relative to the job's directory
+        spec = str(job / spec)
+    study = optuna.load_study(study_name=info["study"], storage=open_storage(spec))
+    return {tuple(sorted(t.params.items())): t.user_attrs["sequences"] for t in study.trials
+            if t.state == optuna.trial.TrialState.COMPLETE and t.user_attrs.get("sequences")
+            and all("run_metrics" in v for v in t.user_attrs["sequences"].values())}
+
+
+def compare_studies(job_a: Path, job_b: Path, la: str, lb: str) -> None:
+    if not ((job_a / STUDY_FILE).is_file() and (job_b / STUDY_FILE).is_file()):
+        print(f"\nno {STUDY_FILE} in both jobs: no tuning comparison")
+        return
+    trials_a, trials_b = study_trials(job_a), study_trials(job_b)
+    print(f"\n| shared tuning trial | sequence | level | runs {la} (WRMSE/tracked) "
+          f"| runs {lb} (WRMSE/tracked) |")
+    print("|---|---|---|---|---|")
+    dropped = {la: 0, lb: 0}
+    ratios: dict[str, list[float]] = {la: [], lb: []}
+    shared = 0
+    for weights, seqs_a in trials_a.items():
+        seqs_b = trials_b.get(weights)
+        if seqs_b is None or set(seqs_a) != set(seqs_b) or any(
+                abs(seqs_a[n]["mean_level"] - seqs_b[n]["mean_level"]) > 1e-9 for n in seqs_a):
+            continue
+        shared += 1
+        label = ", ".join(f"{k} {v:.3g}" for k, v in weights)
+        for name in sorted(seqs_a):
+            runs = {la: seqs_a[name]["run_metrics"], lb: seqs_b[name]["run_metrics"]}
+            best = max(float(r["tracked_fraction"]) for rs in runs.values() for r in rs)
+            cells = []
+            for lab, rs in runs.items():
+                tracked = [float(r["tracked_fraction"]) for r in rs]
+                wrmse = [math.inf if r["WRMSE"] is None else float(r["WRMSE"]) for r in rs]
+                dropped[lab] += sum(t < best - DROPPED for t in tracked)
+                if all(math.isfinite(w) and w > 0 for w in wrmse):
+                    ratios[lab].append(max(wrmse) / min(wrmse))
+                cells.append(" ".join(f"{w:.3f}/{t:.2f}" for w, t in zip(wrmse, tracked,
+                                                                        strict=True)))
+            print(f"| {label} | {name} | {seqs_a[name]['mean_level']:.2f} | {cells[0]} "
+                  f"| {cells[1]} |")
+    print(f"\nshared tuning trials: {shared}; dropped-frame runs {la} {dropped[la]}, "
+          f"{lb} {dropped[lb]}; median max/min WRMSE of a trial's runs on a sequence: "
+          + ", ".join(f"{lab} {statistics.median(r):.2f}" if r else f"{lab} -"
+                      for lab, r in ratios.items()))
 
 
 def two_sided_p(a: list[float], b: list[float]) -> float:
@@ -157,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{runs_total[la]}, {lb} {lost[lb]} of {runs_total[lb]}")
     print(f"runs that dropped frames (tracked > {DROPPED} below the condition's best run): "
           f"{la} {dropped[la]}, {lb} {dropped[lb]}")
+    compare_studies(args.a, args.b, la, lb)
     return 0
 
 
