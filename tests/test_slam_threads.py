@@ -1,5 +1,5 @@
 """Every job that runs ORB-SLAM3 claims ``slam.threads`` cores, so at ``--cores 2`` nothing runs
-beside it: runs that shared the cores lost frames that runs alone kept (docs/performance.md).
+beside it: a paced run beside a heavy job lost tracking it kept alone (docs/performance.md).
 
 The jobs are found by what their shell line runs, not by rule name, so a new rule that runs
 SLAM and forgets the claim fails here.

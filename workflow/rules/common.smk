@@ -12,6 +12,7 @@ from types import SimpleNamespace
 
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.levels import level_tag
+from lightning_pipe.slam.settings import WORKFLOW_KEYS as SLAM_WORKFLOW_KEYS
 from lightning_pipe.workflow_support import (
     check_config,
     code_version,
@@ -35,8 +36,8 @@ ONLINE_CONDITIONS = ["fixed000", "ilc", "fixed100"]
 # turns gpu=1 into --gpus=1 and ignores 0. Locally the resource is unlimited, so it is inert.
 CLID_GPUS = 1 if str(config["clid"]["device"]).startswith("cuda") else 0
 # Cores every job that runs ORB-SLAM3 claims (SLAM runs, tuning workers and the recheck): a
-# stereo run keeps about 2.3 cores busy, and runs sharing 2 cores lost frames that runs alone
-# kept, so at --cores 2 nothing runs beside one (slam.threads; docs/performance.md).
+# stereo run keeps about 2.3 cores busy and is paced in real time, so at --cores 2 nothing
+# runs beside one (slam.threads; docs/performance.md, "SLAM runs alone").
 SLAM_THREADS = config["slam"]["threads"]
 
 
@@ -235,11 +236,12 @@ def oracle_weights_file():
 
 def slam_params():
     """The slam block a run sees: not the repeat counts (how many runs there are is the DAG's
-    business; changing it adds or drops runs and reruns none), nor the vocabulary keys. Its
+    business; changing it adds or drops runs and reruns none), nor the vocabulary keys, nor the
+    cores a run claims (slam.threads: scheduling only). Its
     capture-noise seed is the master seed, the one the score caches and the sequence check
     draw relit frames with: one capture model, one image per frame, level and seed."""
     block = {k: v for k, v in config["slam"].items()
-             if k not in ("vocabulary", "repeats", "sweep_repeats", "threads", "vocabulary_path")}
+             if k != "repeats" and k not in SLAM_WORKFLOW_KEYS}
     return {**block, "seed": config["seed"]}
 
 
