@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from lightning_pipe.slam.settings import WORKFLOW_KEYS
+
 ROOT = Path(__file__).resolve().parents[1]
 LP = [sys.executable, "-m", "lightning_pipe.cli"]
 
@@ -117,7 +119,7 @@ def main() -> None:
         kinds[name] = Path(directory)
     config = yaml.safe_load(args.config.read_text())
     slam = {k: v for k, v in config["slam"].items()
-            if k not in ("vocabulary", "repeats", "sweep_repeats", "vocabulary_path")}
+            if k not in (*WORKFLOW_KEYS, "repeats")}
     results = []
     for seq in args.sequences:
         entry = config["sequences"][seq]
