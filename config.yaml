@@ -154,6 +154,13 @@ clid:
   # SSIM for the exact split, +0.07 dB / +0.008 SSIM for the trained model (training scenes).
   denoise: {enabled: true, window: 5}
 
+# Other CLID configurations for Table I's comparison, trained and scored on the same stills
+# (`snakemake --cores 2 clid_variants` writes results/eval/relighting_variants/relighting_models.*;
+# not part of the main job: each costs a CLID training). The paper's literal model: softplus
+# A and S_F heads with a one-channel light map.
+clid_variants:
+  paper_literal: {model: {head: direct, light_channels: 1}}
+
 # ILC policy (behaviour cloning of the oracle) and its online runs in the virtual robot.
 policy:
   enabled: true

@@ -272,3 +272,59 @@ def test_eval_refuses_nan_sequence_frames_before_writing(data, tmp_path):
                  str(d / "static.parquet"), "--sequences", spec, "--out-dir", str(out),
                  "--figure", str(tmp_path / "f.png"), "--params", json.dumps(TINY)])
     assert code == 2 and not out.exists() and not (tmp_path / "f.png").exists()
+
+
+def _table_i(psnr: float, pairs: int = 50) -> pd.DataFrame:
+    """A Table I as summarise_fidelity writes it: CLID, then the reference methods."""
+    rows = []
+    for method, offset in (("CLID", 0.0), ("naive (level ratio)", -5.0),
+                           ("ground truth A + k·S", 15.0)):
+        for transition, n in (("All", 2 * pairs), ("50→0", pairs), ("25→50", pairs)):
+            rows.append({"method": method, "transition": transition, "pairs": n,
+                         "psnr_db": psnr + offset, "psnr_db_std": 1.0, "ssim": 0.9,
+                         "ssim_std": 0.01, "dlum_pct": 10.0, "psnr_db_vs_noise_free": psnr + 1,
+                         "ssim_vs_noise_free": 0.95})
+    return pd.DataFrame(rows)
+
+
+def test_compare_models_puts_each_configuration_side_by_side():
+    table = ev.compare_models({"default": _table_i(26.0), "paper_literal": _table_i(24.0)})
+    assert list(dict.fromkeys(table["model"])) == ["default", "paper_literal", "(reference)"]
+    clid = table[table["method"] == "CLID"].set_index(["model", "transition"])
+    assert clid.loc[("default", "All"), "psnr_db"] == 26.0
+    assert clid.loc[("paper_literal", "50→0"), "psnr_db"] == 24.0
+    refs = table[table["model"] == "(reference)"]
+    assert set(refs["method"]) == {"naive (level ratio)", "ground truth A + k·S"}
+    assert len(refs) == 6  # the first table's, once
+
+
+def test_compare_models_refuses_tables_of_other_stills():
+    with pytest.raises(ev.ComparisonError, match="'other'.*not the same stills"):
+        ev.compare_models({"default": _table_i(26.0), "other": _table_i(26.0, pairs=40)})
+    with pytest.raises(ValueError, match="no CLID rows"):
+        ev.compare_models({"default": _table_i(26.0)[lambda t: t["method"] != "CLID"]})
+    with pytest.raises(ValueError, match="lacks column"):
+        ev.compare_models({"default": _table_i(26.0).drop(columns="ssim")})
+
+
+def test_relighting_models_command(tmp_path, capsys):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    _table_i(26.0).to_csv(a, index=False)
+    _table_i(24.0).to_csv(b, index=False)
+    stem = tmp_path / "out" / "relighting_models"
+    assert main(["relighting-models", "--tables", f"default={a}", f"paper_literal={b}",
+                 "--out", str(stem)]) == 0
+    table = pd.read_csv(stem.with_suffix(".csv"))
+    assert list(dict.fromkeys(table["model"])) == ["default", "paper_literal", "(reference)"]
+    assert stem.with_suffix(".md").read_text().startswith("**Table I for each CLID")
+    # a truncated table: one line naming the file, nothing written
+    bad = tmp_path / "bad.csv"
+    bad.write_bytes(a.read_bytes()[:40])
+    out2 = tmp_path / "out2" / "t"
+    assert main(["relighting-models", "--tables", f"default={a}", f"x={bad}",
+                 "--out", str(out2)]) == 2
+    assert str(bad) in capsys.readouterr().err
+    assert not out2.parent.exists()
+    assert main(["relighting-models", "--tables", f"default={a}", f"default={b}",
+                 "--out", str(out2)]) == 2
+    assert main(["relighting-models", "--tables", str(a), "--out", str(out2)]) == 2

@@ -42,6 +42,8 @@ def test_every_schema_block_is_closed():
     for path, node in _walk_objects(schema()):
         if path.endswith(".options") or path.endswith(".env"):
             continue  # free-form by design: passed on as is
+        if path.endswith(".clid_variants.additionalProperties"):
+            continue  # partial clid blocks, checked key by key as clid blocks (check_config)
         assert "additionalProperties" in node, f"{path} is open"
 
 
@@ -113,6 +115,15 @@ BAD = [
     # seeds the workflow derives from the master seed: overriding them would be silent
     (lambda c: c["slam"].update(seed=3), "slam.seed"),
     (lambda c: c["clid"].update(seed=1), "clid.seed"),
+    # Table I's CLID variants: checked as clid blocks, named by their own keys
+    (lambda c: c["clid_variants"].update(x={"model": {"haed": "direct"}}),
+     "clid_variants.x.model.haed"),
+    (lambda c: c["clid_variants"].update(x={"model": {"head": "softplus"}}),
+     "clid_variants.x.model.head"),
+    (lambda c: c["clid_variants"].update({"../x": {}}), "clid_variants.../x"),
+    (lambda c: c["clid_variants"].update(x={"seed": 3}), "clid_variants.x.seed"),
+    (lambda c: c["clid_variants"].update(x={"finetune": {"split_seed": 3}}),
+     "clid_variants.x.finetune.split_seed"),
 ]
 
 
@@ -417,3 +428,26 @@ def test_changing_fine_tuning_leaves_the_pretraining_command_as_it_was(tmp_path)
     lr = copy.deepcopy(config)
     lr["clid"]["pretrain"]["lr"] = config["clid"]["pretrain"]["lr"] / 2
     assert commands(lr, "lr.yaml")["pretrain"] != before["pretrain"]
+
+
+def test_a_clid_variant_is_trained_and_scored_beside_the_default(tmp_path):
+    """`snakemake clid_variants` trains each variant on the default's stills; one that changes
+    nothing pre-training reads fine-tunes from the default's pre-trained checkpoint."""
+    config = _config("config/test.yaml")
+    config["clid_variants"] = {"literal": {"model": {"head": "direct", "light_channels": 1}},
+                               "longer": {"finetune": {"steps": 7}}}
+    path = tmp_path / "variants.yaml"
+    path.write_text(yaml.safe_dump(config))
+    dry = _snakemake("-p", "-F", "--configfile", str(path), "--", "clid_variants")
+    assert dry.returncode == 0, dry.stderr[-2000:]
+    shell = [line for line in dry.stdout.splitlines() if "lightning-pipe" in line]
+    pretrains = [line for line in shell if "clid-train --mit" in line]
+    assert len(pretrains) == 2  # the default's and the literal model's: not "longer"'s
+    assert any('"head": "direct"' in line for line in pretrains)
+    longer = [line for line in shell if "--out results/clid/variants/longer/model.pt" in line]
+    assert len(longer) == 1 and "--init results/clid/pretrained.pt" in longer[0]
+    assert '"steps": 7' in longer[0]
+    table = [line for line in shell if "lightning-pipe relighting-models" in line]
+    assert len(table) == 1
+    assert "default=results/eval/relighting/relighting.csv literal=" in table[0]
+

@@ -11,6 +11,7 @@ from lightning_pipe.errors import ConfigError
 from lightning_pipe.levels import level_tag
 from lightning_pipe.workflow_support import (
     check_config,
+    clid_variant_settings,
     code_version,
     sequence_settings,
 )
@@ -155,3 +156,25 @@ def test_default_config_passes_checks_and_schema():
     config = yaml.safe_load((root / "config.yaml").read_text())
     validate(config, str(schema_path()))
     check_config(config)
+
+
+def test_a_clid_variant_is_the_clid_block_with_its_own_keys():
+    """A variant overrides only what it names; the rest is the config's clid block (not the
+    schema's defaults), with the master seed."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    config = yaml.safe_load((root / "config.yaml").read_text())
+    config["seed"] = 4
+    config["clid"].pop("seed", None)
+    check_config(config)
+    block = clid_variant_settings(config, "paper_literal")
+    assert block["model"]["head"] == "direct" and block["model"]["light_channels"] == 1
+    assert block["model"]["base_channels"] == config["clid"]["model"]["base_channels"]
+    assert block["denoise"]["enabled"] is True  # config.yaml's, not the schema default (false)
+    assert block["seed"] == 4
+    assert config["clid"]["model"]["head"] == "ambient_ratio"  # the default block untouched
+    with pytest.raises(ConfigError) as err:
+        clid_variant_settings(config, "nothing")
+    assert err.value.key == "clid_variants.nothing"
+

@@ -71,6 +71,36 @@ def sequence_settings(config: Mapping[str, Any], seq: str) -> dict[str, Any]:
     return _merge(config.get("recording", {}), config["sequences"][seq])
 
 
+# The fine-tuning keys that choose Table I's held-out stills: every variant keeps the default's.
+SPLIT_KEYS = ("heldout_fraction", "split_seed")
+
+
+def clid_variant_settings(config: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """The clid block of the Table I comparison variant ``name``: ``clid_variants[name]``
+    merged over ``clid`` and checked as a clid block, with the master seed (a ConfigError
+    names the variant's own key, e.g. ``clid_variants.paper_literal.model.head``)."""
+    from lightning_pipe.clid.config import PREFIX, parse_params
+
+    key = f"clid_variants.{name}"
+    if name not in config.get("clid_variants", {}):
+        raise ConfigError(key, "no such variant")
+    overrides = config["clid_variants"][name]
+    _require(isinstance(overrides, Mapping), key, "must be a mapping of clid keys")
+    _require("seed" not in overrides, f"{key}.seed",
+             "is set by the workflow from the master seed; a variant may not change it")
+    finetune = overrides.get("finetune", {})
+    for split_key in SPLIT_KEYS:
+        _require(not isinstance(finetune, Mapping) or split_key not in finetune,
+                 f"{key}.finetune.{split_key}",
+                 "a variant is scored on the default's held-out stills; it may not move them")
+    merged = _merge(config["clid"], overrides)
+    merged["seed"] = config["seed"]
+    try:
+        return parse_params(merged)
+    except ConfigError as exc:
+        raise ConfigError(key + exc.key.removeprefix(PREFIX), exc.problem) from exc
+
+
 def _require(cond: bool, key: str, problem: str) -> None:
     if not cond:
         raise ConfigError(key, problem)
@@ -137,6 +167,9 @@ def check_config(config: dict[str, Any]) -> None:
             level_tag("ref", k)
         _require(0.0 < settings["capture_level"] <= 1.0, f"sequences.{seq}.capture_level",
                  "the capture level must be in (0, 1]: CLID decomposes a lit frame")
+    for name in config["clid_variants"]:
+        check_name(name, f"clid_variants.{name}")
+        clid_variant_settings(config, name)
     for run, entry in config["policy"]["online"]["runs"].items():
         check_name(run, f"policy.online.runs.{run}")
         check_name(entry["scenario"], f"policy.online.runs.{run}.scenario")

@@ -15,6 +15,7 @@ from lightning_pipe.levels import level_tag
 from lightning_pipe.slam.settings import WORKFLOW_KEYS as SLAM_WORKFLOW_KEYS
 from lightning_pipe.workflow_support import (
     check_config,
+    clid_variant_settings,
     code_version,
     sequence_settings,
     use_interpreter_scripts,
@@ -54,6 +55,7 @@ wildcard_constraints:
     ref=r"ref\d{3}",
     rec=r"capture|ref\d{3}|replay_oracle|replay_ilc",
     run="|".join(re.escape(r) for r in ONLINE_RUNS) if ONLINE_RUNS else "NONE",
+    variant="|".join(re.escape(v) for v in config["clid_variants"]) or "NONE",
     cond=r"const\d{3}|feedback|oracle|ilc|real\d{3}|recording|fixed\d{3}|captured_oracle|captured_ilc",
 
 
@@ -80,6 +82,13 @@ PATHS = SimpleNamespace(
     relighting_figure="results/figures/relighting.png",
     clid_curve="results/eval/clid/clid_learning_curve",
     clid_curve_figure="results/figures/clid_learning_curve.png",
+    clid_variant_pretrained="results/clid/variants/{variant}/pretrained.pt",
+    clid_variant_pretrain_log="results/clid/variants/{variant}/pretrain_log.csv",
+    clid_variant_model="results/clid/variants/{variant}/model.pt",
+    clid_variant_finetune_log="results/clid/variants/{variant}/finetune_log.csv",
+    clid_variant_dir="results/eval/relighting_variants/{variant}",
+    clid_variant_eval="results/eval/relighting_variants/{variant}/relighting.csv",
+    clid_variant_table="results/eval/relighting_variants/relighting_models",
     # scores, oracle, tuning
     score_chunk="results/scores/{seq}/chunk{chunk}.npz",
     scores="results/scores/{seq}.npz",
@@ -414,6 +423,33 @@ CLID_PRETRAIN_KEYS = ("device", "model", "pretrain", "loss")
 
 def clid_pretrain_params():
     return {**{k: config["clid"][k] for k in CLID_PRETRAIN_KEYS}, "seed": config["seed"]}
+
+
+CLID_VARIANTS = list(config["clid_variants"])
+
+
+def clid_variant_params(wildcards):
+    """The whole clid block of a Table I comparison variant (clid_variants.<name> over clid)."""
+    return clid_variant_settings(config, wildcards.variant)
+
+
+def clid_variant_pretrain_params(wildcards):
+    block = clid_variant_settings(config, wildcards.variant)
+    return {**{k: block[k] for k in CLID_PRETRAIN_KEYS}, "seed": config["seed"]}
+
+
+def clid_variant_init(wildcards):
+    """The pre-trained checkpoint a variant fine-tunes from: the default's own when the
+    variant changes nothing pre-training reads (no second pre-training of the same network)."""
+    if clid_variant_pretrain_params(wildcards) == clid_pretrain_params():
+        return PATHS.clid_pretrained
+    return fill(PATHS.clid_variant_pretrained, variant=wildcards.variant)
+
+
+def clid_variant_tables():
+    """The default model's Table I, then each variant's, for the comparison table."""
+    return {"default": f"{PATHS.relighting_dir}/relighting.csv",
+            **{v: fill(PATHS.clid_variant_eval, variant=v) for v in CLID_VARIANTS}}
 
 
 def clid_curve_enabled():

@@ -63,6 +63,24 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_named_table(spec: str) -> tuple[str, Path]:
+    """``name=path.csv`` -> (name, path)."""
+    name, sep, path = spec.partition("=")
+    if not name or not sep or not path:
+        raise ConfigError("--tables", f"expected name=path, got {spec!r}")
+    return name, Path(path)
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from lightning_pipe.clid.report import write_model_comparison
+
+    tables = dict(parse_named_table(s) for s in args.tables)
+    if len(tables) != len(args.tables):
+        raise ConfigError("--tables", "table names must be unique")
+    write_model_comparison(tables, args.out)
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     p = subparsers.add_parser(
         "clid-train", parents=[common],
@@ -98,3 +116,12 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--figure", help="PNG of one frame relit 0..100 %% with A and S_F")
     p.add_argument("--params", default="{}", help=_PARAMS_HELP)
     p.set_defaults(func=_evaluate)
+
+    p = subparsers.add_parser(
+        "relighting-models", parents=[common],
+        help="Table I of several CLID configurations side by side (clid_variants)")
+    p.add_argument("--tables", nargs="+", required=True, metavar="NAME=RELIGHTING_CSV",
+                   help="each configuration's relighting.csv from relight-eval, the default first")
+    p.add_argument("--out", required=True, help="output stem (.csv, .md and .tex are written)")
+    p.set_defaults(func=_compare)
+

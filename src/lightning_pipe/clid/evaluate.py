@@ -140,6 +140,52 @@ def summarise_fidelity(pairs: pd.DataFrame, transitions: Sequence[tuple[float, f
     return pd.DataFrame(rows)
 
 
+# The columns of Table I's model comparison: each configuration's CLID rows side by side.
+COMPARISON_COLUMNS = ("pairs", "psnr_db", "psnr_db_std", "ssim", "ssim_std", "dlum_pct",
+                      "psnr_db_vs_noise_free", "ssim_vs_noise_free")
+REFERENCE_METHODS = ("naive (level ratio)", "ground truth A + k·S")
+
+
+class ComparisonError(ValueError):
+    """A table that cannot stand beside the others in Table I's comparison (``name``: which)."""
+
+    def __init__(self, name: str, problem: str):
+        self.name = name
+        self.problem = problem
+        super().__init__(f"table {name!r}: {problem}")
+
+
+def compare_models(tables: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
+    """Table I of several CLID configurations scored on the same held-out stills: each
+    table's CLID rows under its name (in the given order), then the first table's naive and
+    ground-truth rows once, for scale. Refuses tables whose transitions or pair counts
+    differ (then they were not scored on the same stills, and a row-by-row reading would
+    mislead). ComparisonError naming the table."""
+    if not tables:
+        raise ValueError("no table to compare")
+    rows: list[pd.DataFrame] = []
+    first_name, first = next(iter(tables.items()))
+    reference: tuple[tuple[str, int], ...] | None = None
+    for name, table in tables.items():
+        missing = [c for c in ("method", "transition", *COMPARISON_COLUMNS) if c not in table]
+        if missing:
+            raise ComparisonError(name, f"lacks column(s) {', '.join(missing)}")
+        clid = table[table["method"] == "CLID"]
+        if clid.empty:
+            raise ComparisonError(name, "has no CLID rows")
+        counts = tuple(zip(clid["transition"].astype(str), clid["pairs"].astype(int), strict=True))
+        if reference is None:
+            reference = counts
+        elif counts != reference:
+            raise ComparisonError(name, f"has transitions and pairs {list(counts)}, "
+                                        f"{first_name!r} {list(reference)}: not the same stills")
+        rows.append(clid.assign(model=name, method="CLID"))
+    refs = first[first["method"].isin(REFERENCE_METHODS)]
+    rows.append(refs.assign(model="(reference)"))
+    out = pd.concat(rows, ignore_index=True)
+    return out[["model", "method", "transition", *COMPARISON_COLUMNS]].reset_index(drop=True)
+
+
 def static_predictors(scenes: SceneSet, decompose_fn: Callable[[np.ndarray, np.ndarray],
                                                                 tuple[np.ndarray, np.ndarray]],
                       colour: np.ndarray, input_levels: Sequence[float]

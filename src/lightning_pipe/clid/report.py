@@ -176,3 +176,24 @@ def _figure(path: str | Path, model, meta, device, colour: np.ndarray, scenes, s
     ambient, light = decompose(model, image[None], np.array([level]), device,
                                denoise_setting(cfg, metadata, path) if cfg is not None else None)
     ev.relighting_figure(path, image, level, ambient[0], light[0], colour, steps, title)
+
+
+def write_model_comparison(tables: Mapping[str, str | Path], out_stem: str | Path) -> list[Path]:
+    """``relighting-models``: the Table I CSVs of several CLID configurations (name -> path,
+    the default first) into one table ``out_stem``.{csv,md,tex}."""
+    frames: dict[str, pd.DataFrame] = {}
+    for name, path in tables.items():
+        try:
+            frames[name] = pd.read_csv(path)
+        except (OSError, ValueError, pd.errors.ParserError) as exc:
+            raise InputError(path, f"not a readable Table I ({exc})") from exc
+    try:
+        table = ev.compare_models(frames)
+    except ev.ComparisonError as exc:
+        raise InputError(tables[exc.name], exc.problem) from exc
+    caption = ("Table I for each CLID configuration on the same held-out stills (PSNR/SSIM on "
+               "gamma-encoded RGB against the noisy capture at the target level; *_vs_noise_free: "
+               "against the noise-free recorded image), then the naive rescale and the ground "
+               "truth for scale")
+    return write_table(table, out_stem, caption=caption)
+

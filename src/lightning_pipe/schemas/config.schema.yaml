@@ -568,6 +568,14 @@ properties:
           orb_features: {type: integer, minimum: 1, default: 2000}
           batch_size: {type: integer, minimum: 1, default: 8}
           figure_steps: {type: integer, minimum: 2, default: 11}
+  clid_variants:
+    type: object
+    default: {}
+    description: >-
+      Other CLID configurations for Table I's comparison, each trained and scored on the same
+      stills as the default (`snakemake --cores 2 clid_variants`, not part of the main job):
+      name -> keys of the clid block that differ (merged over it; checked as a clid block)
+    additionalProperties: {type: object}
   policy:
     type: object
     default: {}
