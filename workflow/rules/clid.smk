@@ -110,7 +110,7 @@ rule relight_eval:
 # model): each variant is pre-trained (unless it changes nothing pre-training reads),
 # fine-tuned and scored on the same stills and held-out split as the default. A target of
 # its own (`snakemake --cores 2 clid_variants`), not of the main job: each variant costs a
-# CLID training.
+# CLID training. Their benchmarks form a stage of their own in the time budget.
 rule clid_variant_pretrain:
     input:
         mit=PATHS.mit,
@@ -123,7 +123,7 @@ rule clid_variant_pretrain:
     log:
         "logs/clid/variants/{variant}/pretrain.log",
     benchmark:
-        "benchmarks/clid/variants/{variant}/pretrain.tsv"
+        "benchmarks/clid_variants/{variant}/pretrain.tsv"
     threads: 2
     resources:
         gpu=CLID_GPUS,
@@ -147,7 +147,7 @@ rule clid_variant_finetune:
     log:
         "logs/clid/variants/{variant}/finetune.log",
     benchmark:
-        "benchmarks/clid/variants/{variant}/finetune.tsv"
+        "benchmarks/clid_variants/{variant}/finetune.tsv"
     threads: 2
     resources:
         gpu=CLID_GPUS,
@@ -175,7 +175,7 @@ rule relight_eval_variant:
     log:
         "logs/relight/variants/{variant}/eval.log",
     benchmark:
-        "benchmarks/relight/variants/{variant}/eval.tsv"
+        "benchmarks/clid_variants/{variant}/eval.tsv"
     threads: 1
     resources:
         gpu=CLID_GPUS,
