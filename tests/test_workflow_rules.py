@@ -18,6 +18,7 @@ RULES = Path(__file__).resolve().parents[1] / "workflow" / "rules"
 PREQUOTED = {
     ("policy_tuples", "params.sequences"),
     ("relight_eval", "params.sequences"),
+    ("clid_variants", "params.tables"),
     ("tune_worker", "params.sequences"),
     ("tune_best", "params.sequences"),
     ("online_run", "params.controller"),
