@@ -121,6 +121,7 @@ BAD = [
     (lambda c: c["clid_variants"].update(x={"model": {"head": "softplus"}}),
      "clid_variants.x.model.head"),
     (lambda c: c["clid_variants"].update({"../x": {}}), "clid_variants.../x"),
+    (lambda c: c["clid_variants"].update(default={}), "clid_variants.default"),
     (lambda c: c["clid_variants"].update(x={"seed": 3}), "clid_variants.x.seed"),
     (lambda c: c["clid_variants"].update(x={"finetune": {"split_seed": 3}}),
      "clid_variants.x.finetune.split_seed"),

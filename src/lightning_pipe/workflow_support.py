@@ -71,6 +71,8 @@ def sequence_settings(config: Mapping[str, Any], seq: str) -> dict[str, Any]:
     return _merge(config.get("recording", {}), config["sequences"][seq])
 
 
+# The default configuration's name in Table I's comparison (so no variant may take it).
+DEFAULT_MODEL = "default"
 # The fine-tuning keys that choose Table I's held-out stills: every variant keeps the default's.
 SPLIT_KEYS = ("heldout_fraction", "split_seed")
 
@@ -169,6 +171,8 @@ def check_config(config: dict[str, Any]) -> None:
                  "the capture level must be in (0, 1]: CLID decomposes a lit frame")
     for name in config["clid_variants"]:
         check_name(name, f"clid_variants.{name}")
+        _require(name != DEFAULT_MODEL, f"clid_variants.{name}",
+                 "is the name of the default model's row in the comparison table")
         clid_variant_settings(config, name)
     for run, entry in config["policy"]["online"]["runs"].items():
         check_name(run, f"policy.online.runs.{run}")

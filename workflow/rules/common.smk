@@ -15,6 +15,7 @@ from lightning_pipe.levels import level_tag
 from lightning_pipe.slam.settings import WORKFLOW_KEYS as SLAM_WORKFLOW_KEYS
 from lightning_pipe.workflow_support import (
     check_config,
+    DEFAULT_MODEL,
     clid_variant_settings,
     code_version,
     sequence_settings,
@@ -421,8 +422,13 @@ def clid_params():
 CLID_PRETRAIN_KEYS = ("device", "model", "pretrain", "loss")
 
 
+def pretrain_subset(block):
+    """The keys of a clid block that pre-training reads, with the master seed."""
+    return {**{k: block[k] for k in CLID_PRETRAIN_KEYS}, "seed": config["seed"]}
+
+
 def clid_pretrain_params():
-    return {**{k: config["clid"][k] for k in CLID_PRETRAIN_KEYS}, "seed": config["seed"]}
+    return pretrain_subset(config["clid"])
 
 
 CLID_VARIANTS = list(config["clid_variants"])
@@ -434,8 +440,7 @@ def clid_variant_params(wildcards):
 
 
 def clid_variant_pretrain_params(wildcards):
-    block = clid_variant_settings(config, wildcards.variant)
-    return {**{k: block[k] for k in CLID_PRETRAIN_KEYS}, "seed": config["seed"]}
+    return pretrain_subset(clid_variant_settings(config, wildcards.variant))
 
 
 def clid_variant_init(wildcards):
@@ -448,7 +453,7 @@ def clid_variant_init(wildcards):
 
 def clid_variant_tables():
     """The default model's Table I, then each variant's, for the comparison table."""
-    return {"default": f"{PATHS.relighting_dir}/relighting.csv",
+    return {DEFAULT_MODEL: f"{PATHS.relighting_dir}/relighting.csv",
             **{v: fill(PATHS.clid_variant_eval, variant=v) for v in CLID_VARIANTS}}
 
 
