@@ -104,7 +104,7 @@ scores:
 
 # The oracle and the baseline schedules.
 oracle:
-  weights: tuned       # "tuned" (Optuna, results/tuning/weights.yaml) or {lambda_D, lambda_P, lambda_M, lambda_S}
+  weights: tuned       # "tuned" (Optuna, results/tuning/seed{s}/weights.yaml) or {lambda_D, lambda_P, lambda_M, lambda_S}
   feedback: {target: 0.45, kp: 0.5, ki: 1.0, period_frames: 10, initial_level: 0.5}
   figure: {insets: 5}
 

@@ -125,6 +125,8 @@ BAD = [
     (lambda c: c["clid_variants"].update(x={"seed": 3}), "clid_variants.x.seed"),
     (lambda c: c["clid_variants"].update(x={"finetune": {"split_seed": 3}}),
      "clid_variants.x.finetune.split_seed"),
+    # derived from policy.online.frame_rate_hz / control_hz (10 / 1): overridden otherwise
+    (lambda c: c["policy"].update(decision_interval=7), "policy.decision_interval"),
 ]
 
 
@@ -254,6 +256,13 @@ def test_derived_seeds_equal_to_the_master_seed_pass():
     config["clid"]["seed"] = 4
     check_config(config)
     assert config["slam"]["seed"] == 4
+
+
+def test_a_decision_interval_equal_to_the_derived_one_passes():
+    config = copy.deepcopy(_config())
+    online = config["policy"]["online"]
+    config["policy"]["decision_interval"] = round(online["frame_rate_hz"] / online["control_hz"])
+    check_config(config)
 
 
 def test_slam_records_relit_frames_with_the_score_caches_seed(tmp_path):
@@ -452,3 +461,52 @@ def test_a_clid_variant_is_trained_and_scored_beside_the_default(tmp_path):
     assert len(table) == 1
     assert "default=results/eval/relighting/relighting.csv literal=" in table[0]
 
+
+
+# (config change, target, commands it must leave as they were, commands it must change): a
+# key that only a later command reads reaches that command alone, so changing a figure's or a
+# recheck's setting retrains, relights, recalibrates or retunes nothing.
+LATER_KEYS = [
+    (lambda c: c["clid"].setdefault("eval", {}).update(figure_steps=5),
+     ("results/eval/relighting/relighting.csv", "results/relit/office_loop.parquet"),
+     {"clid-train", "relight"}, {"relight-eval"}),
+    (lambda c: c["clid"]["denoise"].update(window=3),
+     ("results/eval/relighting/relighting.csv", "results/relit/office_loop.parquet"),
+     {"clid-train"}, {"relight", "relight-eval"}),
+    (lambda c: c["oracle"].update(figure={"insets": 3}),
+     ("results/figures/oracle_office_loop.png",),
+     {"oracle-calibrate", "oracle"}, {"schedule-figure"}),
+    (lambda c: c["tuning"].update(recheck={"trials": 2, "repeats": 2}),
+     ("results/tuning/seed0/weights.yaml",),
+     {"tune-init", "tune-worker"}, {"tune-best"}),
+]
+
+
+@pytest.mark.parametrize("mutate,targets,kept,changed", LATER_KEYS)
+def test_a_key_only_a_later_command_reads_reruns_only_that_command(tmp_path, mutate, targets,
+                                                                   kept, changed):
+    import shlex
+
+    def commands(config: dict, name: str) -> dict[str, set[tuple[str, ...]]]:
+        path = tmp_path / name
+        path.write_text(yaml.safe_dump(config, sort_keys=False))
+        dry = _snakemake("-p", "-F", "--configfile", str(path), "--", *targets)
+        assert dry.returncode == 0, dry.stderr[-2000:]
+        out: dict[str, set[tuple[str, ...]]] = {}
+        for line in dry.stdout.splitlines():
+            at = line.find("lightning-pipe ")
+            words = shlex.split(line[at:]) if at >= 0 else []
+            if words[1:2] and words[1] in kept | changed:
+                out.setdefault(words[1], set()).add(tuple(words))
+        assert set(out) == kept | changed, sorted(out)
+        return out
+
+    config = _config("config.yaml")
+    before = commands(config, "default.yaml")
+    edited = copy.deepcopy(config)
+    mutate(edited)
+    after = commands(edited, "edited.yaml")
+    for kind in kept:
+        assert after[kind] == before[kind], kind
+    for kind in changed:
+        assert after[kind] != before[kind], kind

@@ -30,8 +30,12 @@ set-resources:
   clid_finetune: {mem_mb: 2000, runtime: 90}
   relight: {mem_mb: 2000, runtime: 30}
   relight_eval: {mem_mb: 2000, runtime: 30}
+  clid_variant_pretrain: {mem_mb: 2000, runtime: 60}    # the same commands as the default's
+  clid_variant_finetune: {mem_mb: 2000, runtime: 90}
+  relight_eval_variant: {mem_mb: 2000, runtime: 30}
   score_chunk: {mem_mb: 1000, runtime: 30}
   tune_worker: {mem_mb: 1000, runtime: 120}
+  tune_best: {mem_mb: 1000, runtime: 60}    # runs SLAM when tuning.recheck.trials > 0
   policy_train: {mem_mb: 2000, runtime: 30}
   simulate_static: {runtime: 30}
   simulate_mit: {runtime: 30}

@@ -129,6 +129,23 @@ def _refuse_derived_seeds(config: Mapping[str, Any]) -> None:
                      "set the top-level seed instead")
 
 
+def _refuse_derived_interval(raw_policy: Any, config: Mapping[str, Any]) -> None:
+    """``policy.decision_interval`` is set by the workflow from the online runs' frame rate
+    and control rate; a config value that disagrees would be overridden silently."""
+    if not isinstance(raw_policy, Mapping) or "decision_interval" not in raw_policy:
+        return
+    derived = decision_interval(config)
+    _require(raw_policy["decision_interval"] == derived, "policy.decision_interval",
+             "is set by the workflow from policy.online.frame_rate_hz / control_hz "
+             f"(= {derived}); set control_hz instead")
+
+
+def decision_interval(config: Mapping[str, Any]) -> int:
+    """Frames per ILC decision: the online runs' frame rate over the light's control rate."""
+    online = config["policy"]["online"]
+    return int(round(online["frame_rate_hz"] / online["control_hz"]))
+
+
 def check_config(config: dict[str, Any]) -> None:
     """Validate the config at load, fill every schema default in place, and check what the
     schema cannot express; each failure names the key.
@@ -140,9 +157,11 @@ def check_config(config: dict[str, Any]) -> None:
     from lightning_pipe.sim.scenarios import scenario_names
 
     _refuse_derived_seeds(config)
+    raw_policy = copy.deepcopy(config.get("policy"))
     filled = validate_config(config)
     config.clear()
     config.update(filled)
+    _refuse_derived_interval(raw_policy, config)
     levels = [float(k) for k in config["levels"]]
     _require(levels == sorted(levels) and len(set(levels)) == len(levels), "levels",
              "must be strictly increasing")

@@ -33,7 +33,7 @@ rule clid_finetune:
         model=PATHS.clid_model,
         log_csv=PATHS.clid_finetune_log,
     params:
-        stage=as_json_arg(clid_params()),
+        stage=as_json_arg(clid_finetune_params()),
         code=code_version("clid"),
     log:
         "logs/clid/finetune.log",
@@ -57,7 +57,7 @@ rule relight:
     output:
         PATHS.relit,
     params:
-        stage=as_json_arg(clid_params()),
+        stage=as_json_arg(clid_relight_params()),
         code=code_version("clid"),
     log:
         "logs/relight/{seq}.log",
@@ -142,7 +142,7 @@ rule clid_variant_finetune:
         model=PATHS.clid_variant_model,
         log_csv=PATHS.clid_variant_finetune_log,
     params:
-        stage=as_json_arg(clid_variant_params),
+        stage=as_json_arg(clid_variant_finetune_params),
         code=code_version("clid"),
     log:
         "logs/clid/variants/{variant}/finetune.log",
@@ -197,6 +197,8 @@ rule clid_variants:
         code=code_version("clid"),
     log:
         "logs/relight/variants/table.log",
+    benchmark:
+        "benchmarks/clid_variants/table.tsv"
     threads: 1
     conda:
         CONDA_ENV

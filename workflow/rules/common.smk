@@ -18,6 +18,7 @@ from lightning_pipe.workflow_support import (
     DEFAULT_MODEL,
     clid_variant_settings,
     code_version,
+    decision_interval,
     sequence_settings,
     use_interpreter_scripts,
 )
@@ -43,7 +44,7 @@ CLID_GPUS = 1 if str(config["clid"]["device"]).startswith("cuda") else 0
 SLAM_THREADS = config["slam"]["threads"]
 
 
-localrules: tune_init, tune_best, fixed_weights, schedule_constant, score_merge, evaluate_condition, evaluate_online, policy_export, oracle_figure, online_figure, tables, figures  # cheap: not worth a cluster job (profiles/slurm)
+localrules: tune_init, fixed_weights, schedule_constant, score_merge, evaluate_condition, evaluate_online, policy_export, oracle_figure, online_figure, tables, figures  # cheap: not worth a cluster job (profiles/slurm)
 
 
 # The real-capture conditions of an offline sequence (played as recorded, not relit).
@@ -58,6 +59,10 @@ wildcard_constraints:
     run="|".join(re.escape(r) for r in ONLINE_RUNS) if ONLINE_RUNS else "NONE",
     variant="|".join(re.escape(v) for v in config["clid_variants"]) or "NONE",
     cond=r"const\d{3}|feedback|oracle|ilc|real\d{3}|recording|fixed\d{3}|captured_oracle|captured_ilc",
+    s=r"\d+",
+    w=r"\d+",
+    chunk=r"\d+",
+    r=r"\d+",
 
 
 # Every artefact of the workflow, once. Templates keep their wildcards; fill() sets some.
@@ -223,6 +228,13 @@ def scores_params():
 def oracle_params():
     block = {k: v for k, v in config["oracle"].items() if k != "weights"}
     return {**block, "levels": LEVELS, "power": config["power"], "seed": config["seed"]}
+
+
+def oracle_solver_params():
+    """oracle_params() less what only the figure (``figure``) and the feedback baseline
+    (``feedback``) read: the calibration, the schedules and the energy table read neither,
+    and a new calibration reruns the whole tuning study downstream."""
+    return {k: v for k, v in oracle_params().items() if k not in ("figure", "feedback")}
 
 
 def baseline_schedule_params(*keys):
@@ -413,13 +425,23 @@ def tuning_params_for(seed):
     return {**config["tuning"], "seed": seed, "stability_seeds": []}
 
 
+def tuning_trial_params(seed):
+    """tuning_params_for(seed) less ``recheck``, which only tune-best reads: rechecking the
+    top trials must not start the study again."""
+    return {k: v for k, v in tuning_params_for(seed).items() if k != "recheck"}
+
+
 def clid_params():
     return {**config["clid"], "seed": config["seed"]}
 
 
-# The keys pre-training reads (clid/train.py): a change of fine-tuning, relighting or the
-# evaluation must not retrain it (the other keys take their defaults in the command).
+# The keys each CLID command reads (clid/train.py, clid/infer.py); the others take their
+# defaults in the command. A change of fine-tuning, relighting or the evaluation must not
+# retrain what does not read it (pre-training), nor a change of the evaluation or Fig. 2
+# (``eval``, but the held-out curve's transitions) retrain or relight anything.
 CLID_PRETRAIN_KEYS = ("device", "model", "pretrain", "loss")
+CLID_FINETUNE_KEYS = ("device", "model", "finetune", "loss")
+CLID_RELIGHT_KEYS = ("device", "model", "relight", "denoise")
 
 
 def pretrain_subset(block):
@@ -427,8 +449,23 @@ def pretrain_subset(block):
     return {**{k: block[k] for k in CLID_PRETRAIN_KEYS}, "seed": config["seed"]}
 
 
+def finetune_subset(block):
+    """The keys of a clid block that fine-tuning reads: its held-out curve's transitions
+    too, with the master seed."""
+    return {**{k: block[k] for k in CLID_FINETUNE_KEYS},
+            "eval": {"transitions": block["eval"]["transitions"]}, "seed": config["seed"]}
+
+
 def clid_pretrain_params():
     return pretrain_subset(config["clid"])
+
+
+def clid_finetune_params():
+    return finetune_subset(config["clid"])
+
+
+def clid_relight_params():
+    return {k: config["clid"][k] for k in CLID_RELIGHT_KEYS}
 
 
 CLID_VARIANTS = list(config["clid_variants"])
@@ -441,6 +478,10 @@ def clid_variant_params(wildcards):
 
 def clid_variant_pretrain_params(wildcards):
     return pretrain_subset(clid_variant_settings(config, wildcards.variant))
+
+
+def clid_variant_finetune_params(wildcards):
+    return finetune_subset(clid_variant_settings(config, wildcards.variant))
 
 
 def clid_variant_init(wildcards):
@@ -487,9 +528,7 @@ def relight_eval_sequence_args(wildcards, input):
 
 def policy_params():
     block = {k: v for k, v in config["policy"].items() if k not in ("enabled", "online")}
-    interval = round(config["policy"]["online"]["frame_rate_hz"]
-                     / config["policy"]["online"]["control_hz"])
-    return {**block, "levels": LEVELS, "decision_interval": interval,
+    return {**block, "levels": LEVELS, "decision_interval": decision_interval(config),
             "seed": config["seed"]}
 
 

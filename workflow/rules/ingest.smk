@@ -31,6 +31,8 @@ rule ingest_static:
         code=code_version("ingest"),
     log:
         "logs/ingest/static.log",
+    benchmark:
+        "benchmarks/ingest/static.tsv"
     threads: 1
     conda:
         CONDA_ENV
@@ -55,6 +57,8 @@ rule ingest_mit:
         code=code_version("ingest"),
     log:
         "logs/ingest/mit.log",
+    benchmark:
+        "benchmarks/ingest/mit.tsv"
     threads: 1
     conda:
         CONDA_ENV

@@ -21,10 +21,12 @@ rule oracle_calibration:
             w for (s, k, source, _), p in zip(relit_trust_runs(), input.trust, strict=True)
             for w in ("--trust-run", s, f"{k}", source, p)],
         capture_level=config["recording"]["capture_level"],
-        stage=as_json_arg(oracle_params()),
+        stage=as_json_arg(oracle_solver_params()),
         code=code_version("oracle"),
     log:
         "logs/oracle/calibration.log",
+    benchmark:
+        "benchmarks/oracle/calibration.tsv"
     threads: 1
     conda:
         CONDA_ENV
@@ -43,10 +45,12 @@ rule oracle:
     output:
         fill(PATHS.schedule, sched="oracle"),
     params:
-        stage=as_json_arg(oracle_params()),
+        stage=as_json_arg(oracle_solver_params()),
         code=code_version("oracle"),
     log:
         "logs/oracle/{seq}.log",
+    benchmark:
+        "benchmarks/oracle/schedule/{seq}.tsv"
     threads: 1
     conda:
         CONDA_ENV
@@ -69,10 +73,12 @@ rule energy_terms:
             for w in ("--sequence", f"{s}={a},{b}")],
         roles=[f"{s}={config['sequences'][s]['role']}" for s in SEQUENCES],
         stem=lambda wc, output: output[0].removesuffix(".csv"),
-        stage=as_json_arg(oracle_params()),
+        stage=as_json_arg(oracle_solver_params()),
         code=code_version("oracle"),
     log:
         "logs/oracle/energy_terms.log",
+    benchmark:
+        "benchmarks/oracle/energy_terms.tsv"
     threads: 1
     conda:
         CONDA_ENV

@@ -86,6 +86,8 @@ rule policy_replay:
         code=code_version("policy"),
     log:
         "logs/policy/replay/{seq}.log",
+    benchmark:
+        "benchmarks/policy/replay/{seq}.tsv"
     threads: 1
     conda:
         CONDA_ENV
@@ -108,6 +110,8 @@ rule policy_evaluate:
         code=code_version("policy"),
     log:
         "logs/policy/eval/{seq}.log",
+    benchmark:
+        "benchmarks/policy/eval/{seq}.tsv"
     threads: 1
     conda:
         CONDA_ENV
@@ -199,6 +203,8 @@ use rule evaluate_condition as evaluate_online with:
         PATHS.online_eval,
     log:
         "logs/eval/online/{run}/{cond}.log",
+    benchmark:
+        "benchmarks/eval/online/{run}/{cond}.tsv"
 
 
 rule online_figure:

@@ -17,6 +17,8 @@ rule tables:
         code=code_version("report"),
     log:
         "logs/report/tables.log",
+    benchmark:
+        "benchmarks/report/tables.tsv"
     threads: 1
     conda:
         CONDA_ENV

@@ -35,6 +35,8 @@ rule score_merge:
         code=code_version("scores"),
     log:
         "logs/scores/{seq}/merge.log",
+    benchmark:
+        "benchmarks/scores/{seq}/merge.tsv"
     threads: 1
     conda:
         CONDA_ENV

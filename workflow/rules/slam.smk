@@ -128,6 +128,8 @@ rule evaluate_condition:
         code=code_version("evaluation"),
     log:
         "logs/eval/{seq}/{cond}.log",
+    benchmark:
+        "benchmarks/eval/{seq}/{cond}.tsv"
     threads: 1
     conda:
         CONDA_ENV

@@ -14,7 +14,7 @@ rule tune_init:
         study=PATHS.study,
     params:
         storage=PATHS.study_storage,
-        stage=lambda wc: as_json(tuning_params_for(int(wc.s))),
+        stage=lambda wc: as_json(tuning_trial_params(int(wc.s))),
         code=TUNING_CODE,
     log:
         "logs/tuning/seed{s}/init.log",
@@ -39,7 +39,7 @@ rule tune_worker:
         run_cache=f"{PATHS.tuning_run_cache}/{TUNING_CODE}",
         levels=as_json(LEVELS),
         power=as_json(config["power"]),
-        stage=lambda wc: as_json(tuning_params_for(int(wc.s))),
+        stage=lambda wc: as_json(tuning_trial_params(int(wc.s))),
         slam=as_json_arg({**slam_params(), "repeats": 1}),
         evaluation=as_json_arg(config["evaluation"]),
         code=TUNING_CODE,
@@ -114,6 +114,8 @@ rule tune_report:
         code=TUNING_CODE,
     log:
         "logs/tuning/report.log",
+    benchmark:
+        "benchmarks/tuning/report.tsv"
     threads: 1
     conda:
         CONDA_ENV
@@ -129,6 +131,7 @@ rule fixed_weights:
         PATHS.fixed_weights,
     params:
         weights=lambda wc: as_json(config["oracle"]["weights"]),
+        code=TUNING_CODE,
     log:
         "logs/tuning/fixed_weights.log",
     threads: 1

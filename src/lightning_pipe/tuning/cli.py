@@ -16,10 +16,14 @@ def _study_of(args: argparse.Namespace) -> tuple[str, str]:
     if not args.study_file:
         return args.storage, args.study
     try:
-        info = json.loads(Path(args.study_file).read_text())
-        return info["storage"], info["study"]
-    except (OSError, json.JSONDecodeError, KeyError) as exc:
+        info = json.loads(Path(args.study_file).read_text(encoding="utf-8"))
+        storage, study = info["storage"], info["study"]
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
         raise InputError(args.study_file, f"not a study file written by tune-init ({exc})") from exc
+    if not isinstance(storage, str) or not isinstance(study, str):
+        raise InputError(args.study_file, "not a study file written by tune-init ('storage' and "
+                                          "'study' must be strings)")
+    return storage, study
 
 
 def _tuning_raw(args: argparse.Namespace) -> tuple[dict, str | None]:
@@ -49,8 +53,11 @@ def cmd_init(args: argparse.Namespace) -> int:
     name = f"oracle-weights-{time.strftime('%Y%m%dT%H%M%S')}-{digest.hexdigest()[:8]}"
     create_study(storage, name)
     sampler = record_sampler(storage, name, params)
+    # ``recheck`` is tune-best's (the workflow does not pass it here, so that changing it
+    # does not start the study again): the study file records the trials' parameters only.
+    recorded = {k: v for k, v in params.items() if k != "recheck"}
     write_text_atomic(args.out, json.dumps({"storage": storage, "study": name,
-                                            "params": params, "sampler": sampler},
+                                            "params": recorded, "sampler": sampler},
                                            indent=2) + "\n")
     return 0
 
@@ -148,7 +155,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     for path in args.best:
         try:
             bests.append(yaml.safe_load(Path(path).read_text()))
-        except (OSError, yaml.YAMLError) as exc:
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
             raise InputError(path, f"not a readable weights file ({exc})") from exc
     eval_caches = {}
     for spec in args.eval_sequence or []:
