@@ -17,8 +17,10 @@ def _temporary_sibling(path: Path) -> Path:
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; move it into place only on success.
 
-    Works for files and directories. On any exception the temporary is removed and
-    nothing is left at ``path`` from this attempt.
+    Works for files and directories. A directory output replaces the directory at ``path``
+    (its own earlier output); a file output refuses to (``--out`` naming a folder by mistake
+    must not delete it). On any exception the temporary is removed and nothing is left at
+    ``path`` from this attempt.
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -29,6 +31,10 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         if not tmp.exists():
             raise FileNotFoundError(f"{target}: the writer produced nothing")
         if target.is_dir() and not target.is_symlink():
+            if not tmp.is_dir():  # a file output never replaces a directory (and its files)
+                from lightning_pipe.errors import InputError
+
+                raise InputError(target, "is a directory; the output is a file")
             shutil.rmtree(target)
         os.replace(tmp, target)
     except BaseException:
@@ -77,3 +83,39 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     """Write a small text file atomically."""
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+
+
+#: Command-line arguments that name what a command writes (``--out``, ``--log``, …).
+OUTPUT_ARGUMENTS = ("out", "out_stem", "out_dir", "log_csv", "figure", "log")
+
+
+def named_paths(value: object) -> list[Path]:
+    """The existing paths an argument's value names: a path, ``NAME=PATH``, ``NAME=A,B``,
+    or a list of those (the forms the commands take)."""
+    if isinstance(value, list | tuple):
+        return [p for item in value for p in named_paths(item)]
+    if not isinstance(value, str | Path):
+        return []
+    text = str(value)
+    if text.lstrip().startswith(("{", "[")):  # a JSON argument (--params), not a path
+        return []
+    pieces = [text, *text.split("=", 1)[1:]]
+    pieces += [part for piece in pieces[1:] for part in piece.split(",")]
+    return [Path(p) for p in dict.fromkeys(pieces) if p and _exists(Path(p))]
+
+
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except OSError:  # a word too long to be a file name, say
+        return False
+
+
+def refuse_outputs_over_inputs(arguments: dict[str, object]) -> None:
+    """InputError when an output argument names a file that another argument reads
+    (``oracle --scores S --out S`` would replace the score cache with a schedule)."""
+    outputs = [Path(str(v)) for k, v in arguments.items()
+               if k in OUTPUT_ARGUMENTS and isinstance(v, str | Path)]
+    inputs = [p for k, v in arguments.items() if k not in OUTPUT_ARGUMENTS
+              for p in named_paths(v) if p.is_file()]
+    refuse_overwriting_inputs(inputs, outputs, file_outputs=False)

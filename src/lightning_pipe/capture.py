@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from lightning_pipe.errors import InputError
 from lightning_pipe.formats.demosaic import demosaic
 from lightning_pipe.imaging import linear_to_gray8
 from lightning_pipe.sensor import SensorModel, mosaic
@@ -56,7 +57,10 @@ def sensor_from_metadata(metadata: Mapping[str, Any], source: str = "") -> Senso
     """The sensor a table's frames came from (metadata ``sensor``), else the default."""
     fields = metadata.get("sensor")
     if isinstance(fields, Mapping) and fields:
-        return SensorModel.from_json(dict(fields))
+        try:
+            return SensorModel.from_json(dict(fields))
+        except (TypeError, ValueError) as exc:
+            raise InputError(source or "input", f"unusable sensor metadata ({exc})") from exc
     log.warning("%s: no sensor metadata; capturing with the default SensorModel()",
                 source or "input")
     return SensorModel()

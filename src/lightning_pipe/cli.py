@@ -18,7 +18,8 @@ import time
 from collections.abc import Sequence
 
 from lightning_pipe import __version__
-from lightning_pipe.errors import LightningError
+from lightning_pipe.atomic import refuse_outputs_over_inputs
+from lightning_pipe.errors import LightningError, first_line
 
 log = logging.getLogger("lightning_pipe")
 
@@ -126,6 +127,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _terminated) \
         if threading.current_thread() is threading.main_thread() else None
     try:
+        refuse_outputs_over_inputs(vars(args))
         result = args.func(args)
     except LightningError as exc:
         return _fail(args.command, str(exc))
@@ -147,6 +149,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _fail(command: str, message: str, code: int = 2) -> int:
+    """One line on stderr, whatever the message: a library's multi-line text is cut."""
+    message = first_line(message)
     log.error("%s", message)
     print(f"lightning-pipe {command}: error: {message}", file=sys.stderr)
     return code

@@ -25,3 +25,12 @@ class ConfigError(LightningError):
         self.key = key
         self.problem = problem
         super().__init__(f"config key '{key}': {problem}")
+
+
+def first_line(error: BaseException | str) -> str:
+    """The first line of an error's text, marked when more followed: libraries (torch's
+    unpickler, YAML) explain at length over many lines, and an error here is one line."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    if not lines:
+        return error if isinstance(error, str) else type(error).__name__
+    return lines[0] + (" …" if len(lines) > 1 else "")

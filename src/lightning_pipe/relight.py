@@ -69,13 +69,35 @@ class DecompositionTable:
         self.table = TensorTableReader(path, kind=DECOMPOSITION_KIND)
         self.path = self.table.path
         self.metadata = self.table.metadata
-        self.height = int(self.metadata["height"])
-        self.width = int(self.metadata["width"])
-        colour = np.asarray(self.metadata.get("light_colour", []), dtype=np.float32)
+        height, width = self.metadata.get("height"), self.metadata.get("width")
+        if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0
+                   for v in (height, width)):
+            raise InputError(self.path, f"metadata height and width must be positive integers, "
+                                        f"got {height!r} and {width!r}")
+        self.height, self.width = int(height), int(width)  # type: ignore[arg-type]
+        try:
+            colour = np.asarray(self.metadata.get("light_colour", []), dtype=np.float32)
+        except (TypeError, ValueError):
+            colour = np.zeros(0, np.float32)
         if colour.shape != (3,) or not np.all(np.isfinite(colour)):
             raise InputError(self.path, "metadata light_colour must be 3 finite numbers")
         self.light_colour = colour
         self.stereo = bool(self.metadata.get("stereo", False))
+        self._check_frame_order()
+
+    def _check_frame_order(self) -> None:
+        """Frames in recording order, each once: every consumer pairs row t with frame t
+        and consecutive rows as consecutive frames (the matching score, the schedule)."""
+        if len(self) < 2:
+            return
+        index = self.table.column("frame_index").astype(np.int64)
+        stamps = self.timestamps_ns.astype(np.int64)
+        for name, values in (("frame_index", index), ("timestamp_ns", stamps)):
+            bad = np.flatnonzero(np.diff(values) <= 0)
+            if bad.size:
+                raise InputError(self.path, f"{name} does not increase at row {int(bad[0]) + 1} "
+                                            f"({int(values[bad[0]])} then "
+                                            f"{int(values[bad[0] + 1])})")
 
     def __len__(self) -> int:
         return len(self.table)

@@ -190,14 +190,21 @@ class TensorTableReader:
             raise InputError(self.path, "Parquet file has no lightning_pipe metadata")
         try:
             self.metadata: dict[str, Any] = json.loads(raw)
-        except json.JSONDecodeError as exc:
+        except ValueError as exc:  # JSONDecodeError, or bytes that are not UTF-8
             raise InputError(self.path, f"corrupt lightning_pipe metadata ({exc})") from exc
+        if not isinstance(self.metadata, dict):
+            raise InputError(self.path, "corrupt lightning_pipe metadata (not a JSON object)")
         if kind is not None and self.metadata.get("kind") != kind:
             raise InputError(
                 self.path, f"holds a '{self.metadata.get('kind')}' table, expected '{kind}'"
             )
         self.kind = self.metadata.get("kind")
-        self.arrays = {a["name"]: ArraySpec.from_json(a) for a in self.metadata.get("arrays", [])}
+        try:
+            self.arrays = {a["name"]: ArraySpec.from_json(a)
+                           for a in self.metadata.get("arrays", [])}
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(self.path, f"corrupt lightning_pipe metadata: an array entry "
+                                        f"lacks or mistypes {exc}") from exc
         self.num_rows = self._file.metadata.num_rows
 
     def __len__(self) -> int:

@@ -12,6 +12,9 @@ from lightning_pipe.errors import InputError
 
 log = logging.getLogger(__name__)
 
+# How far from 1 a pose quaternion's norm may be (the recordings' pose reader's tolerance).
+QUATERNION_TOLERANCE = 1e-2
+
 
 def write_tum(path: str | Path, timestamps_s: np.ndarray, poses: np.ndarray) -> None:
     """Write (N,) seconds and (N, 7) poses (tx ty tz qx qy qz qw) atomically."""
@@ -36,9 +39,14 @@ def read_tum(path: str | Path, ordered: bool = False,
     path = Path(path)
     if not path.is_file():
         raise InputError(path, f"{what} file does not exist")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"not a text file (not UTF-8: {exc.reason} at byte "
+                               f"{exc.start})") from exc
     rows = []
     lines = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
+    for number, line in enumerate(text.splitlines(), start=1):
         line = line.strip()
         if not line or line.startswith("#"):
             continue
@@ -55,6 +63,14 @@ def read_tum(path: str | Path, ordered: bool = False,
     if not np.all(np.isfinite(data)):
         bad = lines[int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])]
         raise InputError(path, f"line {bad}: NaN or infinite value")
+    # As the recordings' pose reader (ingest.sequence): qx qy qz qw must be a unit quaternion
+    # (to 1e-2; a zero one is no rotation at all). The values are kept as they are.
+    norms = np.linalg.norm(data[:, 4:], axis=1)
+    off = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_TOLERANCE)
+    if off.size:
+        i = int(off[0])
+        raise InputError(path, f"line {lines[i]}: quaternion (qx qy qz qw) has norm "
+                               f"{norms[i]:.6g}, not unit length")
     if ordered and len(data) > 1:
         data = _drop_duplicate_stamps(path, data, lines, what)
     return data[:, 0], data[:, 1:]

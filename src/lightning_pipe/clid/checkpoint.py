@@ -18,7 +18,7 @@ import torch
 from lightning_pipe.atomic import atomic_path
 from lightning_pipe.clid.config import ModelConfig
 from lightning_pipe.clid.model import CLIDEncoder, CLIDNet
-from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.errors import ConfigError, InputError, first_line
 
 FORMAT = "lightning_pipe.clid/1"
 
@@ -53,7 +53,8 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for bad files (pickle, zip, EOF)
-        raise InputError(path, f"not a readable torch checkpoint ({type(exc).__name__}: {exc})") from exc
+        raise InputError(path, f"not a readable torch checkpoint ({type(exc).__name__}: "
+                               f"{first_line(exc)})") from exc
     if not isinstance(payload, dict):
         raise InputError(path, f"checkpoint holds a {type(payload).__name__}, expected a dict")
     if payload.get("format") != FORMAT:
@@ -71,6 +72,11 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
         payload["model_config"] = ModelConfig.from_json(config)
     except (ConfigError, TypeError) as exc:
         raise InputError(path, f"checkpoint holds an unusable model config ({exc})") from exc
+    size = payload.get("image_size")
+    if size is not None and not (isinstance(size, list | tuple) and len(size) == 2 and all(
+            isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in size)):
+        raise InputError(path, f"checkpoint image_size must be [height, width] in pixels, "
+                               f"got {size!r}")
     return payload
 
 

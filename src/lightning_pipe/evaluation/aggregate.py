@@ -64,7 +64,11 @@ def read_states(path: str | Path) -> tuple[np.ndarray, list[str]]:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "states file does not exist")
-    lines = path.read_text().splitlines()
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"not a text file (not UTF-8: {exc.reason} at byte "
+                               f"{exc.start})") from exc
     if not lines or lines[0].split(",")[:3] != ["frame_index", "timestamp_s", "state"]:
         raise InputError(path, "first line must be 'frame_index,timestamp_s,state,...'")
     stamps, states = [], []
@@ -137,15 +141,22 @@ def score_run(run_dir: str | Path, gt: str | Path, params: Mapping[str, Any]) ->
     if not status_path.is_file():
         raise InputError(run_dir, "not a SLAM run directory (no status.json)")
     try:
-        status = json.loads(status_path.read_text())
-    except json.JSONDecodeError as exc:
+        status = json.loads(status_path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(status_path, f"not valid JSON ({exc})") from exc
+    if not isinstance(status, dict):
+        raise InputError(status_path, f"must be a JSON object, got {type(status).__name__}")
     for key in ("ok", "mode"):
         if key not in status:
             raise InputError(status_path, f"lacks '{key}'")
+    if not isinstance(status["ok"], bool):
+        raise InputError(status_path, f"'ok' must be true or false, got {status['ok']!r}")
+    if status["mode"] not in ("mono", "stereo"):
+        raise InputError(status_path, f"'mode' must be 'mono' or 'stereo', got "
+                                      f"{status['mode']!r}")
     states = run_dir / "states.csv" if status.get("per_frame_states", True) else None
     metrics = score_files(gt, run_dir / "trajectory.tum", status["mode"], states, params)
-    return {"run": str(run_dir), "repeat": status.get("repeat"), "run_ok": bool(status["ok"]),
+    return {"run": str(run_dir), "repeat": status.get("repeat"), "run_ok": status["ok"],
             "reason": status.get("reason", ""), "mode": status["mode"],
             "backend": status.get("backend"), "frames_total": status.get("frames_total"),
             "frames_ok": status.get("frames_ok"),
@@ -247,9 +258,12 @@ def read_condition(path: str | Path) -> dict[str, Any]:
     """Read a condition JSON, restoring +inf WRMSE and NaN ATE where it holds null."""
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(path, f"not a readable condition file ({exc})") from exc
+    if not isinstance(data, dict):
+        raise InputError(path, f"not a condition file (a JSON {type(data).__name__}, not an "
+                               f"object)")
     for run in data.get("runs", []):
         if run.get("WRMSE") is None:
             run["WRMSE"] = math.inf

@@ -12,8 +12,12 @@ from __future__ import annotations
 
 import argparse
 import logging
+from typing import TYPE_CHECKING
 
 from lightning_pipe.oracle.stage_params import PARAMS_HELP, parse_params
+
+if TYPE_CHECKING:
+    from lightning_pipe.relight import DecompositionTable
 
 log = logging.getLogger(__name__)
 
@@ -38,15 +42,25 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     f.set_defaults(func=run_feedback)
 
 
+def _frames_of(path: str) -> DecompositionTable:
+    """The decomposition a schedule is made for; a schedule of no frames is refused."""
+    from lightning_pipe.errors import InputError
+    from lightning_pipe.relight import DecompositionTable
+
+    table = DecompositionTable(path)
+    if len(table) == 0:
+        raise InputError(path, "has no frames")
+    return table
+
+
 def run_constant(args: argparse.Namespace) -> int:
     from lightning_pipe.levels import constant_level
     from lightning_pipe.oracle.baselines import constant_schedule
-    from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import write_schedule
 
     levels = parse_params(args.params).levels()
     level = constant_level(args.name) if args.name is not None else float(args.level)
-    table = DecompositionTable(args.decomposition)
+    table = _frames_of(args.decomposition)
     schedule = constant_schedule(level, levels, table.table.column("frame_index"),
                                  table.timestamps_ns)
     write_schedule(args.out, schedule)
@@ -56,14 +70,13 @@ def run_constant(args: argparse.Namespace) -> int:
 
 def run_feedback(args: argparse.Namespace) -> int:
     from lightning_pipe.oracle.baselines import FeedbackParams, feedback_schedule
-    from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import write_schedule
 
     params = parse_params(args.params)
     levels = params.levels()
     settings = FeedbackParams.from_mapping(params.data.get("feedback"), "oracle.feedback")
     seed = params.integer("seed", minimum=0)
-    table = DecompositionTable(args.decomposition)
+    table = _frames_of(args.decomposition)
     schedule = feedback_schedule(table, levels, settings, seed)
     write_schedule(args.out, schedule)
     log.info("feedback %s: mean level %.2f", args.out, float(schedule.level.mean()))

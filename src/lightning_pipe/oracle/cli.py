@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 import logging
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from lightning_pipe.oracle import baselines_cli
 from lightning_pipe.oracle.stage_params import PARAMS_HELP, parse_params
@@ -167,6 +167,8 @@ def _named_files(specs: list[str], fields: int, option: str) -> dict[str, list[s
         for path in paths:
             if not Path(path).is_file():
                 raise InputError(path, "does not exist")
+        if name in out:
+            raise ConfigError(option, f"sequence {name!r} given twice")
         out[name] = paths
     return out
 
@@ -306,7 +308,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
     block.check_known({"percentiles", "tracking_risk", "relit_trust"})
     pct = block.data["percentiles"]
     files = _named_files(args.sequence, 1, "--sequence")
-    caches = {name: load_cache(paths[0]) for name, paths in files.items()}
+    # every cache scored at the same levels: one scale for the terms of every sequence
+    caches: dict[str, Any] = {}
+    for name, paths in files.items():
+        first = next(iter(caches.values()), None)
+        caches[name] = load_cache(paths[0], levels=None if first is None else first.levels)
     calibration = fit_calibration(caches, pct)
     risk = block.block("tracking_risk")
     risk.check_known({"weight", "bins"})

@@ -46,6 +46,10 @@ class Weights:
             key = f"{key}.weights"
         if not isinstance(data, Mapping):
             raise ConfigError(key, f"must be a mapping with {list(WEIGHT_KEYS)}, got {data!r}")
+        unknown = [str(name) for name in data if name not in WEIGHT_KEYS]
+        if unknown:
+            raise ConfigError(f"{key}.{unknown[0]}", "unknown key (need exactly lambda_D, "
+                                                     "lambda_P, lambda_M, lambda_S)")
         values = {}
         for name in WEIGHT_KEYS:
             if name not in data:
@@ -71,21 +75,67 @@ def read_weights_file(path: str | Path) -> Weights:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "weights file does not exist")
-    text = path.read_text()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"not a text file (not UTF-8: {exc.reason} at byte "
+                               f"{exc.start})") from exc
     try:
         if path.suffix.lower() in (".yaml", ".yml"):
-            import yaml
-
-            data = yaml.safe_load(text)
+            data = _load_yaml_unique_keys(text)
         else:
-            data = json.loads(text)
-    except Exception as exc:  # yaml.YAMLError or json.JSONDecodeError
-        raise InputError(path, f"not readable as {path.suffix or 'JSON'} ({exc})") from exc
+            data = json.loads(text, object_pairs_hook=_unique_keys_object)
+    except Exception as exc:  # yaml.YAMLError, json.JSONDecodeError, a duplicate key
+        raise InputError(path, f"not readable as {path.suffix or 'JSON'} "
+                               f"({_one_line(exc)})") from exc
     try:
         return Weights.from_mapping(data, key=str(path))
     except ConfigError as exc:
         raise InputError(path, exc.problem if exc.key == str(path) else
                          f"{exc.key.removeprefix(str(path) + '.')}: {exc.problem}") from exc
+
+
+def _unique_keys_object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object, refusing a key given twice (json keeps the last one silently)."""
+    out: dict[str, Any] = {}
+    for name, value in pairs:
+        if name in out:
+            raise ValueError(f"key {name!r} given twice")
+        out[name] = value
+    return out
+
+
+def _load_yaml_unique_keys(text: str) -> Any:
+    """``yaml.safe_load``, refusing a mapping key given twice (PyYAML keeps the last one)."""
+    import yaml
+    from yaml.constructor import ConstructorError
+
+    class UniqueKeyLoader(yaml.SafeLoader):
+        def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+            seen: set[Any] = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue                  # "<<" merges may be overridden: not a duplicate
+                name = self.construct_object(key_node, deep=deep)
+                try:
+                    if name in seen:
+                        raise ConstructorError("while constructing a mapping", node.start_mark,
+                                               f"found key {name!r} twice", key_node.start_mark)
+                    seen.add(name)
+                except TypeError:             # unhashable: the base loader says so
+                    pass
+            return super().construct_mapping(node, deep=deep)
+
+    return yaml.load(text, Loader=UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+
+
+def _one_line(exc: Exception) -> str:
+    """A parse error in one line: YAML's problem and where (its message spans lines)."""
+    problem = getattr(exc, "problem", None)
+    mark = getattr(exc, "problem_mark", None)
+    if problem and mark is not None:
+        return f"{problem} at line {mark.line + 1}, column {mark.column + 1}"
+    return " ".join(str(exc).split())
 
 
 def energy_terms(D: np.ndarray, M: np.ndarray, levels: np.ndarray, weights: Weights,

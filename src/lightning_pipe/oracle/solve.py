@@ -179,8 +179,8 @@ class EnergyCalibration:
 def read_calibration(path: str | Path) -> EnergyCalibration:
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(path, f"not a readable calibration file ({exc})") from exc
     return EnergyCalibration.from_json(data, str(path))
 

@@ -18,7 +18,7 @@ import torch
 from lightning_pipe.atomic import atomic_path
 from lightning_pipe.clid.config import ModelConfig
 from lightning_pipe.clid.model import CLIDEncoder
-from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.errors import ConfigError, InputError, first_line
 from lightning_pipe.policy.model import IlluminationPolicy
 from lightning_pipe.policy.params import PolicyParams
 
@@ -88,15 +88,20 @@ def load_policy(path: str | Path, params: PolicyParams | None = None
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for bad files (pickle, zip, EOF)
-        raise InputError(path, f"not a readable torch checkpoint ({type(exc).__name__}: {exc})"
-                         ) from exc
+        raise InputError(path, f"not a readable torch checkpoint ({type(exc).__name__}: "
+                               f"{first_line(exc)})") from exc
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
         raise InputError(path, f"checkpoint format is {found!r}, expected {FORMAT!r}")
     config = payload.get("config")
     if not isinstance(config, dict) or any(f not in config for f in _CONFIG_FIELDS):
         raise InputError(path, f"checkpoint config lacks one of {list(_CONFIG_FIELDS)}")
-    if params is not None and (problems := _mismatches(config, params)):
+    try:
+        problems = _mismatches(config, params) if params is not None else []
+    except (TypeError, ValueError) as exc:  # a hand-edited config: levels or size not numbers
+        raise InputError(path, f"checkpoint config holds unusable levels or input size "
+                               f"({first_line(exc)})") from exc
+    if problems:
         raise InputError(path, "policy checkpoint is of another config: " + "; ".join(problems))
     try:
         model = build_policy(config)

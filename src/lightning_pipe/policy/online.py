@@ -124,12 +124,17 @@ def read_trace(path: str | Path) -> dict[str, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "level trace does not exist")
-    rows = list(csv.DictReader(path.read_text().splitlines()))
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"not a text file (not UTF-8: {exc.reason} at byte "
+                               f"{exc.start})") from exc
+    rows = list(csv.DictReader(text.splitlines()))
     if not rows or any(c not in rows[0] for c in TRACE_COLUMNS):
         raise InputError(path, f"not a level trace: needs columns {list(TRACE_COLUMNS)}")
     try:
         out = {c: np.array([float(r[c]) for r in rows]) for c in ("time_s", "level")}
-    except ValueError as exc:
+    except (TypeError, ValueError) as exc:      # TypeError: a short row's missing cell
         raise InputError(path, f"not a number ({exc})") from exc
     if not np.all(np.isfinite(out["level"])) or not np.all(np.isfinite(out["time_s"])):
         raise InputError(path, "trace holds NaN or infinite values")

@@ -190,13 +190,22 @@ def read_scores(path: str | Path) -> ScoreChunk:
         meta = json.loads(str(arrays["meta"]))
     except json.JSONDecodeError as exc:
         raise InputError(path, f"corrupt meta JSON ({exc})") from exc
+    if not isinstance(meta, dict):
+        raise InputError(path, "corrupt meta JSON (not an object)")
     if meta.get("format") != SCORES_FORMAT:
         raise InputError(path, f"meta format is {meta.get('format')!r}, expected {SCORES_FORMAT}")
     d, m, levels = arrays["D"], arrays["M"], arrays["levels"]
-    start, stop = int(arrays["start"]), int(arrays["stop"])
+    try:
+        start, stop = int(arrays["start"]), int(arrays["stop"])
+    except (TypeError, ValueError) as exc:
+        raise InputError(path, f"start and stop must be frame numbers ({exc})") from exc
     n, k = stop - start, levels.shape[0] if levels.ndim == 1 else -1
     if levels.ndim != 1 or k < 1:
         raise InputError(path, f"levels has shape {levels.shape}, expected (K,)")
+    if (not np.issubdtype(levels.dtype, np.number) or not np.all(np.isfinite(levels))
+            or np.any(levels < 0) or np.any(levels > 1) or np.any(np.diff(levels) <= 0)):
+        raise InputError(path, f"levels {levels.tolist()} are not increasing light levels in "
+                               "[0, 1]")
     if d.shape != (n, k):
         raise InputError(path, f"D has shape {d.shape}, expected {(n, k)} for frames "
                                f"[{start}, {stop}) and {k} levels")
