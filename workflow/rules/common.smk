@@ -494,7 +494,7 @@ def clid_variant_init(wildcards):
 
 def clid_variant_tables():
     """The default model's Table I, then each variant's, for the comparison table."""
-    return {DEFAULT_MODEL: f"{PATHS.relighting_dir}/relighting.csv",
+    return {DEFAULT_MODEL: rules.relight_eval.output.tables[0],
             **{v: fill(PATHS.clid_variant_eval, variant=v) for v in CLID_VARIANTS}}
 
 
@@ -577,16 +577,14 @@ def eval_files():
     return files
 
 
-RELIGHTING_TABLES = ("relighting", "relighting_sequences", "relighting_consistency")
 TABLE_FORMATS = (".csv", ".md", ".tex")
 
 
 def table_inputs(wildcards):
-    copied = [
-        f"{PATHS.relighting_dir}/{stem}{ext}"
-        for stem in RELIGHTING_TABLES
-        for ext in TABLE_FORMATS
-    ]
+    """What the tables rule reads: every evaluation, and the tables other rules wrote, taken
+    from those rules' outputs (an input function runs after every rule file is read)."""
+    rel = rules.relight_eval.output
+    copied = [*rel.tables, *rel.sequences, *rel.consistency]
     extra = []
     if config["policy"]["enabled"]:
         extra += [fill(PATHS.policy_eval, seq=s) for s in SEQUENCES]
@@ -595,8 +593,7 @@ def table_inputs(wildcards):
     if clid_curve_enabled():
         copied += [PATHS.clid_curve + ext for ext in TABLE_FORMATS]
     if config["oracle"]["weights"] == "tuned":
-        copied += [f"{PATHS.tuning_tables}_{t}{ext}" for t in ("seeds", "loso")
-                   for ext in TABLE_FORMATS]
+        copied += list(rules.tune_report.output.tables)
     policy_evals = [fill(PATHS.policy_eval, seq=s) for s in SEQUENCES] \
         if config["policy"]["enabled"] else []
     return {"evals": eval_files(), "include": copied, "extra": extra,
