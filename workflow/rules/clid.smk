@@ -77,9 +77,9 @@ rule relight_eval:
     input:
         unpack(relight_eval_inputs),
     output:
-        tables=multiext(f"{PATHS.relighting_dir}/relighting", *TABLE_FORMATS),
-        sequences=multiext(f"{PATHS.relighting_dir}/relighting_sequences", *TABLE_FORMATS),
-        consistency=multiext(f"{PATHS.relighting_dir}/relighting_consistency", *TABLE_FORMATS),
+        tables=multiext(PATHS.relighting_table, *TABLE_FORMATS),
+        sequences=multiext(PATHS.relighting_sequences_table, *TABLE_FORMATS),
+        consistency=multiext(PATHS.relighting_consistency_table, *TABLE_FORMATS),
         pairs=f"{PATHS.relighting_dir}/relighting_pairs.csv",
         figure=report(
             PATHS.relighting_figure,

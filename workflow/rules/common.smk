@@ -85,6 +85,9 @@ PATHS = SimpleNamespace(
     clid_finetune_log="results/clid/finetune_log.csv",
     relit="results/relit/{seq}.parquet",
     relighting_dir="results/eval/relighting",
+    relighting_table="results/eval/relighting/relighting",  # stems: .csv, .md, .tex
+    relighting_sequences_table="results/eval/relighting/relighting_sequences",
+    relighting_consistency_table="results/eval/relighting/relighting_consistency",
     relighting_figure="results/figures/relighting.png",
     clid_curve="results/eval/clid/clid_learning_curve",
     clid_curve_figure="results/figures/clid_learning_curve.png",
@@ -109,7 +112,8 @@ PATHS = SimpleNamespace(
     tuning_recheck_dir="results/tuning/seed{s}/recheck",
     tuning_run_cache="results/tuning/slam_cache",
     tuned_weights="results/tuning/seed{s}/weights.yaml",
-    tuning_tables="results/eval/tuning/tuning",
+    tuning_seeds_table="results/eval/tuning/tuning_seeds",
+    tuning_loso_table="results/eval/tuning/tuning_loso",
     tuning_figure="results/figures/tuning_convergence.png",
     fixed_weights="results/tuning/fixed_weights.yaml",
     # SLAM and evaluation
@@ -494,7 +498,7 @@ def clid_variant_init(wildcards):
 
 def clid_variant_tables():
     """The default model's Table I, then each variant's, for the comparison table."""
-    return {DEFAULT_MODEL: rules.relight_eval.output.tables[0],
+    return {DEFAULT_MODEL: PATHS.relighting_table + ".csv",
             **{v: fill(PATHS.clid_variant_eval, variant=v) for v in CLID_VARIANTS}}
 
 
@@ -581,10 +585,10 @@ TABLE_FORMATS = (".csv", ".md", ".tex")
 
 
 def table_inputs(wildcards):
-    """What the tables rule reads: every evaluation, and the tables other rules wrote, taken
-    from those rules' outputs (an input function runs after every rule file is read)."""
-    rel = rules.relight_eval.output
-    copied = [*rel.tables, *rel.sequences, *rel.consistency]
+    """The inputs of the tables job: every evaluation, and the tables other jobs wrote."""
+    copied = [stem + ext for stem in (PATHS.relighting_table, PATHS.relighting_sequences_table,
+                                      PATHS.relighting_consistency_table)
+              for ext in TABLE_FORMATS]
     extra = []
     if config["policy"]["enabled"]:
         extra += [fill(PATHS.policy_eval, seq=s) for s in SEQUENCES]
@@ -593,7 +597,8 @@ def table_inputs(wildcards):
     if clid_curve_enabled():
         copied += [PATHS.clid_curve + ext for ext in TABLE_FORMATS]
     if config["oracle"]["weights"] == "tuned":
-        copied += list(rules.tune_report.output.tables)
+        copied += [stem + ext for stem in (PATHS.tuning_seeds_table, PATHS.tuning_loso_table)
+                   for ext in TABLE_FORMATS]
     policy_evals = [fill(PATHS.policy_eval, seq=s) for s in SEQUENCES] \
         if config["policy"]["enabled"] else []
     return {"evals": eval_files(), "include": copied, "extra": extra,

@@ -100,8 +100,8 @@ rule tune_report:
         calibration=PATHS.calibration,
         eval_scores=[fill(PATHS.scores, seq=s) for s in EVAL_SEQUENCES],
     output:
-        tables=multiext(f"{PATHS.tuning_tables}_seeds", *TABLE_FORMATS)
-        + multiext(f"{PATHS.tuning_tables}_loso", *TABLE_FORMATS),
+        tables=multiext(PATHS.tuning_seeds_table, *TABLE_FORMATS)
+        + multiext(PATHS.tuning_loso_table, *TABLE_FORMATS),
         figure=report(PATHS.tuning_figure, caption="../report/tuning.rst", category="Oracle"),
     params:
         eval_sequences=lambda wc, input: [
