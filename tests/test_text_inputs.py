@@ -62,12 +62,26 @@ def _run_cli(capsys, argv: list[str]) -> tuple[int, str, str]:
 # ------------------------------------------------------------------ not UTF-8
 
 
-def test_tum_not_utf8(tmp_path):
-    path = tmp_path / "gt.tum"
-    path.write_bytes(GARBAGE)
+# (reader, file name, what comes before the bad bytes, words the error must hold)
+NOT_UTF8 = [
+    (read_tum, "gt.tum", b"", "UTF-8"),
+    (read_weights_file, "w.json", b"", "UTF-8"),
+    (read_weights_file, "w.yaml", b"", "UTF-8"),
+    (read_calibration, "cal.json", b"", "not a readable calibration file"),
+    (read_states, "states.csv", b"frame_index,timestamp_s,state\n0,1.0,OK\n", "UTF-8"),
+    (read_condition, "cond.json", b"", ""),
+    (read_trace, "trace.csv", b"", "UTF-8"),
+]
+
+
+@pytest.mark.parametrize(("reader", "name", "head", "words"), NOT_UTF8)
+def test_a_text_input_that_is_not_utf8_is_one_line_naming_it(tmp_path, reader, name, head,
+                                                              words):
+    path = tmp_path / name
+    path.write_bytes(head + GARBAGE)
     with pytest.raises(InputError) as info:
-        read_tum(path)
-    assert info.value.path == str(path) and "UTF-8" in info.value.problem
+        reader(path)
+    assert info.value.path == str(path) and words in info.value.problem
     assert "\n" not in str(info.value)
 
 
@@ -80,49 +94,16 @@ def test_evaluate_cli_with_binary_ground_truth(tmp_path, capsys):
     assert "UTF-8" in line and out == ""
 
 
-def test_weights_file_not_utf8(tmp_path):
-    for name in ("w.json", "w.yaml"):
-        path = tmp_path / name
-        path.write_bytes(GARBAGE)
-        with pytest.raises(InputError) as info:
-            read_weights_file(path)
-        assert info.value.path == str(path) and "UTF-8" in info.value.problem
-
-
-def test_calibration_not_utf8(tmp_path):
-    path = tmp_path / "cal.json"
-    path.write_bytes(GARBAGE)
-    with pytest.raises(InputError) as info:
-        read_calibration(path)
-    assert info.value.path == str(path) and "not a readable calibration file" in info.value.problem
-
-
-def test_states_csv_not_utf8(tmp_path):
-    path = tmp_path / "states.csv"
-    path.write_bytes(b"frame_index,timestamp_s,state\n0,1.0,OK\n" + GARBAGE)
-    with pytest.raises(InputError) as info:
-        read_states(path)
-    assert info.value.path == str(path) and "UTF-8" in info.value.problem
-
-
-def test_condition_file_not_utf8_or_not_an_object(tmp_path):
+def test_a_condition_file_that_is_not_an_object_is_refused(tmp_path):
     path = tmp_path / "cond.json"
-    path.write_bytes(GARBAGE)
-    with pytest.raises(InputError) as info:
-        read_condition(path)
-    assert info.value.path == str(path)
     path.write_text("[1, 2]\n")
     with pytest.raises(InputError, match="not a condition file") as info:
         read_condition(path)
     assert info.value.path == str(path)
 
 
-def test_level_trace_not_utf8_or_short_row(tmp_path):
+def test_a_level_trace_with_a_short_row_is_refused(tmp_path):
     path = tmp_path / "trace.csv"
-    path.write_bytes(GARBAGE)
-    with pytest.raises(InputError) as info:
-        read_trace(path)
-    assert info.value.path == str(path) and "UTF-8" in info.value.problem
     path.write_text("frame_index,timestamp_ns,time_s,level,level_index,decided\n"
                     "0,0,0.0,0.5,5,1\n1,100\n")
     with pytest.raises(InputError, match="not a number") as info:
