@@ -34,3 +34,13 @@ def first_line(error: BaseException | str) -> str:
     if not lines:
         return error if isinstance(error, str) else type(error).__name__
     return lines[0] + (" …" if len(lines) > 1 else "")
+
+
+def read_text_input(path: str | Path) -> str:
+    """A text input's contents; bytes that are not UTF-8 are an InputError naming the file
+    (Python's UnicodeDecodeError names neither the file nor what to do)."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"not a text file (not UTF-8: {exc.reason} at byte "
+                               f"{exc.start})") from exc

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from lightning_pipe.atomic import atomic_path
-from lightning_pipe.errors import InputError
+from lightning_pipe.errors import InputError, read_text_input
 
 log = logging.getLogger(__name__)
 
@@ -39,11 +39,7 @@ def read_tum(path: str | Path, ordered: bool = False,
     path = Path(path)
     if not path.is_file():
         raise InputError(path, f"{what} file does not exist")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(path, f"not a text file (not UTF-8: {exc.reason} at byte "
-                               f"{exc.start})") from exc
+    text = read_text_input(path)
     rows = []
     lines = []
     for number, line in enumerate(text.splitlines(), start=1):

@@ -22,7 +22,7 @@ import numpy as np
 
 from lightning_pipe import __version__
 from lightning_pipe.atomic import write_text_atomic
-from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.errors import ConfigError, InputError, read_text_input
 from lightning_pipe.evaluation.metrics import (
     OK_STATE,
     associate,
@@ -64,11 +64,7 @@ def read_states(path: str | Path) -> tuple[np.ndarray, list[str]]:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "states file does not exist")
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except UnicodeDecodeError as exc:
-        raise InputError(path, f"not a text file (not UTF-8: {exc.reason} at byte "
-                               f"{exc.start})") from exc
+    lines = read_text_input(path).splitlines()
     if not lines or lines[0].split(",")[:3] != ["frame_index", "timestamp_s", "state"]:
         raise InputError(path, "first line must be 'frame_index,timestamp_s,state,...'")
     stamps, states = [], []

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.errors import ConfigError, InputError, read_text_input
 from lightning_pipe.power import PowerModel
 
 WEIGHT_KEYS = ("lambda_D", "lambda_P", "lambda_M", "lambda_S")
@@ -75,11 +75,7 @@ def read_weights_file(path: str | Path) -> Weights:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "weights file does not exist")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(path, f"not a text file (not UTF-8: {exc.reason} at byte "
-                               f"{exc.start})") from exc
+    text = read_text_input(path)
     try:
         if path.suffix.lower() in (".yaml", ".yml"):
             data = _load_yaml_unique_keys(text)

@@ -23,7 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 from lightning_pipe.atomic import atomic_path
-from lightning_pipe.errors import ConfigError, InputError
+from lightning_pipe.errors import ConfigError, InputError, read_text_input
 from lightning_pipe.imaging import linear_to_rgb8
 from lightning_pipe.levels import level_index_of
 from lightning_pipe.policy.params import PolicyParams
@@ -124,11 +124,7 @@ def read_trace(path: str | Path) -> dict[str, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "level trace does not exist")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(path, f"not a text file (not UTF-8: {exc.reason} at byte "
-                               f"{exc.start})") from exc
+    text = read_text_input(path)
     rows = list(csv.DictReader(text.splitlines()))
     if not rows or any(c not in rows[0] for c in TRACE_COLUMNS):
         raise InputError(path, f"not a level trace: needs columns {list(TRACE_COLUMNS)}")
