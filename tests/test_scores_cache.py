@@ -172,7 +172,7 @@ def test_nan_in_the_decomposition_is_refused(tmp_path, capsys):
     out = tmp_path / "s.npz"
     assert main(["scores", "--decomposition", str(path), "--out", str(out), "--no-progress",
                  "--params", json.dumps(PARAMS)]) == 2
-    assert "non-finite" in capsys.readouterr().err
+    assert "frame 2: ambient holds NaN or infinite values" in capsys.readouterr().err
     assert not out.exists()
 
 

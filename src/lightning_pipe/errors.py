@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 
 class LightningError(Exception):
     """Base class: an error the user can act on (bad input, bad config)."""
@@ -44,3 +46,19 @@ def read_text_input(path: str | Path) -> str:
     except UnicodeDecodeError as exc:
         raise InputError(path, f"not a text file (not UTF-8: {exc.reason} at byte "
                                f"{exc.start})") from exc
+
+
+def refuse_non_finite(path: str | Path, labels: np.ndarray | list[object], what: str,
+                      **arrays: np.ndarray) -> None:
+    """InputError naming the first row of any of ``arrays`` that holds NaN or infinity.
+
+    ``labels[i]`` names row i (a frame index, a scene). One NaN pixel in a frame would pass
+    the camera model's clip unnoticed, come out of the 8-bit conversion as black, and reach
+    SLAM or a score as a real image; the readers of frames refuse it where they read it.
+    """
+    for name, values in arrays.items():
+        flat = np.asarray(values).reshape(len(values), -1)
+        bad = ~np.isfinite(flat).all(axis=1)
+        if bad.any():
+            raise InputError(path, f"{what} {labels[int(np.argmax(bad))]}: {name} holds NaN "
+                                   f"or infinite values")

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from lightning_pipe.errors import InputError
+from lightning_pipe.errors import InputError, refuse_non_finite
 from lightning_pipe.store import ArraySpec, TensorTableReader, TensorTableWriter
 
 FRAMES_KIND = "frames"
@@ -73,8 +73,13 @@ class FrameTable:
         if right and not self.stereo:
             raise InputError(self.path, "has no right-camera images (not a stereo recording)")
         for batch in self.table.iter_batches(["frame_index", name], batch_size):
-            yield batch["frame_index"], batch[name].astype(np.float32)
+            images = batch[name].astype(np.float32)
+            refuse_non_finite(self.path, batch["frame_index"], "frame", **{name: images})
+            yield batch["frame_index"], images
 
     def images(self, rows: list[int], right: bool = False) -> np.ndarray:
         name = "image_right" if right else "image"
-        return self.table.take(rows, [name])[name].astype(np.float32)
+        got = self.table.take(rows, ["frame_index", name])
+        images = got[name].astype(np.float32)
+        refuse_non_finite(self.path, got["frame_index"], "frame", **{name: images})
+        return images

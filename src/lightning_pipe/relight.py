@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from lightning_pipe.errors import InputError
+from lightning_pipe.errors import InputError, refuse_non_finite
 from lightning_pipe.store import ArraySpec, TensorTableReader, TensorTableWriter
 
 DECOMPOSITION_KIND = "decomposition"
@@ -122,8 +122,12 @@ class DecompositionTable:
             lo, hi = max(start - row, 0), min(stop - row, n)
             row += n
             if hi > lo:
-                yield (batch["frame_index"][lo:hi], batch["ambient"][lo:hi].astype(np.float32),
-                       batch["light"][lo:hi].astype(np.float32))
+                index = batch["frame_index"][lo:hi]
+                ambient = batch["ambient"][lo:hi].astype(np.float32)
+                light = batch["light"][lo:hi].astype(np.float32)
+                refuse_non_finite(self.path, index, "frame",
+                                  **{names[0]: ambient, names[1]: light})
+                yield index, ambient, light
             if row >= stop:
                 break
 
@@ -138,7 +142,10 @@ class DecompositionTable:
                  ) -> np.ndarray:
         """Frames ``rows[i]`` each at its own level ``levels[i]`` -> (N, H, W, 3)."""
         names = ["ambient_right", "light_right"] if right else ["ambient", "light"]
-        got = self.table.take(rows, names)
+        got = self.table.take(rows, ["frame_index", *names])
+        ambient, light = got[names[0]].astype(np.float32), got[names[1]].astype(np.float32)
+        refuse_non_finite(self.path, got["frame_index"], "frame",
+                          **{names[0]: ambient, names[1]: light})
         k = np.asarray(levels, dtype=np.float32).reshape(-1, 1, 1, 1)
-        out = got[names[0]].astype(np.float32) + k * got[names[1]].astype(np.float32) * self.light_colour
+        out = ambient + k * light * self.light_colour
         return np.clip(out, 0.0, 1.0)

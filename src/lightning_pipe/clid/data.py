@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lightning_pipe.errors import InputError
+from lightning_pipe.errors import InputError, refuse_non_finite
 from lightning_pipe.sensor import SensorModel
 from lightning_pipe.store import TensorTableReader
 
@@ -67,12 +67,6 @@ def _image_shape(reader: TensorTableReader, name: str) -> tuple[int, int]:
     return int(spec.shape[0]), int(spec.shape[1])
 
 
-def _finite(path: Path, what: str, image: np.ndarray) -> np.ndarray:
-    if not np.all(np.isfinite(image)):
-        raise InputError(path, f"{what}: image holds NaN or infinity")
-    return image
-
-
 def _sensor(reader: TensorTableReader) -> SensorModel:
     raw = reader.metadata.get("sensor")
     if not raw:
@@ -91,8 +85,7 @@ def load_mit_pairs(path: str | Path) -> SceneSet:
     names, stacks = [], []
     for batch in reader.iter_batches(["scene", "ambient", "flash"], batch_size=8):
         for scene, amb, flash in zip(batch["scene"], batch["ambient"], batch["flash"], strict=True):
-            _finite(reader.path, f"scene {scene}", amb)
-            _finite(reader.path, f"scene {scene}", flash)
+            refuse_non_finite(reader.path, [scene], "scene", ambient=amb[None], flash=flash[None])
             names.append(str(scene))
             stacks.append(np.stack([amb, flash]).astype(np.float16))
     if not names:
@@ -115,7 +108,8 @@ def load_static(path: str | Path) -> SceneSet:
                                              batch["image"], strict=True):
             scene, role = str(scene), str(role)
             what = f"scene {scene} ({role}, level {level})"
-            _finite(reader.path, what, image)
+            refuse_non_finite(reader.path, [what.removeprefix("scene ")], "scene",
+                              image=image[None])
             if role == "capture":
                 if not (np.isfinite(level) and 0.0 <= level <= 1.0):
                     raise InputError(reader.path, f"{what}: capture level must be in [0, 1]")

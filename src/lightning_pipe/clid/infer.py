@@ -23,7 +23,7 @@ from lightning_pipe.clid.denoise import denoise_decomposition
 from lightning_pipe.clid.model import CLIDNet
 from lightning_pipe.clid.stereo import StereoMatch, consistent_right, right_view_disparity
 from lightning_pipe.clid.train import resolve_device
-from lightning_pipe.errors import InputError
+from lightning_pipe.errors import InputError, refuse_non_finite
 from lightning_pipe.frames import FrameTable
 from lightning_pipe.imaging import linear_to_gray8
 from lightning_pipe.relight import decomposition_writer
@@ -141,11 +141,8 @@ def iter_decomposed(model: CLIDNet, frames: FrameTable, batch_size: int, device:
     """
     names = ["frame_index", "timestamp_ns", "level", "image"] + (["image_right"] if right else [])
     for batch in frames.table.iter_batches(names, batch_size):
-        for name in names[3:]:
-            bad = ~np.isfinite(batch[name].reshape(len(batch[name]), -1)).all(axis=1)
-            if bad.any():
-                raise InputError(frames.path, f"frame {int(batch['frame_index'][bad][0])}: "
-                                              f"{name} holds NaN or infinity")
+        refuse_non_finite(frames.path, batch["frame_index"], "frame",
+                          **{name: batch[name] for name in names[3:]})
         out = {k: batch[k] for k in names[:3]}
         if keep_images:
             out["image"] = batch["image"].astype(np.float32)

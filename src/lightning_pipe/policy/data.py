@@ -141,15 +141,6 @@ def open_sequence(source: SequenceSource, params: PolicyParams) -> _Opened:
                    sensor_from_metadata(table.metadata, str(source.decomposition)))
 
 
-def check_finite(path: Path, frame_rows: np.ndarray, *arrays: np.ndarray) -> None:
-    """Refuse a batch of a decomposition holding NaN or infinity, naming the first frame."""
-    for arr in arrays:
-        bad = ~np.isfinite(arr).reshape(len(arr), -1).all(axis=1)
-        if bad.any():
-            raise InputError(path, f"frame {int(frame_rows[np.argmax(bad)])}: decomposition "
-                                   f"holds NaN or infinite values")
-
-
 def as_captured(ambient: np.ndarray, light: np.ndarray, colour: np.ndarray, level: float,
                 capture_level: float | None, sensor: SensorModel, seed: int, frame_index: int,
                 noise: bool) -> np.ndarray:
@@ -294,7 +285,6 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
             regret = regrets.get(o.source.name)
             t = 0  # row number; open_sequence checked that schedule rows are the same frames
             for frame_rows, ambient, light in o.table.iter_components(batch_size):
-                check_finite(o.table.path, frame_rows, ambient, light)
                 for j in range(len(frame_rows)):
                     for _, prev, target, strides in by_frame.get(t, []):
                         image = as_captured(ambient[j], light[j], o.table.light_colour,

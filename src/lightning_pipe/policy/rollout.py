@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 from lightning_pipe.capture import decomposition_capture_level, sensor_from_metadata
 from lightning_pipe.errors import InputError
-from lightning_pipe.policy.data import as_captured, check_finite
+from lightning_pipe.policy.data import as_captured
 from lightning_pipe.policy.params import PolicyParams
 from lightning_pipe.policy.preprocess import ImageProblem
 from lightning_pipe.relight import DecompositionTable
@@ -95,7 +95,6 @@ def replay_offline(decomposition: str | Path, decide_image: Callable[[np.ndarray
     def frame_components(t: int) -> tuple[np.ndarray, np.ndarray]:
         while t >= buffer["stop"]:
             idx, ambient, light = next(components)
-            check_finite(table.path, idx, ambient, light)
             buffer.update(start=buffer["stop"], stop=buffer["stop"] + len(idx), ambient=ambient,
                           light=light)
         j = t - buffer["start"]

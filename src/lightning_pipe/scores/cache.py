@@ -106,8 +106,6 @@ def compute_chunk(table: DecompositionTable, levels: np.ndarray, scorer: Utility
               file=sys.stderr, disable=not progress) as bar:
         capture_level = decomposition_capture_level(table.metadata)
         for frame_index, ambient, light in table.iter_components(batch_frames, start, stop):
-            if not (np.all(np.isfinite(ambient)) and np.all(np.isfinite(light))):
-                raise InputError(table.path, f"non-finite values in frames {frame_index.tolist()}")
             images = relight(ambient, light, table.light_colour, levels, clip=False)
             for b in range(len(frame_index)):
                 source = None if capture_level is None else relight(
