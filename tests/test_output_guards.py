@@ -2,7 +2,8 @@
 checkpoints are refused in one line naming the file.
 
 - ``--out`` naming a folder, or a file another argument reads, is refused before anything
-  is touched (the folder and the input stay as they were);
+  is touched (the folder and the input stay as they were), and a directory output replaces
+  only its own earlier output, never a folder holding files it does not write;
 - a decomposition's, score cache's or checkpoint's metadata that was edited by hand (a list
   for an object, a word for a number, frames out of order) is an InputError naming it;
 - whatever a library says, the error the user sees is one line.
@@ -58,6 +59,53 @@ def test_a_directory_output_replaces_its_earlier_self(tmp_path: Path):
             tmp.mkdir()
             (tmp / "status.json").write_text(text)
     assert (out / "status.json").read_text() == "second"
+    (out / ".snakemake_timestamp").write_text("")  # Snakemake's own mark is not foreign
+    with atomic_path(out) as tmp:
+        tmp.mkdir()
+        (tmp / "status.json").write_text("third")
+    assert (out / "status.json").read_text() == "third"
+
+
+def test_a_directory_output_never_replaces_a_folder_holding_other_files(tmp_path: Path):
+    data = tmp_path / "data"
+    (data / "bags").mkdir(parents=True)
+    (data / "bags" / "hall.mcap").write_text("a recording")
+    (data / "left.npy").write_text("old")
+    with pytest.raises(InputError, match=r"data: holds bags, which this output does not "
+                                         r"write"), atomic_path(data) as tmp:
+        tmp.mkdir()
+        (tmp / "left.npy").write_text("new")
+    assert (data / "bags" / "hall.mcap").read_text() == "a recording"
+    assert (data / "left.npy").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data"]  # no temporary left
+    many = tmp_path / "many"
+    many.mkdir()
+    for name in "abcde":
+        (many / name).write_text(name)
+    with pytest.raises(InputError, match="holds a, b, c and 2 more"), atomic_path(many) as tmp:
+        tmp.mkdir()
+    assert sorted(p.name for p in many.iterdir()) == list("abcde")
+
+
+def test_a_directory_output_replaces_an_earlier_output_of_its_kind_with_other_entries(
+        tmp_path: Path):
+    """A smaller simulation (fewer scenes) or a run that failed this time (no trajectory)
+    replaces the earlier one: both hold the same record file."""
+    sim = tmp_path / "static"
+    for scenes in (["scene0000", "scene0001"], ["scene0000"]):
+        with atomic_path(sim) as tmp:
+            tmp.mkdir()
+            for scene in scenes:
+                (tmp / scene).mkdir()
+            (tmp / "manifest.json").write_text(json.dumps(scenes))
+    assert sorted(p.name for p in sim.iterdir()) == ["manifest.json", "scene0000"]
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "bag.mcap").write_text("a recording")
+    with pytest.raises(InputError, match="holds bag.mcap"), atomic_path(data) as tmp:
+        tmp.mkdir()
+        (tmp / "manifest.json").write_text("[]")  # the record alone does not make it ours
+    assert (data / "bag.mcap").read_text() == "a recording"
 
 
 def test_named_paths_reads_every_form_the_commands_take(tmp_path: Path):
@@ -108,6 +156,26 @@ def test_a_command_refuses_to_write_over_a_folder_and_leaves_it(relit: Path, tmp
                  "--out", str(folder), "--params", LEVEL_PARAMS]) == 2
     assert "is a directory" in _one_error_line(capsys)
     assert (folder / "notes.txt").read_text() == "mine"
+
+
+def test_a_directory_command_refuses_a_folder_of_other_files_and_leaves_it(
+        relit: Path, tmp_path: Path, capsys):
+    schedule = tmp_path / "const.parquet"
+    assert main(["schedule-constant", "--decomposition", str(relit), "--name", "const050",
+                 "--out", str(schedule), "--params", LEVEL_PARAMS]) == 0
+    capsys.readouterr()
+    folder = tmp_path / "work"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("mine")
+    render = ["slam-render", "--decomposition", str(relit), "--schedule", str(schedule),
+              "--params", json.dumps({"mode": "mono"})]
+    assert main([*render, "--out", str(folder)]) == 2
+    assert "holds notes.txt, which this output does not write" in _one_error_line(capsys)
+    assert [p.name for p in folder.iterdir()] == ["notes.txt"]
+    rendered = tmp_path / "rendered"
+    assert main([*render, "--out", str(rendered)]) == 0
+    assert main([*render, "--out", str(rendered)]) == 0  # its own earlier output: replaced
+    assert sorted(p.name for p in rendered.iterdir()) == ["left.npy", "render.json"]
 
 
 def test_errors_are_one_line_whatever_the_library_says():

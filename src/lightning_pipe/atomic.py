@@ -18,9 +18,10 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; move it into place only on success.
 
     Works for files and directories. A directory output replaces the directory at ``path``
-    (its own earlier output); a file output refuses to (``--out`` naming a folder by mistake
-    must not delete it). On any exception the temporary is removed and nothing is left at
-    ``path`` from this attempt.
+    only where that is its own earlier output: every entry there must be one the new output
+    writes too (``--out-dir data`` by mistake must not delete the recordings in it). A file
+    output never replaces a directory. Either refusal is an InputError, and on any exception
+    the temporary is removed and ``path`` is left as it was.
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -35,11 +36,39 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
                 from lightning_pipe.errors import InputError
 
                 raise InputError(target, "is a directory; the output is a file")
+            _refuse_foreign_entries(target, tmp)
             shutil.rmtree(target)
         os.replace(tmp, target)
     except BaseException:
         _remove(tmp)
         raise
+
+
+#: Entries Snakemake itself puts into a directory output (its completion timestamp).
+_WORKFLOW_ENTRIES = (".snakemake_timestamp",)
+#: The record a directory output of this package writes about itself (a SLAM run's status,
+#: rendered frames' provenance, a simulator tree's manifest): a folder holding the same
+#: record as the replacement is an earlier output of the same kind, even with other entries
+#: (a run that failed this time writes no trajectory; a smaller simulation fewer scenes).
+RECORD_FILES = ("status.json", "render.json", "manifest.json")
+
+
+def _refuse_foreign_entries(target: Path, replacement: Path) -> None:
+    """InputError when ``target`` holds an entry that ``replacement`` does not write, unless
+    both hold the same record file: replacing it would delete something this output did not
+    write."""
+    from lightning_pipe.errors import InputError
+
+    written = {entry.name for entry in replacement.iterdir()}
+    if any(name in written and (target / name).is_file() for name in RECORD_FILES):
+        return
+    foreign = sorted(entry.name for entry in target.iterdir()
+                     if entry.name not in written and entry.name not in _WORKFLOW_ENTRIES)
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3
+                                          else "")
+        raise InputError(target, f"holds {shown}, which this output does not write; "
+                                 f"choose a new or empty folder, or remove it first")
 
 
 def _remove(path: Path) -> None:
