@@ -498,7 +498,7 @@ def clid_variant_init(wildcards):
 
 def clid_variant_tables():
     """The default model's Table I, then each variant's, for the comparison table."""
-    return {DEFAULT_MODEL: PATHS.relighting_table + ".csv",
+    return {DEFAULT_MODEL: f"{PATHS.relighting_table}.csv",
             **{v: fill(PATHS.clid_variant_eval, variant=v) for v in CLID_VARIANTS}}
 
 
@@ -585,7 +585,13 @@ TABLE_FORMATS = (".csv", ".md", ".tex")
 
 
 def table_inputs(wildcards):
-    """The inputs of the tables job: every evaluation, and the tables other jobs wrote."""
+    """The inputs of the tables job: every evaluation, and the tables other jobs wrote.
+
+    ``extra`` and ``weights`` are not read by the command: they are here so that the main
+    job's one target (``results/tables``) also builds the deployable ILC (ONNX and its
+    training summary) and the tuned weights, and reruns the (one-second) tables job when
+    they change.
+    """
     copied = [stem + ext for stem in (PATHS.relighting_table, PATHS.relighting_sequences_table,
                                       PATHS.relighting_consistency_table)
               for ext in TABLE_FORMATS]
