@@ -125,6 +125,11 @@ BAD = [
     (lambda c: c["clid_variants"].update(x={"seed": 3}), "clid_variants.x.seed"),
     (lambda c: c["clid_variants"].update(x={"finetune": {"split_seed": 3}}),
      "clid_variants.x.finetune.split_seed"),
+    # names the workflow gives its own files beside the sequences' (or variants')
+    (lambda c: c["sequences"].update(calibration=c["sequences"].pop("darklab")),
+     "sequences.calibration"),
+    (lambda c: c["sequences"].update(online=c["sequences"].pop("darklab")), "sequences.online"),
+    (lambda c: c["clid_variants"].update(relighting_models={}), "clid_variants.relighting_models"),
     # derived from policy.online.frame_rate_hz / control_hz (10 / 1): overridden otherwise
     (lambda c: c["policy"].update(decision_interval=7), "policy.decision_interval"),
 ]
@@ -137,6 +142,41 @@ def test_bad_configs_fail_at_load_naming_the_key(mutate, key):
     with pytest.raises(ConfigError) as info:
         check_config(config)
     assert info.value.key == key, str(info.value)
+
+
+def _names_beside(wildcard: str) -> set[str]:
+    """Every fixed path component that sits where ``{wildcard}`` does in some path of the
+    rule files (a file or folder a value of the wildcard would share or clash with)."""
+    import re
+
+    text = "".join(f.read_text() for f in sorted((ROOT / "workflow" / "rules").glob("*.smk")))
+    paths = set(re.findall(r'"((?:results|logs|benchmarks|data)/[^"\s]*)"', text))
+    names = set()
+    for path in paths:
+        at = path.find("{" + wildcard)
+        if at < 0:
+            continue
+        prefix = path[:at]
+        suffix = path[at:].split("}", 1)[1].split("/", 1)[0]  # after the wildcard, same part
+        for other in paths - {path}:
+            if not other.startswith(prefix):
+                continue
+            part = other[len(prefix):].split("/", 1)[0]
+            if part.startswith("{") or not part.endswith(suffix):
+                continue
+            name = part[:len(part) - len(suffix)] if suffix else part
+            if name and "{" not in name:
+                names.add(name)
+    return names
+
+
+def test_reserved_names_cover_every_fixed_path_beside_a_name_wildcard():
+    from lightning_pipe.workflow_support import RESERVED_SEQUENCE_NAMES, RESERVED_VARIANT_NAMES
+
+    assert {"calibration", "energy_terms", "online"} <= _names_beside("seq")
+    assert _names_beside("seq") <= RESERVED_SEQUENCE_NAMES
+    assert _names_beside("variant") <= RESERVED_VARIANT_NAMES
+    assert _names_beside("run") == set()  # online runs live in folders of their own
 
 
 def test_recorded_sequence_with_intrinsics_passes():

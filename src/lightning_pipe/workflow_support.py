@@ -175,6 +175,9 @@ def check_config(config: dict[str, Any]) -> None:
     known = scenario_names()
     for seq, entry in sequences.items():
         check_name(seq, f"sequences.{seq}")
+        _require(seq not in RESERVED_SEQUENCE_NAMES, f"sequences.{seq}",
+                 "is a name the workflow gives its own files beside the sequences' "
+                 "(e.g. logs/oracle/calibration.log); rename the sequence")
         settings = sequence_settings(config, seq)
         if entry["source"] == "sim":
             _require("scenario" in entry, f"sequences.{seq}.scenario",
@@ -192,6 +195,8 @@ def check_config(config: dict[str, Any]) -> None:
         check_name(name, f"clid_variants.{name}")
         _require(name != DEFAULT_MODEL, f"clid_variants.{name}",
                  "is the name of the default model's row in the comparison table")
+        _require(name not in RESERVED_VARIANT_NAMES, f"clid_variants.{name}",
+                 "is a name the workflow gives the variants' comparison files; rename it")
         clid_variant_settings(config, name)
     for run, entry in config["policy"]["online"]["runs"].items():
         check_name(run, f"policy.online.runs.{run}")
@@ -199,6 +204,17 @@ def check_config(config: dict[str, Any]) -> None:
         _require(entry["scenario"] in known, f"policy.online.runs.{run}.scenario",
                  f"unknown scenario {entry['scenario']!r} (known: {', '.join(known)})")
 
+
+# Names of the workflow's own files and folders that sit where a sequence's (or a CLID
+# variant's) name does in a path: a sequence called ``calibration`` would share
+# logs/oracle/calibration.log with the oracle's calibration, one called ``online``
+# results/eval/online/ with the online runs. tests/test_config_checks.py derives these
+# sets from the rule files' paths, so a new fixed path beside a wildcard fails there.
+RESERVED_SEQUENCE_NAMES = frozenset({
+    "calibration", "clid", "energy", "energy_terms", "eval", "mit.log", "mit.tsv", "online",
+    "relighting", "relighting_variants", "static.log", "static.tsv", "tuning", "vocabulary",
+    "vocabulary.log", "vocabulary.tsv"})
+RESERVED_VARIANT_NAMES = frozenset({"relighting_models", "table.log", "table.tsv"})
 
 # One pattern for every name that becomes a path component or a wildcard value (sequences,
 # online runs, scenarios, reference tags): no separators, no shell characters, no '..'.
