@@ -11,9 +11,11 @@ rerun-incomplete: true
 printshellcmds: true
 
 # Sizes of one job. Where the numbers come from:
-#  * mem_mb: max_rss of the tiny config's benchmark files (benchmarks/**.tsv of
-#    `snakemake --configfile config/test.yaml`, 2026-12-16: every job <= 470 MB), times ~4
-#    for the default config's 320x240 frames (its run of 2026-12-14 has no memory numbers).
+#  * mem_mb: max_rss of the default config's benchmark files (benchmarks/**.tsv of the
+#    e0d8a16 main job, 2026-12-25, 713 jobs): CLID fine-tuning 1578 MB, pre-training
+#    1285 MB, relight-eval 1161 MB, relight 721 MB, tuning worker 699 MB, policy training
+#    649 MB, SLAM runs and renders <= 487 MB, score chunks <= 465 MB, everything else
+#    <= 412 MB; a limit is about twice the measured peak (1000 MB at least).
 #  * runtime (minutes): the default config's run of 2026-12-14 (docs/performance.md: SLAM
 #    ~9 s per run, CLID training 776 s for pretrain + finetune, tuning ~150 s per worker,
 #    score caches 386 s in all) times >= 5, at least 10 min: a job killed for time costs a
@@ -26,17 +28,17 @@ default-resources:
   mem_mb: 1000
   runtime: 10
 set-resources:
-  clid_pretrain: {mem_mb: 2000, runtime: 60}
-  clid_finetune: {mem_mb: 2000, runtime: 90}
+  clid_pretrain: {mem_mb: 2600, runtime: 60}
+  clid_finetune: {mem_mb: 3200, runtime: 90}
   relight: {mem_mb: 2000, runtime: 30}
-  relight_eval: {mem_mb: 2000, runtime: 30}
-  clid_variant_pretrain: {mem_mb: 2000, runtime: 60}    # the same commands as the default's
-  clid_variant_finetune: {mem_mb: 2000, runtime: 90}
-  relight_eval_variant: {mem_mb: 2000, runtime: 30}
+  relight_eval: {mem_mb: 2400, runtime: 30}
+  clid_variant_pretrain: {mem_mb: 2600, runtime: 60}    # the same commands as the default's
+  clid_variant_finetune: {mem_mb: 3200, runtime: 90}
+  relight_eval_variant: {mem_mb: 2400, runtime: 30}
   score_chunk: {mem_mb: 1000, runtime: 30}
-  tune_worker: {mem_mb: 1000, runtime: 120}
+  tune_worker: {mem_mb: 1400, runtime: 120}
   tune_best: {mem_mb: 1000, runtime: 60}    # runs SLAM when tuning.recheck.trials > 0
-  policy_train: {mem_mb: 2000, runtime: 30}
+  policy_train: {mem_mb: 1400, runtime: 30}
   simulate_static: {runtime: 30}
   simulate_mit: {runtime: 30}
   ingest_mit: {runtime: 30}
