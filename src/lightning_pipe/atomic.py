@@ -18,8 +18,9 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; move it into place only on success.
 
     Works for files and directories. A directory output replaces the directory at ``path``
-    only where that is its own earlier output: every entry there must be one the new output
-    writes too (``--out-dir data`` by mistake must not delete the recordings in it). A file
+    only where that is its own earlier output: it holds the same record file as the new
+    output (:data:`RECORD_FILES`), or only entries the new output writes too
+    (``--out-dir data`` by mistake must not delete the recordings in it). A file
     output never replaces a directory. Either refusal is an InputError, and on any exception
     the temporary is removed and ``path`` is left as it was.
     """
