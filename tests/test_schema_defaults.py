@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import ast
 import json
+from collections.abc import Mapping
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -25,6 +27,7 @@ from lightning_pipe.params import (
     get_choice,
     get_number,
     named_block,
+    schema,
 )
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "lightning_pipe"
@@ -230,3 +233,77 @@ def test_from_schema_names_keys_under_the_prefix():
         p.number("kp", minimum=0)
     assert info.value.key == "oracle.feedback.kp"
     assert json.loads(json.dumps(p.data))["target"] == defaults("oracle.feedback")["target"]
+
+
+# ------------------------------------------------------------ every key says what it does
+
+# Keywords whose values are schemas, which the walk follows; data keywords (default, const,
+# enum) hold config values, not schemas, and are not walked.
+_SUBSCHEMA_KEYS = ("additionalProperties", "items", "propertyNames", "not")
+_SUBSCHEMA_LISTS = ("oneOf", "anyOf", "allOf")
+
+
+def undescribed_properties(root: Mapping[str, Any]) -> list[str]:
+    """Paths of the property schemas in ``root`` that have no non-empty string description.
+
+    Walks every ``properties`` block, recursively: inside ``$defs``, ``additionalProperties``,
+    ``items``, ``oneOf`` (and the other keywords that hold schemas). Exempt: a property that
+    is only a ``$ref`` (no other key) whose ``$defs`` target has a description, since the
+    target then says what the key is; a ``$ref`` with siblings (a default) needs its own.
+    """
+    defs = root.get("$defs") or {}
+    missing: list[str] = []
+
+    def described(node: Mapping[str, Any]) -> bool:
+        text = node.get("description")
+        return isinstance(text, str) and bool(text.strip())
+
+    def walk(node: Any, path: str) -> None:
+        if not isinstance(node, Mapping):
+            return
+        for key, prop in (node.get("properties") or {}).items():
+            where = f"{path}.{key}" if path else str(key)
+            if isinstance(prop, Mapping) and not described(prop):
+                target = defs.get(str(prop["$ref"]).removeprefix("#/$defs/")) \
+                    if set(prop) == {"$ref"} else None
+                if not (isinstance(target, Mapping) and described(target)):
+                    missing.append(where)
+            walk(prop, where)
+        for key in _SUBSCHEMA_KEYS:
+            walk(node.get(key), f"{path}[{key}]")
+        for key in _SUBSCHEMA_LISTS:
+            for i, option in enumerate(node.get(key) or ()):
+                walk(option, f"{path}[{key}{i}]")
+        for name, sub in (node.get("$defs") or {}).items():
+            walk(sub, f"$defs.{name}")
+
+    walk(root, "")
+    return missing
+
+
+def test_every_schema_property_has_a_description():
+    # the walk itself: it reaches $defs, additionalProperties, items and oneOf, and exempts
+    # only a bare $ref to a described target
+    probe = {
+        "properties": {
+            "ok": {"type": "integer", "description": "d"},
+            "bare": {"type": "integer"},
+            "blank": {"type": "integer", "description": " "},
+            "ref_ok": {"$ref": "#/$defs/described"},
+            "ref_bare": {"$ref": "#/$defs/bare"},
+            "ref_default": {"$ref": "#/$defs/described", "default": 1},
+            "named": {"description": "d", "additionalProperties": {
+                "properties": {"a": {"type": "string"}}}},
+            "listed": {"description": "d", "items": {"properties": {"b": {"type": "string"}}}},
+            "either": {"description": "d", "oneOf": [{"properties": {"c": {"const": "x"}}}]},
+        },
+        "$defs": {"described": {"type": "integer", "description": "d"},
+                  "bare": {"type": "object", "properties": {"e": {"type": "number"}}}},
+    }
+    assert undescribed_properties(probe) == [
+        "bare", "blank", "ref_bare", "ref_default", "named[additionalProperties].a",
+        "listed[items].b", "either[oneOf0].c", "$defs.bare.e"]
+
+    missing = undescribed_properties(schema())
+    assert not missing, ("config schema keys without a description (say what the key does, "
+                         f"in what unit): {missing}")
