@@ -164,8 +164,6 @@ clid_variants:
 # ILC policy (behaviour cloning of the oracle) and its online runs in the virtual robot.
 policy:
   enabled: true
-  # Inverse-frequency class weights are off: no measurement justified them (docs/oracle.md).
-  class_weighting: none
   strides: [8, 9, 10, 11, 12]
   epochs: 60
   online:

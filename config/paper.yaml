@@ -1,6 +1,6 @@
 # lightning-pipe at the paper's scale: 10 offline sequences (5 train, 5 eval), 3 online runs,
 # 5 SLAM repeats of the headline conditions, 2 of the level sweep, 40 tuning trials with the
-# median of 3 SLAM runs each and a second tuning seed. Run it with
+# mean of 3 SLAM runs each and a second tuning seed. Run it with
 #   .venv/bin/snakemake --cores 2 results/tables --configfile config/paper.yaml
 # (the target first: --configfile takes every word after it as a config file)
 # It stands alone (config.yaml is not merged in). Expect well over an hour on 2 cores: see
@@ -134,8 +134,6 @@ clid:
 # ILC policy (behaviour cloning of the oracle) and its online runs in the virtual robot.
 policy:
   enabled: true
-  # Inverse-frequency class weights are off: no measurement justified them (docs/oracle.md).
-  class_weighting: none
   strides: [8, 9, 10, 11, 12]
   epochs: 60
   online:

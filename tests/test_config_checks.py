@@ -125,6 +125,10 @@ BAD = [
     (lambda c: c["clid_variants"].update(x={"seed": 3}), "clid_variants.x.seed"),
     (lambda c: c["clid_variants"].update(x={"finetune": {"split_seed": 3}}),
      "clid_variants.x.finetune.split_seed"),
+    # the simulator's sensor field that ingest refuses: at load, not at the ingest job
+    (lambda c: c["recording"].setdefault("sensor", {}).update(cfa="RGGB"), "recording.sensor.cfa"),
+    (lambda c: c["sequences"]["darklab"].update(sensor={"cfa": "BGGR"}),
+     "sequences.darklab.sensor.cfa"),
     # names the workflow gives its own files beside the sequences' (or variants')
     (lambda c: c["sequences"].update(calibration=c["sequences"].pop("darklab")),
      "sequences.calibration"),
@@ -132,6 +136,8 @@ BAD = [
     (lambda c: c["clid_variants"].update(relighting_models={}), "clid_variants.relighting_models"),
     # derived from policy.online.frame_rate_hz / control_hz (10 / 1): overridden otherwise
     (lambda c: c["policy"].update(decision_interval=7), "policy.decision_interval"),
+    # the virtual robot records at 10 Hz: another frame rate would only change the interval
+    (lambda c: c["policy"]["online"].update(frame_rate_hz=20), "policy.online.frame_rate_hz"),
 ]
 
 

@@ -160,8 +160,17 @@ def test_slam_vocab_command(tmp_path):
     assert check_vocabulary_file(out) == (4, 2)
     stats = json.loads(summary.read_text())
     assert stats["frames"] == 6 and stats["words"] > 0
+    # The tracker's ORB settings reach the vocabulary: a lower FAST threshold finds more
+    # corners in the same frames (the default, 20, is the schema's slam.orb.ini_th_fast).
+    low = tmp_path / "voc_low.json"
+    assert main(["slam-vocab", "--frames", str(path), "--out", str(tmp_path / "voc_low.txt"),
+                 "--summary", str(low), "--params", params,
+                 "--orb", json.dumps({"ini_th_fast": 4, "min_th_fast": 2})]) == 0
+    assert json.loads(low.read_text())["descriptors"] > stats["descriptors"]
     # Bad params and a missing input fail before anything is written.
     out2 = tmp_path / "voc2.txt"
+    assert main(["slam-vocab", "--frames", str(path), "--out", str(out2),
+                 "--params", params, "--orb", '{"n_level": 4}']) == 2
     assert main(["slam-vocab", "--frames", str(path), "--out", str(out2),
                  "--params", '{"depth": 0}']) == 2
     assert main(["slam-vocab", "--frames", str(tmp_path / "nope.parquet"),

@@ -140,6 +140,17 @@ def _refuse_derived_interval(raw_policy: Any, config: Mapping[str, Any]) -> None
              f"(= {derived}); set control_hz instead")
 
 
+def _require_simulator_frame_rate(config: Mapping[str, Any]) -> None:
+    """``policy.online.frame_rate_hz`` sets the decision interval only; the virtual robot
+    records its online runs at its paths' own rate. Another value would give the policy
+    another interval than the frames it sees, silently."""
+    from lightning_pipe.sim.motion import FRAME_RATE_HZ as rate
+
+    _require(config["policy"]["online"]["frame_rate_hz"] == rate, "policy.online.frame_rate_hz",
+             f"must be the virtual robot's frame rate, {rate:g} Hz (its online runs record "
+             "at that rate); set control_hz to change how often the policy decides")
+
+
 def decision_interval(config: Mapping[str, Any]) -> int:
     """Frames per ILC decision: the online runs' frame rate over the light's control rate."""
     online = config["policy"]["online"]
@@ -162,6 +173,7 @@ def check_config(config: dict[str, Any]) -> None:
     config.clear()
     config.update(filled)
     _refuse_derived_interval(raw_policy, config)
+    _require_simulator_frame_rate(config)
     levels = [float(k) for k in config["levels"]]
     _require(levels == sorted(levels) and len(set(levels)) == len(levels), "levels",
              "must be strictly increasing")
@@ -173,8 +185,12 @@ def check_config(config: dict[str, Any]) -> None:
     _require("train" in roles.values(), "sequences",
              "needs at least one sequence with role: train (oracle tuning, policy training)")
     known = scenario_names()
+    # The sensor blocks ingest reads: the schema's sensor also serves the simulator, whose
+    # `cfa` ingest refuses (a recording's CFA comes from its data); refused here, at load.
+    _check_ingest_sensor(config.get("recording", {}).get("sensor"), "recording.sensor")
     for seq, entry in sequences.items():
         check_name(seq, f"sequences.{seq}")
+        _check_ingest_sensor(entry.get("sensor"), f"sequences.{seq}.sensor")
         _require(seq not in RESERVED_SEQUENCE_NAMES, f"sequences.{seq}",
                  "is a name the workflow gives its own files beside the sequences' "
                  "(e.g. logs/oracle/calibration.log); rename the sequence")
@@ -203,6 +219,13 @@ def check_config(config: dict[str, Any]) -> None:
         check_name(entry["scenario"], f"policy.online.runs.{run}.scenario")
         _require(entry["scenario"] in known, f"policy.online.runs.{run}.scenario",
                  f"unknown scenario {entry['scenario']!r} (known: {', '.join(known)})")
+
+
+def _check_ingest_sensor(block: Any, key: str) -> None:
+    from lightning_pipe.params import sensor_overrides
+
+    if block is not None:
+        sensor_overrides({key: block}, key)
 
 
 # Names of the workflow's own files and folders that sit where a sequence's (or a CLID

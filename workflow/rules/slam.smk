@@ -10,6 +10,7 @@ rule slam_vocabulary:
         summary=PATHS.vocabulary_summary,
     params:
         stage=as_json_arg(config["slam"]["vocabulary"]),
+        orb=as_json_arg(config["slam"]["orb"]),
         code=code_version("slam"),
     log:
         "logs/slam/vocabulary.log",
@@ -20,7 +21,8 @@ rule slam_vocabulary:
         CONDA_ENV
     shell:
         "lightning-pipe slam-vocab --frames {input.frames:q} --out {output.vocab:q} "
-        "--summary {output.summary:q} --params {params.stage:q} > {log:q} 2>&1"
+        "--summary {output.summary:q} --params {params.stage:q} --orb {params.orb:q} "
+        "> {log:q} 2>&1"
 
 
 # A condition with several repeats renders its frames once (all repeats see identical

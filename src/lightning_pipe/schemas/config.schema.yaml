@@ -204,16 +204,20 @@ properties:
           the clid.eval.transitions between these levels
       width:
         type: integer
-        minimum: 16
+        minimum: 22
         multipleOf: 2
         default: 160
-        description: "width of the simulated stills (pixels, even; source: sim)"
+        description: >-
+          width of the simulated stills (pixels, even, at least 22: LibRaw refuses smaller RAW
+          images; source: sim)
       height:
         type: integer
-        minimum: 16
+        minimum: 22
         multipleOf: 2
         default: 120
-        description: "height of the simulated stills (pixels, even; source: sim)"
+        description: >-
+          height of the simulated stills (pixels, even, at least 22: LibRaw refuses smaller RAW
+          images; source: sim)
       buildings:
         type: array
         items: {type: string}
@@ -930,7 +934,13 @@ properties:
           the primary study's seed: its TPE samplers (worker w: seed * 1000 + w) and
           results/tuning/seed{seed}/; not derived from the master seed
       startup_trials: {type: integer, minimum: 0, default: 4, description: random trials before TPE}
-      wrmse_cap: {type: number, minimum: 0, default: 5.0, description: cost of a failed run (metres)}
+      wrmse_cap:
+        type: number
+        minimum: 0
+        default: 5.0
+        description: >-
+          WRMSE (metres) a run's cost is capped at, and the WRMSE a failed run counts with (its
+          cost: the cap in metres with cost_scale linear, ln(cap) with log)
       cost_scale: {type: string, enum: [log, linear], default: linear, description: "log: a run costs ln(capped WRMSE), so every training sequence counts by the relative change of its WRMSE; linear: the capped WRMSE in metres"}
       power_weight: {type: number, minimum: 0, default: 0.1, description: "cost per unit of P/P(100 %), in the units of the run cost"}
       lost_weight: {type: number, minimum: 0, default: 2.0, description: "cost of a run that tracks no frame, times (1 - tracked fraction)"}
@@ -1334,10 +1344,10 @@ properties:
         description: AdamW weight decay
       class_weighting:
         enum: [inverse_frequency, none]
-        default: inverse_frequency
+        default: none
         description: >-
           inverse_frequency: weight the loss by the clipped inverse frequency of the oracle's
-          levels; none
+          levels; none (the default: no measurement justified the weights, docs/oracle.md)
       label_smoothing:
         type: number
         minimum: 0
@@ -1382,8 +1392,8 @@ properties:
             exclusiveMinimum: 0
             default: 10
             description: >-
-              frame rate (Hz) decision_interval is derived from (frame_rate_hz / control_hz); the
-              simulator records at its own 10 Hz whatever this says
+              frame rate (Hz) of the online runs, from which decision_interval is derived
+              (frame_rate_hz / control_hz); must be the virtual robot's 10 Hz (checked at load)
           control_hz:
             type: number
             exclusiveMinimum: 0

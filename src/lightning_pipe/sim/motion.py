@@ -22,6 +22,7 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 START_STAMP_NS = 1_700_000_000_000_000_000  # a fixed, plausible epoch for recordings
+FRAME_RATE_HZ = 10.0  # the virtual robot's camera rate (its paths are sampled at it)
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ class PathSpec:
     sway_yaw_deg: float = 1.5
     sway_hz: float = 0.3
     heading_smooth_m: float = 0.25   # extra smoothing of the heading along the path
-    rate_hz: float = 10.0
+    rate_hz: float = FRAME_RATE_HZ
     stops: tuple[Stop, ...] = ()
 
     def __post_init__(self) -> None:

@@ -10,12 +10,9 @@ import time
 from pathlib import Path
 
 from lightning_pipe.errors import ConfigError
-from lightning_pipe.params import parse_json_object
+from lightning_pipe.params import check_block, parse_json_object
 
 log = logging.getLogger(__name__)
-
-
-
 
 
 def cmd_vocab(args: argparse.Namespace) -> int:
@@ -29,8 +26,11 @@ def cmd_vocab(args: argparse.Namespace) -> int:
     from lightning_pipe.slam.vocabulary import orb_descriptors, train_vocabulary, vocab_params
 
     params = vocab_params(parse_json_object(args.params, "slam.vocabulary"))
+    # The tracker's own ORB settings (slam.orb): words trained on other pyramids or FAST
+    # thresholds than the tracker extracts would describe other features.
+    orb = check_block("slam.orb", parse_json_object(args.orb, "slam.orb")) if args.orb \
+        else DEFAULTS["orb"]
     tables = [FrameTable(p) for p in args.frames]     # opening checks every input first
-    orb = DEFAULTS["orb"]
     documents = []
     started = time.perf_counter()
     for table in tables:
@@ -121,6 +121,8 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--out", required=True, type=Path, help="vocabulary text file to write")
     p.add_argument("--summary", type=Path, help="also write training statistics (JSON)")
     p.add_argument("--params", help="slam.vocabulary block as a JSON object")
+    p.add_argument("--orb", help="slam.orb block as a JSON object (the tracker's ORB settings; "
+                                 "default: the schema's)")
     p.set_defaults(func=cmd_vocab)
 
     p = subparsers.add_parser("slam-run", parents=[common],
