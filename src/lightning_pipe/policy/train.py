@@ -8,8 +8,9 @@ learning rate), streaming shuffled row groups each epoch so memory stays bounded
 Each row of the tuple table is a distinct observation standing for ``multiplicity``
 (stride) tuples; its loss is weighted by that count, so training sees the multi-stride
 mixture. Class imbalance: oracle schedules sit on a few levels for long stretches, so the
-loss is also weighted by clipped inverse class frequency (``class_weighting:
-inverse_frequency``); optional label smoothing is separate (``label_smoothing``).
+loss may also be weighted by clipped inverse class frequency (``class_weighting:
+inverse_frequency``; off by default, since no measurement justified it, docs/oracle.md);
+optional label smoothing is separate (``label_smoothing``).
 
 Targets. The paper clones the oracle's level (``targets: oracle_level``): cross-entropy on
 the level index charges a 0 % where 50 % was right exactly as much as a 40 %, although a
