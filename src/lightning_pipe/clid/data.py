@@ -107,9 +107,9 @@ def load_static(path: str | Path) -> SceneSet:
         for scene, role, level, image in zip(batch["scene"], batch["role"], batch["level"],
                                              batch["image"], strict=True):
             scene, role = str(scene), str(role)
-            what = f"scene {scene} ({role}, level {level})"
-            refuse_non_finite(reader.path, [what.removeprefix("scene ")], "scene",
-                              image=image[None])
+            row = f"{scene} ({role}, level {level})"
+            what = f"scene {row}"
+            refuse_non_finite(reader.path, [row], "scene", image=image[None])
             if role == "capture":
                 if not (np.isfinite(level) and 0.0 <= level <= 1.0):
                     raise InputError(reader.path, f"{what}: capture level must be in [0, 1]")

@@ -22,14 +22,12 @@ def cmd_vocab(args: argparse.Namespace) -> int:
     from lightning_pipe.atomic import write_text_atomic
     from lightning_pipe.frames import FrameTable
     from lightning_pipe.imaging import linear_to_gray8
-    from lightning_pipe.slam.settings import DEFAULTS
     from lightning_pipe.slam.vocabulary import orb_descriptors, train_vocabulary, vocab_params
 
     params = vocab_params(parse_json_object(args.params, "slam.vocabulary"))
     # The tracker's own ORB settings (slam.orb): words trained on other pyramids or FAST
     # thresholds than the tracker extracts would describe other features.
-    orb = check_block("slam.orb", parse_json_object(args.orb, "slam.orb")) if args.orb \
-        else DEFAULTS["orb"]
+    orb = check_block("slam.orb", parse_json_object(args.orb, "slam.orb"))  # absent: defaults
     tables = [FrameTable(p) for p in args.frames]     # opening checks every input first
     documents = []
     started = time.perf_counter()
