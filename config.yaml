@@ -115,7 +115,7 @@ slam:
   mode: stereo               # mono: the paper's monocular setting (scale drifts; see docs/oracle.md)
   repeats: 5                 # runs of each headline condition (ORB-SLAM3 is not deterministic)
   sweep_repeats: 2           # runs of each other constant level (the level sweep; rendered once for both)
-  threads: 2                 # cores a SLAM job claims: at --cores 2 nothing runs beside it (docs/performance.md)
+  threads: 3                 # cores a SLAM job claims (~2.3 busy, rounded up; capped at --cores): alone at --cores 2 (docs/performance.md)
   vocabulary:                # trained from the training sequences' frames (DBoW2 text format)
     branching: 10
     depth: 4                 # <= 10^4 words: 0.07 s to load against 0.5-0.7 s at 5, same WRMSE (docs/oracle.md)

@@ -1,5 +1,6 @@
-"""Every job that runs ORB-SLAM3 claims ``slam.threads`` cores, so at ``--cores 2`` nothing runs
-beside it: a paced run beside a heavy job lost tracking it kept alone (docs/performance.md).
+"""Every job that runs ORB-SLAM3 claims ``slam.threads`` cores (capped at ``--cores``), so at
+``--cores 2`` or 3 nothing runs beside it: a paced run beside a heavy job lost tracking it kept
+alone (docs/performance.md).
 
 The jobs are found by what their shell line runs, not by rule name, so a new rule that runs
 SLAM and forgets the claim fails here.
@@ -53,13 +54,16 @@ def tiny_config() -> Path:
     return ROOT / "config" / "test.yaml"
 
 
-def test_every_slam_job_claims_the_configured_cores(tmp_path, tiny_config):
-    jobs = _dry_run_jobs(tmp_path, tiny_config, "2")
+@pytest.mark.parametrize(("cores", "claim"), [("2", 2), ("4", 3)])
+def test_every_slam_job_claims_the_configured_cores(tmp_path, tiny_config, cores, claim):
+    """The default claim (3: a run's ~2.3 busy cores, rounded up) is capped at ``--cores``:
+    at 2 a SLAM job takes both cores, at 4 it leaves one core, never a second SLAM run."""
+    jobs = _dry_run_jobs(tmp_path, tiny_config, cores)
     slam = [(rule, threads) for rule, threads, shell in jobs if _runs_slam(shell)]
     ran = {shell.split()[1] for _, _, shell in jobs if _runs_slam(shell)}
     assert ran == set(SLAM_COMMANDS), f"the tiny DAG should run every SLAM command, ran {ran}"
     assert {"slam_relit", "slam_real", "slam_online"} <= {rule for rule, _ in slam}
-    unclaimed = [(rule, threads) for rule, threads in slam if threads != 2]
+    unclaimed = [(rule, threads) for rule, threads in slam if threads != claim]
     assert not unclaimed, f"SLAM jobs that leave a core to another job: {unclaimed}"
 
 

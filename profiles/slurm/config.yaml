@@ -21,7 +21,7 @@ printshellcmds: true
 #    score caches 386 s in all) times >= 5, at least 10 min: a job killed for time costs a
 #    resubmission, a generous limit only costs queue priority.
 #  * threads are the rules' own (CLID training 2, SLAM runs and tuning `slam.threads`,
-#    2 by default; everything else 1).
+#    3 by default; everything else 1).
 # Partition and account are left to the cluster's defaults; set them here if yours needs
 # them, e.g. `slurm_partition: "cpu"` and `slurm_account: "mylab"`.
 default-resources:

@@ -736,15 +736,16 @@ properties:
         type: integer
         minimum: 1
         maximum: 256
-        default: 2
+        default: 3
         description: >-
           cores a SLAM job claims from the scheduler (runs, tuning workers, the tuning recheck).
           One stereo ORB-SLAM3 run keeps about 2.3 cores busy (tracking, local mapping, loop
           closing, the two extractors) and is paced in real time: a run beside a heavy job
           lost tracking it kept alone, while two runs at a time agreed with runs alone on 24
-          of 25 conditions (docs/performance.md, "SLAM runs alone"). At --cores 2 a SLAM
-          job runs with nothing beside it. A scheduling claim only: no output depends on it, and changing it reruns
-          nothing.
+          of 25 conditions (docs/performance.md, "SLAM runs alone"). The default, 3, is the
+          busy cores rounded up, so no core count oversubscribes them; Snakemake caps a claim
+          at --cores, so at --cores 2 or 3 a SLAM job runs with nothing beside it. A
+          scheduling claim only: no output depends on it, and changing it reruns nothing.
       seed: {type: integer, minimum: 0, maximum: 2147483647, default: 0, description: "set by the workflow from the master seed (the capture noise of relit frames, as in the score caches)"}
       pace_ms:
         type: [number, "null"]
