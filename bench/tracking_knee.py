@@ -46,7 +46,8 @@ def level_samples(results: Path, seq: str) -> tuple[np.ndarray, np.ndarray]:
         found = sorted((results / "slam" / seq / constant_name(decimal)).glob("run*/states.csv"))
         if found:
             runs[decimal] = [read_states(path)[1] for path in found]
-    return sweep_samples(scores.M, scores.levels, runs, seq)
+    return sweep_samples(scores.M, scores.levels, runs, seq,
+                         min_run=int(defaults("evaluation")["min_run"]))
 
 
 def binned(m_values: np.ndarray, tracked: np.ndarray) -> list[tuple[float, float, int, float]]:

@@ -129,6 +129,44 @@ def test_association_tolerance():
     assert len(gi) == 0
 
 
+def _evo_pairs(gt_t: np.ndarray, est_t: np.ndarray, max_diff: float) -> tuple[list, list]:
+    """The timestamps evo's own ``associate_trajectories`` (as evo_ape calls it) pairs."""
+    from evo.core.sync import associate_trajectories
+    from evo.core.trajectory import PoseTrajectory3D
+
+    def traj(t: np.ndarray) -> PoseTrajectory3D:
+        return PoseTrajectory3D(positions_xyz=np.zeros((len(t), 3)),
+                                orientations_quat_wxyz=np.tile([1.0, 0, 0, 0], (len(t), 1)),
+                                timestamps=t)
+
+    ref, est = associate_trajectories(traj(gt_t), traj(est_t), max_diff=max_diff)
+    return list(ref.timestamps), list(est.timestamps)
+
+
+def test_association_at_equal_lengths_goes_evos_way():
+    """At equal lengths evo matches the estimate against the reference; the greedy match
+    pairs 2 poses the other way round and 3 evo's way here."""
+    gt_t, est_t = np.array([0.0, 0.1, 0.2]), np.array([0.004, 0.006, 0.2])
+    gi, ei = associate(gt_t, est_t, 0.01)
+    assert (list(gt_t[gi]), list(est_t[ei])) == _evo_pairs(gt_t, est_t, 0.01)
+    assert len(gi) == 3
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(0.0, 2.0), min_size=1, max_size=12),
+       st.lists(st.floats(0.0, 2.0), min_size=1, max_size=12))
+def test_association_equals_evo_property(gt, est):
+    gt_t, est_t = np.unique(np.round(gt, 3)), np.unique(np.round(est, 3))
+    from evo.core.sync import SyncException
+
+    gi, ei = associate(gt_t, est_t, 0.05)
+    try:
+        expected = _evo_pairs(gt_t, est_t, 0.05)
+    except SyncException:  # evo refuses trajectories with no pair at all
+        expected = ([], [])
+    assert (list(gt_t[gi]), list(est_t[ei])) == expected
+
+
 def test_label_tracked_poses_counts_only_sustained_ok():
     states = ["NOT_INITIALIZED"] * 3 + ["OK"] + ["LOST", "NOT_INITIALIZED"] + ["OK"] * 12
     st_t = 0.1 * np.arange(len(states))

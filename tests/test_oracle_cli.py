@@ -183,7 +183,7 @@ def test_calibration_fits_the_tracking_risk_on_the_sweep_runs(seq, tmp_path, cap
             *_sweep_run(tmp_path, 1.0, ["OK", "OK", "OK", "LOST", "OK", "OK"])]
     out = tmp_path / "cal.json"
     base = ["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out", str(out),
-            "--params", NO_TRUST]
+            "--params", NO_TRUST, "--min-run", "2"]
     assert main(base) == 2  # the default weight (> 0) without sweep runs
     err = capsys.readouterr().err
     assert "oracle.calibration.tracking_risk.weight" in err and "seq" in err
@@ -198,6 +198,11 @@ def test_calibration_fits_the_tracking_risk_on_the_sweep_runs(seq, tmp_path, cap
     _, m_risky = risky.penalties(cache.D, cache.M)
     np.testing.assert_allclose(m_linear - m_risky, 3.0 * risky.tracking.risk(cache.M))
     assert risky.tracking.tracked[-1] > 0 and sum(risky.tracking.samples) == 3 * 5
+    # these 6-frame runs hold no stretch of the evaluation's 10 OK frames: nothing tracked
+    assert main([*base[:-2], *runs]) == 2
+    assert "never tracked a frame" in capsys.readouterr().err
+    assert main([*base[:-1], "0", *runs]) == 2
+    assert "'--min-run': must be at least 1" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(("spec", "needle"), [
@@ -266,7 +271,7 @@ def test_a_reference_level_whose_relit_frames_track_where_the_recording_does_not
     out = tmp_path / "cal.json"
     params = json.dumps({"calibration": {"tracking_risk": {"weight": 0}}})
     base = ["oracle-calibrate", "--sequence", f"seq={d / 'scores.npz'}", "--out", str(out),
-            "--params", params]
+            "--min-run", "3", "--params", params]   # 6-frame runs: stretches of 3 count
     assert main(base) == 2
     err = capsys.readouterr().err
     assert "oracle.calibration.relit_trust.enabled" in err and "seq" in err

@@ -76,18 +76,28 @@ def test_every_value_falls_in_exactly_one_bin():
 
 def test_tracked_per_frame_counts_a_missing_tail_as_lost():
     runs = [["OK", "OK", "LOST", "OK", "OK"], ["LOST", "OK"]]
-    np.testing.assert_allclose(tracked_per_frame(runs, 4), [0.5, 1.0, 0.0, 0.5])
+    np.testing.assert_allclose(tracked_per_frame(runs, 4, 1), [0.5, 1.0, 0.0, 0.5])
+
+
+def test_tracked_per_frame_counts_sustained_tracking_as_the_evaluation_does():
+    """Isolated OK frames after resets are not tracking: 0.5 raw, 0 in stretches of 10."""
+    flicker = ["OK", "LOST"] * 5
+    steady = ["LOST"] * 3 + ["OK"] * 10
+    np.testing.assert_allclose(tracked_per_frame([flicker], 10, 10), np.zeros(10))
+    np.testing.assert_allclose(tracked_per_frame([steady], 13, 10), [0] * 3 + [1] * 10)
+    np.testing.assert_allclose(tracked_per_frame([flicker], 10, 1).mean(), 0.5)
 
 
 def test_sweep_samples_pair_each_level_s_diagonal_with_its_runs():
     levels = np.asarray([0.0, 0.3, 1.0], np.float32)  # the cache's float32 levels
     M = np.zeros((2, 3, 3))
     M[:, 1, 1], M[:, 2, 2] = 0.05, 0.2
-    m, t = sweep_samples(M, levels, {0.3: [["OK", "LOST", "OK"]], 1.0: [["OK", "OK"]] * 2})
+    m, t = sweep_samples(M, levels, {0.3: [["OK", "LOST", "OK"]], 1.0: [["OK", "OK"]] * 2},
+                         min_run=1)
     np.testing.assert_allclose(m, [0.05, 0.05, 0.2, 0.2])
     np.testing.assert_allclose(t, [1.0, 0.0, 1.0, 1.0])
     with pytest.raises(InputError, match="hall.*sweep level 0.5"):
-        sweep_samples(M, levels, {0.5: [["OK"]]}, "hall")
+        sweep_samples(M, levels, {0.5: [["OK"]]}, "hall", min_run=1)
 
 
 def test_curve_round_trips_through_the_calibration_file_and_bad_ones_are_refused():

@@ -119,6 +119,19 @@ def test_share_better_extremes_and_empty():
         slam_tables.share_better([], [1.0])
 
 
+
+def test_best_fixed_level_ties_share_their_rank_and_a_lost_sequence_has_no_best():
+    """Levels that all lost the map (WRMSE ∞) are equally bad: no name decides between them."""
+    lost = {"const000": _cond([0], [math.inf]), "const050": _cond([0], [math.inf]),
+            "const100": _cond([0], [math.inf])}
+    one = {"const000": _cond([0], [math.inf]), "const050": _cond([1], [1.0]),
+           "const100": _cond([0], [math.inf])}
+    df = slam_tables.best_fixed_level({"s1": lost, "s2": one},
+                                      ["const000", "const050", "const100"]).set_index("Schedule")
+    assert df.loc["const000", "mean rank"] == df.loc["const100", "mean rank"] == 2.25
+    assert df.loc["const050", "mean rank"] == 1.5
+    assert df["best on"].to_dict() == {"const050": 1, "const000": 0, "const100": 0}
+
 def _online(c_values, light):
     cond = _cond(c_values, [1.0] * len(c_values), light)
     cond["runs"] = [{"C": c, "WRMSE": 1.0} for c in c_values]
@@ -140,6 +153,14 @@ def test_online_table_verdict_and_run_pairs_on_completion():
     assert df.loc["win", "ILC C > 100% (run pairs)"] == "100 %"
     assert slam_tables.run_completion({"runs": [{"C": None}, {"C": 0.5}]}) == [0.0, 0.5]
 
+
+
+def test_online_table_without_a_baseline_gives_no_verdict(tmp_path):
+    conds = {"partial": {"fixed000": _online([0.5, 0.6], 0.0), "ilc": _online([0.9], 0.6)}}
+    df = slam_tables.online_table(conds)
+    assert df.loc[0, "ILC tracks further than both"] == "–"
+    write_table(df, tmp_path / "online", "partial")   # writes (a NaN cell broke the writer)
+    assert "–" in (tmp_path / "online.md").read_text()
 
 def test_permutation_p_value_exact_extremes():
     # 5 runs a side, every candidate run below every baseline run: 1 split of C(10, 5) = 252
@@ -176,6 +197,10 @@ def test_permutation_p_value_samples_large_pools(monkeypatch):
     sampled = slam_tables.permutation_p_value(candidate, baseline)
     assert sampled == pytest.approx(exact, abs=0.02)
     assert sampled == slam_tables.permutation_p_value(candidate, baseline)  # seeded
+    # the sampled test counts the observed split: fully separated runs never give p = 0
+    # (10 a side: C(20, 10) = 184 756 splits, so 3000 draws almost never hold the observed)
+    separated = slam_tables.permutation_p_value([0.1] * 10, [0.9] * 10)
+    assert 1 / 3001 <= separated < 0.002   # exact: 1 / 184 756
 
 
 def test_significant_verdicts_need_the_repeats():

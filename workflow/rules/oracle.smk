@@ -21,6 +21,7 @@ rule oracle_calibration:
             w for (s, k, source, _), p in zip(relit_trust_runs(), input.trust, strict=True)
             for w in ("--trust-run", s, f"{k}", source, p)],
         capture_level=config["recording"]["capture_level"],
+        min_run=config["evaluation"]["min_run"],  # frames count as tracked as evaluation counts them
         stage=as_json_arg(oracle_solver_params()),
         code=code_version("oracle"),
     log:
@@ -32,8 +33,8 @@ rule oracle_calibration:
         CONDA_ENV
     shell:
         "lightning-pipe oracle-calibrate {params.sequences:q} {params.sweep:q} {params.trust:q} "
-        "--capture-level {params.capture_level:q} --out {output:q} "
-        "--params {params.stage:q} > {log:q} 2>&1"
+        "--capture-level {params.capture_level:q} --min-run {params.min_run:q} "
+        "--out {output:q} --params {params.stage:q} > {log:q} 2>&1"
 
 
 rule oracle:

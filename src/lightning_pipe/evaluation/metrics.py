@@ -75,13 +75,18 @@ def map_epochs(states: Sequence[str]) -> np.ndarray:
 
 def associate(gt_t: np.ndarray, est_t: np.ndarray, max_diff: float = 0.01
               ) -> tuple[np.ndarray, np.ndarray]:
-    """Index pairs (gt, est) matched by nearest timestamp, as ``evo.core.sync`` pairs them."""
+    """Index pairs (gt, est) matched by nearest timestamp, as ``evo.core.sync`` pairs them.
+
+    evo's ``associate_trajectories`` matches the shorter trajectory against the longer and,
+    at equal lengths, the estimate against the reference (its ``second_longer`` test is
+    strict); the greedy matching can pair differently in the two directions, so ties go the
+    same way here."""
     from evo.core.sync import matching_time_indices
 
     gt_t, est_t = np.asarray(gt_t, np.float64), np.asarray(est_t, np.float64)
     if len(gt_t) == 0 or len(est_t) == 0:
         return np.empty(0, np.int64), np.empty(0, np.int64)
-    if len(gt_t) > len(est_t):
+    if len(gt_t) >= len(est_t):
         est_idx, gt_idx = matching_time_indices(est_t, gt_t, max_diff)
     else:
         gt_idx, est_idx = matching_time_indices(gt_t, est_t, max_diff)

@@ -57,6 +57,10 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
                           "check (needed when calibration.relit_trust.enabled)")
     cal.add_argument("--capture-level", type=float, default=0.5,
                      help="the level the relit frames were captured at (recording.capture_level)")
+    cal.add_argument("--min-run", type=int, default=None,
+                     help="OK frames in a row that count as tracking, for the tracking risk and "
+                          "the relit-trust check (evaluation.min_run, its default when absent: "
+                          "the same frames the evaluation counts)")
     cal.add_argument("--out", required=True, help="results/oracle/calibration.json")
     cal.add_argument("--params", default="{}", help=PARAMS_HELP)
     cal.set_defaults(func=run_calibrate)
@@ -207,8 +211,8 @@ def _run_level(option: str, seq: str, level_text: str, run: str, sequences: Iter
     return level
 
 
-def _tracking_curve(risk: Params, sweep: dict[str, dict[float, list[str]]], caches: dict
-                    ) -> TrackingCurve:
+def _tracking_curve(risk: Params, sweep: dict[str, dict[float, list[str]]], caches: dict,
+                    min_run: int) -> TrackingCurve:
     """The training sweep's tracked share against M (``oracle.risk``), from the runs' states."""
     from pathlib import Path
 
@@ -233,7 +237,7 @@ def _tracking_curve(risk: Params, sweep: dict[str, dict[float, list[str]]], cach
     for seq, by_level in sweep.items():
         runs = {level: [read_states(Path(r) / "states.csv")[1] for r in dirs]
                 for level, dirs in by_level.items()}
-        m, t = sweep_samples(caches[seq].M, caches[seq].levels, runs, seq)
+        m, t = sweep_samples(caches[seq].M, caches[seq].levels, runs, seq, min_run=min_run)
         m_values.append(m)
         tracked.append(t)
     return fit_tracking_curve(np.concatenate(m_values), np.concatenate(tracked),
@@ -241,7 +245,7 @@ def _tracking_curve(risk: Params, sweep: dict[str, dict[float, list[str]]], cach
 
 
 def _relit_trust(trust: Params, specs: list[list[str]], capture_level: float, caches: dict,
-                 calibration: EnergyCalibration) -> EnergyCalibration:
+                 calibration: EnergyCalibration, min_run: int) -> EnergyCalibration:
     """The calibration with its untrusted levels (``oracle.trust``), from the reference runs."""
     import dataclasses
     from pathlib import Path
@@ -278,7 +282,7 @@ def _relit_trust(trust: Params, specs: list[list[str]], capture_level: float, ca
         frames = int(caches[seq].D.shape[0])
         relit, recorded = (
             tracked_per_frame([read_states(Path(r) / "states.csv")[1] for r in by_source[s]],
-                              frames) for s in ("relit", "recorded"))
+                              frames, min_run) for s in ("relit", "recorded"))
         tracked[(seq, level)] = (relit, recorded)
     checks = checks_from_runs(tracked, relit_min, recorded_max)
     levels = [float(k) for k in next(iter(caches.values())).levels]
@@ -295,6 +299,17 @@ def _relit_trust(trust: Params, specs: list[list[str]], capture_level: float, ca
                                trust_tolerance=tolerance)
 
 
+def _min_run(value: int | None) -> int:
+    """``--min-run``, or ``evaluation.min_run``'s default when absent; at least 1."""
+    from lightning_pipe.errors import ConfigError
+    from lightning_pipe.params import defaults
+
+    min_run = int(defaults("evaluation")["min_run"]) if value is None else value
+    if min_run < 1:
+        raise ConfigError("--min-run", f"must be at least 1, got {min_run}")
+    return min_run
+
+
 def run_calibrate(args: argparse.Namespace) -> int:
     import dataclasses
     import json
@@ -304,6 +319,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from lightning_pipe.scores.cache import load_cache
 
     params = parse_params(args.params)
+    min_run = _min_run(args.min_run)
     block = params.block("calibration")
     block.check_known({"percentiles", "tracking_risk", "relit_trust"})
     pct = block.data["percentiles"]
@@ -319,7 +335,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     weight = risk.number("weight", minimum=0.0)
     sweep = _sweep_runs(args.sweep_run, set(caches))
     if weight > 0:
-        curve = _tracking_curve(risk, sweep, caches)
+        curve = _tracking_curve(risk, sweep, caches, min_run)
         calibration = dataclasses.replace(calibration, tracking=curve, risk_weight=weight)
         log.info("tracking risk (weight %g) from %d sweep runs: M %s, tracked %s", weight,
                  sum(len(d) for by in sweep.values() for d in by.values()),
@@ -328,7 +344,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     trust.check_known({"enabled", "tolerance", "relit_tracked", "recorded_tracked"})
     if trust.boolean("enabled"):
         calibration = _relit_trust(trust, args.trust_run, args.capture_level, caches,
-                                   calibration)
+                                   calibration, min_run)
     write_text_atomic(args.out, json.dumps(calibration.to_json(), indent=2) + "\n")
     log.info("calibration from %s: utility [%.4f, %.4f], matching [%.4f, %.4f]",
              ", ".join(caches), calibration.utility.lo, calibration.utility.hi,

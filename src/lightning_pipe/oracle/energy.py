@@ -5,10 +5,12 @@ with k, l the light *levels* (in [0, 1], not indices) in the smoothness term.
 
 Power is normalised for the cost: ``P(k) = (slope·k + intercept) / (slope + intercept)``,
 i.e. watts divided by the watts at full light, so P(1) = 1 and λ_P weighs a quantity of
-the same order as D and 1 − M whatever the lamp. (The intercept — the robot's draw with
-the light off — shifts every schedule's energy by the same T·λ_P·intercept/P(1), so it
-changes reported energies but never the optimum.) The model and its defaults live in
-:mod:`lightning_pipe.power`.
+the same order as D and 1 − M whatever the lamp. The intercept (the robot's draw with the
+light off) is not neutral: a step of light costs ``λ_P·slope / (slope + intercept)``, so a
+larger intercept makes light cheaper against D and M at the same λ_P and moves the optimum
+(the constant part, ``T·λ_P·intercept / (slope + intercept)``, is the same for every
+schedule). λ_P is tuned for the configured power model; change the model and retune. The
+model and its defaults live in :mod:`lightning_pipe.power`.
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from lightning_pipe.errors import InputError
-from lightning_pipe.evaluation.metrics import OK_STATE
+from lightning_pipe.evaluation.metrics import OK_STATE, sustained_stretches
 
 
 @dataclass(frozen=True)
@@ -75,18 +75,21 @@ class TrackingCurve:
             raise InputError(source, f"malformed tracking curve ({exc})") from exc
 
 
-def tracked_per_frame(runs: Sequence[Sequence[str]], frames: int) -> np.ndarray:
-    """Per frame 0..frames−1, the share of runs in the tracking state.
+def tracked_per_frame(runs: Sequence[Sequence[str]], frames: int, min_run: int) -> np.ndarray:
+    """Per frame 0..frames−1, the share of runs in sustained tracking.
 
     Each run is its states in frame order (a run's ``states.csv`` has one row per frame fed,
-    in order). Frames a run never reported (it stopped early) count as lost; states beyond
-    ``frames`` are ignored.
+    in order). A frame counts as tracked as the evaluation counts it: inside a stretch of at
+    least ``min_run`` OK frames (``evaluation.min_run``), so the isolated OK frames a tracker
+    reports right after a reset do not count. Frames a run never reported (it stopped early)
+    count as lost; states beyond ``frames`` are ignored.
     """
     if not runs:
         raise ValueError("no runs to count tracked frames in")
     ok = np.zeros((len(runs), frames))
     for i, states in enumerate(runs):
-        flags = [s == OK_STATE for s in states[:frames]]
+        flags = sustained_stretches(np.array([s == OK_STATE for s in states[:frames]], bool),
+                                    min_run) >= 0
         ok[i, :len(flags)] = flags
     out: np.ndarray = ok.mean(axis=0)
     return out
@@ -126,8 +129,9 @@ def fit_tracking_curve(m_values: np.ndarray, tracked: np.ndarray, edges: Sequenc
 
 def sweep_samples(M: np.ndarray, levels: np.ndarray,
                   runs_by_level: Mapping[float, Sequence[Sequence[str]]],
-                  source: str = "sequence") -> tuple[np.ndarray, np.ndarray]:
-    """(M(k, k) of each pair (t, t+1), tracked share at t) over one sequence's constant levels.
+                  source: str = "sequence", *, min_run: int) -> tuple[np.ndarray, np.ndarray]:
+    """(M(k, k) of each pair (t, t+1), tracked share at t) over one sequence's constant levels
+    (tracked as :func:`tracked_per_frame` counts it, in stretches of ``min_run``).
 
     ``runs_by_level`` maps a light level to that constant level's runs; a level that is not
     one of the cache's ``levels`` is an error naming ``source``.
@@ -142,7 +146,7 @@ def sweep_samples(M: np.ndarray, levels: np.ndarray,
                                      f"levels {[round(float(v), 6) for v in lv]}")
         k = int(match[0])
         m_values.append(M[:, k, k])
-        tracked.append(tracked_per_frame(runs, M.shape[0]))
+        tracked.append(tracked_per_frame(runs, M.shape[0], min_run))
     if not m_values:
         return np.zeros(0), np.zeros(0)
     return np.concatenate(m_values), np.concatenate(tracked)

@@ -134,6 +134,9 @@ def permutation_p_value(candidate: Sequence[float], baseline: Sequence[float],
     else:
         rng = np.random.default_rng(seed)
         splits = np.argsort(rng.random((EXACT_SPLITS, total)), axis=1)[:, :n]
+        # a sampled test counts the observed split among its draws (never p = 0)
+        at_least = int(np.count_nonzero(score(splits) >= observed - 1e-9))
+        return (at_least + 1) / (EXACT_SPLITS + 1)
     return float(np.mean(score(splits) >= observed - 1e-9))
 
 
@@ -258,20 +261,27 @@ def sweep_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
 
 def best_fixed_level(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
                      constants: Sequence[str]) -> pd.DataFrame:
-    """Is there one best fixed level? Mean rank of each constant level's WRMSE over sequences."""
+    """Is there one best fixed level? Mean rank of each constant level's WRMSE over sequences.
+
+    Tied medians share their average rank (two levels that both lost the map, WRMSE ∞, are
+    equally bad: ranking them by name would make ``const000`` the better one), and a level is
+    "best on" a sequence where its median is the lowest and finite (each of tied bests counts)."""
     rows = []
     for seq, c in conds.items():
         present = [n for n in constants if n in c]
         if not present:
             continue
-        ranked = sorted(present, key=lambda n: (_median(c[n], "WRMSE"), n))
-        for rank, name in enumerate(ranked, start=1):
-            rows.append({"Sequence": seq, "Schedule": name, "rank": rank})
+        medians = pd.Series({n: _median(c[n], "WRMSE") for n in present}, dtype=float)
+        ranks = medians.rank(method="average")
+        lowest = medians.min()
+        for name in present:
+            rows.append({"Sequence": seq, "Schedule": name, "rank": float(ranks[name]),
+                         "best": bool(np.isfinite(lowest) and medians[name] == lowest)})
     if not rows:
         return pd.DataFrame(columns=["Schedule", "mean rank", "best on"])
     df = pd.DataFrame(rows)
     summary = df.groupby("Schedule")["rank"].mean().rename("mean rank").reset_index()
-    best = df[df["rank"] == 1].groupby("Schedule").size().rename("best on")
+    best = df[df["best"]].groupby("Schedule").size().rename("best on")
     summary = summary.merge(best, on="Schedule", how="left").fillna({"best on": 0})
     summary["best on"] = summary["best on"].astype(int)
     return summary.sort_values(["mean rank", "Schedule"]).reset_index(drop=True)
@@ -299,6 +309,8 @@ def online_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> pd.Dat
             row["ILC tracks further than both"] = "yes" if (
                 ilc_c > _median(c["fixed000"], "C") and ilc_c > _median(c["fixed100"], "C")
             ) else "no"
+        else:  # a condition missing: no verdict (a NaN cell would break the table's writer)
+            row["ILC tracks further than both"] = "–"
         row[f"ILC tracks further than both (p < {SIGNIFICANCE:g})"] = _significant_verdict(
             c, "ilc", ("fixed000", "fixed100"), key="C")
         for label, name in (("0%", "fixed000"), ("100%", "fixed100")):
