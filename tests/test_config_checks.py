@@ -295,6 +295,49 @@ def test_repeated_real_capture_runs_decode_their_frames_once(tmp_path):
     assert "--rendered" not in dry.stdout and "slam-render" not in dry.stdout
 
 
+def test_a_recorded_bag_at_the_simulators_paths_is_an_input(tmp_path):
+    """The README's walk-through puts the bag at data/sequences/<seq>.mcap, and references at
+    data/references/<seq>/refNNN.mcap: the simulator's own output paths. The simulator rules
+    match only simulated sequences, so the dry run reads the user's files (found by a review:
+    before, Snakemake chose simulate_sequence for them and failed on a missing 'scenario')."""
+    config = _config("config/test.yaml")
+    config["sequences"]["euroc_mh01"] = {
+        "source": "recorded", "path": "data/sequences/euroc_mh01.mcap", "role": "eval",
+        "capture_level": 0.5, "references": [0.0, 1.0],
+        "topics": {"image": "/cam0/image_raw", "pose": "/leica/pose"},
+        "sensor": {"black_level": 16, "white_level": 255},
+        "intrinsics": {"fx": 458.654, "fy": 457.296, "cx": 367.215, "cy": 248.375}}
+    path = tmp_path / "byo.yaml"
+    path.write_text(yaml.safe_dump(config))
+    for bag in ("data/sequences/euroc_mh01.mcap", "data/references/euroc_mh01/ref000.mcap",
+                "data/references/euroc_mh01/ref100.mcap"):
+        (tmp_path / bag).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / bag).write_bytes(b"")   # the dry run plans; it does not read the bags
+    dry = _snakemake("-p", "-d", str(tmp_path), "--configfile", str(path), "--",
+                     "results/frames/euroc_mh01/capture.parquet",
+                     "results/frames/euroc_mh01/ref100.parquet", cwd=tmp_path)
+    assert dry.returncode == 0, (dry.stdout + dry.stderr)[-2000:]
+    assert "rule simulate_" not in dry.stdout
+    assert dry.stdout.count("rule ingest_sequence") == 2
+
+
+def test_the_recording_sensor_reaches_the_online_runs(tmp_path):
+    """recording.sensor is the virtual robot's sensor offline and online alike: the policy is
+    judged on the sensor it was trained on, and changing the key reruns the online runs."""
+    config = _config("config/test.yaml")
+    config.setdefault("recording", {})["sensor"] = {"read_noise_e": 9.0}
+    path = tmp_path / "sensor.yaml"
+    path.write_text(yaml.safe_dump(config))
+    dry = _snakemake("-p", "-F", "-d", str(tmp_path), "--configfile", str(path), "--",
+                     "results/tables", cwd=tmp_path)
+    assert dry.returncode == 0, dry.stderr[-2000:]
+    lines = dry.stdout.splitlines()
+    online = [line for line in lines if "lightning-pipe rollout-online" in line]
+    offline = [line for line in lines if "lightning-pipe simulate-sequence" in line]
+    assert online and offline
+    assert all("read_noise_e" in line for line in online + offline)
+
+
 def test_derived_seeds_equal_to_the_master_seed_pass():
     config = copy.deepcopy(_config())
     config["seed"] = 4

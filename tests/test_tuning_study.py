@@ -103,13 +103,23 @@ def test_convergence_and_leave_one_out():
 
 
 def test_run_key_depends_on_schedule_settings_and_repeat():
-    idx = np.array([0, 1, 2])
+    idx = np.array([0.0, 0.5, 1.0])
     base = tuning.run_key("abc", idx, {"pace_ms": 30}, {"min_run": 10}, 0)
     assert base == tuning.run_key("abc", idx.copy(), {"pace_ms": 30}, {"min_run": 10}, 0)
-    assert base != tuning.run_key("abc", np.array([0, 1, 1]), {"pace_ms": 30}, {"min_run": 10}, 0)
+    assert base != tuning.run_key("abc", np.array([0, 0.5, 0.5]), {"pace_ms": 30}, {"min_run": 10}, 0)
     assert base != tuning.run_key("abc", idx, {"pace_ms": 20}, {"min_run": 10}, 0)
     assert base != tuning.run_key("abc", idx, {"pace_ms": 30}, {"min_run": 10}, 1)
     assert base != tuning.run_key("abd", idx, {"pace_ms": 30}, {"min_run": 10}, 0)
+
+
+def test_run_key_holds_the_light_levels_and_the_vocabulary():
+    """The same level indices under other ``levels`` are another schedule, and another
+    vocabulary another run (found by a review: the cache held neither)."""
+    levels_a, levels_b = np.linspace(0, 1, 11), np.linspace(0, 1, 6)
+    idx = np.array([0, 3, 5])
+    key = tuning.run_key("abc", levels_a[idx], {}, {}, 0, "vocab1")
+    assert key != tuning.run_key("abc", levels_b[idx], {}, {}, 0, "vocab1")
+    assert key != tuning.run_key("abc", levels_a[idx], {}, {}, 0, "vocab2")
 
 
 @given(st.integers(1, 100), st.integers(1, 8))

@@ -165,6 +165,12 @@ def seq_settings(seq):
     return sequence_settings(config, seq)
 
 
+# The sequences the virtual robot records. Its rules' outputs (data/sequences/{seq}.mcap and
+# the references beside it) are where a recorded sequence's bag may sit too: the simulator
+# rules match only these names, so a user's bag there is an input, never a simulator job.
+SIM_SEQ = "|".join(re.escape(s) for s in SEQUENCES if seq_settings(s)["source"] == "sim") or "NONE"
+
+
 def reference_tags(seq):
     """Names of the fixed-level reference recordings of a sequence (ref000, ref100)."""
     return [level_tag("ref", k) for k in seq_settings(seq)["references"]]
@@ -541,18 +547,25 @@ def online_run_settings(run):
 
 
 def online_sim_params(run):
+    """The simulator's parameters for an online run: the offline recordings' camera, sensor
+    and topics (the policy must see the sensor it was trained on), the run's own length."""
     s = online_run_settings(run)
     params = {**config["sim"], "stereo": config["recording"]["stereo"],
               "topics": config["recording"]["topics"]}
     if s.get("frames"):
         params["frames"] = s["frames"]
+    if config["recording"].get("sensor"):
+        params["sensor"] = config["recording"]["sensor"]
     return params
 
 
 def online_ingest_params():
     r = config["recording"]
-    return {"topics": r["topics"], "stereo": r["stereo"],
-            "association_tolerance_ms": r["association_tolerance_ms"]}
+    params = {"topics": r["topics"], "stereo": r["stereo"],
+              "association_tolerance_ms": r["association_tolerance_ms"]}
+    if r.get("sensor"):
+        params["sensor"] = r["sensor"]
+    return params
 
 
 def static_root():

@@ -7,7 +7,7 @@ check_building_split(config)  # CLID's training stills never come from an eval b
 
 rule simulate_sequence:
     output:
-        PATHS.capture_bag,
+        fill(PATHS.capture_bag, seq=f"{{seq,{SIM_SEQ}}}"),
     params:
         scenario=lambda wc: seq_settings(wc.seq)["scenario"],
         seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
@@ -28,7 +28,7 @@ rule simulate_sequence:
 
 use rule simulate_sequence as simulate_reference with:
     output:
-        PATHS.reference_bag,
+        fill(PATHS.reference_bag, seq=f"{{seq,{SIM_SEQ}}}"),
     params:
         scenario=lambda wc: seq_settings(wc.seq)["scenario"],
         seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),
@@ -45,7 +45,7 @@ rule simulate_replay:
     input:
         schedule=PATHS.schedule,
     output:
-        fill(PATHS.replay_bag, sched="{sched,oracle|ilc}"),
+        fill(PATHS.replay_bag, seq=f"{{seq,{SIM_SEQ}}}", sched="{sched,oracle|ilc}"),
     params:
         scenario=lambda wc: seq_settings(wc.seq)["scenario"],
         seed=lambda wc: seq_settings(wc.seq).get("seed", config["seed"]),

@@ -46,7 +46,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p = subparsers.add_parser(
         "evaluate-condition", parents=[common],
         help="metrics of a condition's repeated runs, with median and spread -> JSON")
-    p.add_argument("--gt", required=True, type=Path, help="ground truth (results/frames/{seq}/gt.tum)")
+    p.add_argument("--gt", required=True, type=Path, help="ground truth (results/frames/{seq}/{rec}.tum)")
     p.add_argument("--runs", required=True, nargs="+", type=Path, help="run directories")
     p.add_argument("--schedule", required=True, type=Path,
                    help="the schedule (or frame table) the runs used: light level and power")

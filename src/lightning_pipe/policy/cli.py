@@ -214,7 +214,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--scores", required=True, help="results/scores/{seq}.npz")
     w = p.add_mutually_exclusive_group(required=True)
     w.add_argument("--weights", help="the oracle's energy weights file (JSON/YAML, e.g. the "
-                                     "tuned results/tuning/weights.yaml)")
+                                     "tuned results/tuning/seed{s}/weights.yaml, or fixed_weights.yaml)")
     w.add_argument("--weights-json", help="the same weights inline: {lambda_D, lambda_P, "
                                           "lambda_M, lambda_S}")
     p.add_argument("--power", default="{}",

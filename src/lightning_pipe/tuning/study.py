@@ -186,6 +186,15 @@ class TrialContext:
     run_cache: Path | None = None     # SLAM results by schedule hash (None: no reuse)
     _caches: dict[str, Any] = field(default_factory=dict)
     _shas: dict[str, str] = field(default_factory=dict)
+    _vocabulary_sha: str | None = None
+
+    def vocabulary_sha(self) -> str:
+        """The vocabulary file's SHA-256 ("" without one), read once."""
+        from lightning_pipe.scores.cache import file_sha256
+
+        if self._vocabulary_sha is None:
+            self._vocabulary_sha = file_sha256(self.vocab) if self.vocab else ""
+        return self._vocabulary_sha
 
     def decomposition_sha(self, seq: TrainingSequence) -> str:
         from lightning_pipe.scores.cache import file_sha256
@@ -230,16 +239,22 @@ def weights_of(trial, space: Mapping[str, Sequence[float]]):
     )
 
 
-def run_key(decomposition_sha: str, indices: np.ndarray, slam: Mapping[str, Any],
-            evaluation: Mapping[str, Any], repeat: int) -> str:
-    """The identity of one SLAM run of a schedule (what the run cache is keyed by)."""
+def run_key(decomposition_sha: str, schedule_levels: np.ndarray, slam: Mapping[str, Any],
+            evaluation: Mapping[str, Any], repeat: int, vocabulary_sha: str = "") -> str:
+    """The identity of one SLAM run of a schedule (what the run cache is keyed by).
+
+    The schedule enters as its light levels, not its level indices (index 3 is another light
+    after a change of ``levels``, and the decomposition does not change with them), and the
+    vocabulary by its content (``slam.vocabulary`` and ``slam.vocabulary_path`` are not in
+    the SLAM settings a run gets, but they change what it tracks)."""
     import hashlib
 
     digest = hashlib.sha256()
     digest.update(decomposition_sha.encode())
-    digest.update(np.asarray(indices, np.int16).tobytes())
+    digest.update(np.asarray(schedule_levels, np.float64).tobytes())
     digest.update(json.dumps({"slam": dict(slam), "evaluation": dict(evaluation),
-                              "repeat": int(repeat)}, sort_keys=True, default=str).encode())
+                              "repeat": int(repeat), "vocabulary": vocabulary_sha},
+                             sort_keys=True, default=str).encode())
     return digest.hexdigest()[:32]
 
 
@@ -274,7 +289,8 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
         reused = 0
         missing: list[tuple[int, Path | None]] = []   # (repeat, its run-cache file)
         for repeat in range(p["slam_repeats"]):
-            key = run_key(ctx.decomposition_sha(seq), indices, ctx.slam, ctx.evaluation, repeat)
+            key = run_key(ctx.decomposition_sha(seq), np.asarray(ctx.levels)[indices], ctx.slam,
+                          ctx.evaluation, repeat, ctx.vocabulary_sha())
             cached = ctx.run_cache / f"{key}.json" if ctx.run_cache is not None else None
             if cached is not None and cached.is_file():
                 slots.append(json.loads(cached.read_text()))
