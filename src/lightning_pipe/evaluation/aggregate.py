@@ -101,7 +101,9 @@ def score_files(gt: str | Path, est: str | Path, mode: str, states: str | Path |
     C from the path length of that aligned estimate over the whole ground truth's. Beside
     them, named as such: ``tracked_fraction`` (frames in sustained OK tracking / frames) and
     the per-map scores (``per_map``: each ORB-SLAM3 map aligned on its own, sustained
-    stretches only) — so a reader can tell lost tracking from lost scale.
+    stretches only) — so a reader can tell lost tracking from lost scale. Without per-frame
+    states (an external engine) the tracked fraction is the share of frames with a pose: an
+    engine that writes keyframes only reports its keyframe share there, not its tracking.
     """
     gt_t, gt_xyz = read_gt(gt)
     est_t, est_poses = read_tum(est)
