@@ -46,6 +46,21 @@ def test_calibration_redivides_the_reconstruction(b):
     np.testing.assert_allclose(np.subtract(after, before), b, atol=0.1)
 
 
+@pytest.mark.parametrize("b", [-1.0, 1.0])
+def test_one_channel_calibration_keeps_the_reconstruction(b):
+    """S_F of one channel cannot hold a per-channel split; A' takes the rest of T, so the
+    reconstruction stays (found by a review: projecting alone changed T by up to 35 %)."""
+    ambient, light, colour, levels, images = _split(2, channels=1)
+    colour = np.array([1.3, 1.0, 0.7], np.float32)
+    a, s = apply_calibration(ambient, light, colour, levels, images, {"a": 1.0, "b": b})
+    k = levels[:, None, None, None]
+    before = ambient + k * light * colour
+    assert s.shape == light.shape and np.all(a >= 0)
+    exact = (before - k * s * colour) >= 0
+    np.testing.assert_allclose((a + k * s * colour)[exact], before[exact], rtol=1e-4)
+    assert exact.mean() > 0.8   # the rest: channels where the luminance S_F alone exceeds T
+
+
 def test_fit_recovers_a_linear_map():
     x = np.linspace(-3, 3, 20)
     got = fit_calibration(x, 0.5 * x + 1.0)

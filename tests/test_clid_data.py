@@ -63,6 +63,19 @@ def test_split_is_a_deterministic_partition(n, fraction, seed):
     assert len(held) == min(max(1, int(np.floor(fraction * n + 0.5))), n - 1)
 
 
+def test_views_of_a_building_are_never_held_out():
+    """Stills of one scenario building share its geometry (and the MIT pairs from it): they
+    always train; procedural stills and stills the simulator did not name can be held out."""
+    names = ([f"static{i:04d}_procedural" for i in range(10)]
+             + [f"static{i:04d}_darklab" for i in range(10, 16)] + ["my_kitchen", "my_lab"])
+    for seed in range(20):
+        train, held = split_scenes(names, 0.3, seed)
+        assert len(held) == 5 and not any(n.endswith("_darklab") for n in held)
+        assert set(train) | set(held) == set(names)
+    with pytest.raises(ValueError, match="none can be held out"):
+        split_scenes([f"static{i:04d}_darklab" for i in range(4)], 0.25, 0)
+
+
 def test_split_depends_on_seed():
     names = [f"s{i}" for i in range(30)]
     assert split_scenes(names, 0.2, 0)[1] != split_scenes(names, 0.2, 1)[1]

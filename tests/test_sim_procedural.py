@@ -16,7 +16,6 @@ from lightning_pipe.sim.procedural import (
     StillSource,
     ambient_share,
     balance,
-    building_of,
     forbidden_buildings,
     leaked_buildings,
     luminance,
@@ -24,6 +23,7 @@ from lightning_pipe.sim.procedural import (
     share_summary,
     still_views,
 )
+from lightning_pipe.stills import building_of
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -83,7 +83,27 @@ class DecompositionTable:
             raise InputError(self.path, "metadata light_colour must be 3 finite numbers")
         self.light_colour = colour
         self.stereo = bool(self.metadata.get("stereo", False))
+        self._check_array_shapes()
         self._check_frame_order()
+
+    def _check_array_shapes(self) -> None:
+        """Each component at the table's own size: A (H, W, 3), S (H, W, 1 or 3), both cameras
+        of a stereo table. A one-channel ambient would be spread to three channels by
+        ``relight`` and an array of another size relit at that size, both without a word."""
+        sides = [("ambient", "light"), ("ambient_right", "light_right")] if self.stereo \
+            else [("ambient", "light")]
+        for ambient_name, light_name in sides:
+            for name in (ambient_name, light_name):
+                spec = self.table.arrays.get(name)
+                if spec is None:
+                    raise InputError(self.path, f"has no array column '{name}'")
+                channels = (3,) if name == ambient_name else (1, 3)
+                shape = tuple(spec.shape)
+                if len(shape) != 3 or shape[:2] != (self.height, self.width) \
+                        or shape[2] not in channels:
+                    want = " or ".join(f"{(self.height, self.width, c)}" for c in channels)
+                    raise InputError(self.path, f"array '{name}' has shape {shape}, the table's "
+                                                f"size needs {want}")
 
     def _check_frame_order(self) -> None:
         """Frames in recording order, each once: every consumer pairs row t with frame t

@@ -78,10 +78,13 @@ def apply_calibration(ambient: np.ndarray, light: np.ndarray, colour: np.ndarray
         dark = flash <= EPS
         new_a = np.where(dark, total, new_a)
         new_flash = np.where(dark, 0.0, new_flash)
-        out_a[i] = new_a
         if light.shape[-1] == 1:
+            # one channel cannot hold the per-channel split: project S_F' on luminance, then
+            # give A' the rest of T, so T = A' + k·S_F'·C_F still holds (wherever A' >= 0)
             out_s[i] = ((new_flash @ LUMA.astype(np.float32))
                         / max(float(colour @ LUMA.astype(np.float32)), EPS))[..., None]
+            new_a = np.maximum(total - np.float32(k) * out_s[i] * colour, 0.0)
         else:
             out_s[i] = new_flash / np.maximum(colour, EPS)
+        out_a[i] = new_a
     return out_a.astype(np.float32), out_s.astype(np.float32)

@@ -115,8 +115,10 @@ def load_model(path: str | Path, expected: ModelConfig | None = None,
 
     ``expected``: the model config the command's params ask for; a checkpoint of another
     architecture or config (head, light channels, norm, ...) is refused, because relighting
-    with it would silently produce another model's tables. Every command passes it (``None``
-    only for inspection tools that accept any CLID checkpoint).
+    with it would silently produce another model's tables. Every command that relights or
+    scores relighting passes it (``relight``, ``relight-eval``); ``None`` is for inspection
+    tools and for the policy, whose visual encoder may come from any CLID checkpoint and
+    records the encoder config it was built with.
     """
     path = Path(path)
     payload = read_checkpoint(path)

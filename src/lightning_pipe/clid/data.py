@@ -142,17 +142,30 @@ def load_static(path: str | Path) -> SceneSet:
 
 
 def split_scenes(names: Sequence[str], fraction: float, seed: int) -> tuple[list[str], list[str]]:
-    """(train, held-out) scene names: a seeded permutation of the sorted names, round(f·n) held out.
+    """(train, held-out) scene names: round(f·n) held out, drawn by a seeded permutation.
 
-    Depends only on the set of names, the fraction and the seed, so training and evaluation
-    (and a later rerun) agree without sharing state. At least one scene lands on each side.
+    Only scenes that nothing else in the set repeats may be held out: a simulated still of a
+    scenario building shares that building's geometry and materials with every other still
+    of it (and with the MIT-layout pre-training pairs from the same buildings), so those
+    always train (:func:`lightning_pipe.stills.repeats_a_building`); procedural stills and
+    stills not named by the simulator are each a scene of their own. Depends only on the set
+    of names, the fraction and the seed, so training and evaluation (and a later rerun) agree
+    without sharing state. At least one scene lands on each side.
     """
+    from lightning_pipe.stills import repeats_a_building
+
     ordered = sorted(set(names))
     if len(ordered) < 2:
         raise ValueError("need at least two scenes to hold some out")
-    n_held = min(max(1, math.floor(fraction * len(ordered) + 0.5)), len(ordered) - 1)
-    perm = np.random.default_rng(seed).permutation(len(ordered))
-    held = sorted(ordered[i] for i in perm[:n_held])
+    candidates = [n for n in ordered if not repeats_a_building(n)]
+    if not candidates:
+        raise ValueError("every scene is a view of a building other scenes show: none can be "
+                         "held out as unseen (static.building_fraction < 1 gives procedural "
+                         "stills)")
+    n_held = min(max(1, math.floor(fraction * len(ordered) + 0.5)), len(ordered) - 1,
+                 len(candidates))
+    perm = np.random.default_rng(seed).permutation(len(candidates))
+    held = sorted(candidates[i] for i in perm[:n_held])
     train = [n for n in ordered if n not in set(held)]
     return train, held
 

@@ -197,7 +197,7 @@ def static_predictors(scenes: SceneSet, decompose_fn: Callable[[np.ndarray, np.n
     cache: dict[tuple[str, float], tuple[np.ndarray, np.ndarray]] = {}
 
     def clid(scene: str, k_in: float, k_out: float) -> np.ndarray:
-        key = (scene, k_in)
+        key = (scene, round(float(k_in), 4))   # the levels' float32 and the config's floats
         if key not in cache:
             if cache and next(iter(cache))[0] != scene:
                 cache.clear()  # scenes are evaluated one after another: keep one
@@ -205,7 +205,7 @@ def static_predictors(scenes: SceneSet, decompose_fn: Callable[[np.ndarray, np.n
             images = np.stack([scenes.capture(scene, k) for k in levels])
             ambient, light = decompose_fn(images, np.asarray(levels, dtype=np.float32))
             for i, k in enumerate(levels):
-                cache[(scene, k)] = (ambient[i], light[i])
+                cache[(scene, round(float(k), 4))] = (ambient[i], light[i])
         ambient, light = cache[key]
         return relight(ambient, light, colour, k_out)
 
@@ -218,10 +218,15 @@ def static_predictors(scenes: SceneSet, decompose_fn: Callable[[np.ndarray, np.n
         return clean_target(scenes, scene, k_out)
 
     def one_channel(scene: str, k_in: float, k_out: float) -> np.ndarray | None:
+        # the same camera path as the ground-truth row (mosaic, quantisation, demosaic, no
+        # noise), so the two rows differ only by the one-channel format
         if scene not in scenes.ambient_gt or scene not in scenes.light_gt:
             return None
+        from lightning_pipe.capture import capture_linear
+
         light, colour_gt = project_light(scenes.light_gt[scene])
-        return relight(scenes.ambient_gt[scene], light, colour_gt, k_out)
+        radiance = relight(scenes.ambient_gt[scene], light, colour_gt, k_out, clip=False)
+        return capture_linear(radiance, scenes.sensor, None)
 
     methods: dict[str, Predictor] = {"CLID": clid, "naive (level ratio)": naive}
     if scenes.ambient_gt:
@@ -284,11 +289,12 @@ def consistency_rows(scenes: SceneSet, decompose_fn: Callable[[np.ndarray, np.nd
         rows.append({"method": "CLID", "scene": scene,
                      **scene_consistency(list(ambient), list(light), colour, captures, levels)})
         if scene in scenes.ambient_gt and scene in scenes.light_gt:
+            # the true A over the same captures CLID's shares divide by: a perfect split
+            # scores the truth's shares exactly
             a, s = scenes.ambient_gt[scene], scenes.light_gt[scene]
-            truth = [relight(a, s, np.ones(3), k, clip=False) for k in levels]
             rows.append({"method": "ground truth A + k·S", "scene": scene,
                          **scene_consistency([a] * len(levels), [s] * len(levels), np.ones(3),
-                                             truth, levels)})
+                                             captures, levels)})
     return pd.DataFrame(rows)
 
 

@@ -69,7 +69,8 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     held = heldout_scenes(meta, scenes.names, model_path)
     scenes = scenes.subset(held)
     transitions = ecfg["transitions"]
-    captured = set(np.round(scenes.levels[0], 4).tolist())
+    # rounded on the float64 side: a float32 0.3 is 0.30000001, never the config's 0.3
+    captured = {round(float(k), 4) for k in scenes.levels[0]}
     usable = [t for t in transitions if round(t[0], 4) in captured and round(t[1], 4) in captured]
     if not usable:
         raise InputError(static_path, f"no transition of {transitions} is between captured levels")

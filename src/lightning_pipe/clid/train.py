@@ -104,12 +104,15 @@ def fit(model: CLIDNet, sampler: BatchSampler, steps: int, lr: float,
 def heldout_monitor(scenes: Any, transitions: Sequence[Sequence[float]],
                     device: torch.device) -> Monitor:
     """Mean CLID PSNR/SSIM over ``scenes`` and ``transitions``, against the capture and the
-    noise-free target (as Table I)."""
+    noise-free target, with Table I's metrics but the raw network: no Lee filter and no ρ
+    calibration (fitted after training), so its last point is not Table I's number."""
     from lightning_pipe.clid import evaluate as ev
     from lightning_pipe.clid.infer import decompose
 
-    levels = sorted({float(k) for lv in scenes.levels for k in lv})
-    usable = [(a, b) for a, b in transitions if a in levels and b in levels]
+    # rounded on the float64 side: a float32 0.3 is 0.30000001, never the config's 0.3
+    levels = sorted({round(float(k), 4) for lv in scenes.levels for k in lv})
+    usable = [(a, b) for a, b in transitions
+              if round(float(a), 4) in levels and round(float(b), 4) in levels]
 
     def probe(model: CLIDNet) -> dict[str, float]:
         def decompose_fn(images: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -182,7 +185,11 @@ def train_stage(stage: str, data_path: str | Path, out_path: str | Path, log_csv
         if len(scenes.names) < 2:
             raise InputError(data_path, "fine-tuning needs at least two static scenes "
                                         "(one is held out)")
-        train_names, heldout = split_scenes(scenes.names, st["heldout_fraction"], st["split_seed"])
+        try:
+            train_names, heldout = split_scenes(scenes.names, st["heldout_fraction"],
+                                                st["split_seed"])
+        except ValueError as exc:
+            raise InputError(data_path, str(exc)) from exc
         split = {"seed": st["split_seed"], "fraction": st["heldout_fraction"],
                  "train": train_names, "heldout": heldout}
         heldout_set = scenes.subset(heldout[:st["curve_scenes"]])

@@ -45,8 +45,8 @@ from lightning_pipe.sim.viewpoints import (
     sample_robot_viewpoint,
     sample_viewpoint,
 )
+from lightning_pipe.stills import PROCEDURAL, still_name
 
-PROCEDURAL = "procedural"
 # The keys of a config static/mit block (and of the simulators' --params) that pick the source.
 SOURCE_KEYS = ("buildings", "building_fraction", "share", "brightness", "photometry",
                "distance_m", "viewpoints")
@@ -335,12 +335,7 @@ def still_views(count: int, seed: int, width: int, height: int, purpose: str,
                 break
         else:
             raise RuntimeError(f"still {j}: no usable view in 20 scenes")
-        yield f"{purpose}{j:04d}_{building}", balanced[0], balanced[1]
-
-
-def building_of(still_name: str) -> str:
-    """The building (scenario name or ``procedural``) a still's name says it comes from."""
-    return still_name.split("_", 1)[1]
+        yield still_name(purpose, j, building), balanced[0], balanced[1]
 
 
 def share_summary(shares: Sequence[float]) -> dict[str, float]:

@@ -25,11 +25,11 @@ from lightning_pipe.sensor import SensorModel
 from lightning_pipe.sim.procedural import (
     StillSource,
     ambient_share,
-    building_of,
     share_summary,
     still_views,
 )
 from lightning_pipe.sim.robot import VirtualRobot, capture_dn, noise_rng
+from lightning_pipe.stills import building_of
 
 log = logging.getLogger(__name__)
 
