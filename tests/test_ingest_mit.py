@@ -146,6 +146,15 @@ def test_bad_mit_inputs_fail_cleanly(tmp_path, capsys, case):
     assert digest(root) == before
 
 
+def test_an_output_on_one_of_the_datasets_exr_files_is_refused(tmp_path, capsys):
+    root = make_mit(tmp_path / "mit")
+    before = digest(root)
+    rc = main(["ingest-mit", "--root", str(root), "--out", str(root / "main_room2/dir_0_mip2.exr"),
+               "--params", '{"mip": 2, "height": 8, "width": 12}'])
+    assert rc == 2 and "output is the input" in capsys.readouterr().err
+    assert digest(root) == before
+
+
 def test_empty_root_and_bad_params(tmp_path):
     (tmp_path / "mit").mkdir()
     with pytest.raises(InputError, match="no scene folder holds"):

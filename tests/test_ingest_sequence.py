@@ -226,6 +226,23 @@ def test_sensor_levels_params_first_then_record(tmp_path):
     assert sensor["black_level"] == 0 and sensor["white_level"] == 4095
 
 
+@pytest.mark.parametrize(("name", "text", "needle"), [
+    ("black_level", "nan", "is not finite"), ("white_level", "inf", "is not finite"),
+    ("full_well_e", "nan", "is not finite"), ("read_noise_e", "x", "is not a number")])
+def test_a_recorded_sensor_value_that_is_not_a_finite_number_is_refused(name, text, needle):
+    """One line naming the bag and the value, not a traceback or a NaN in the table's JSON."""
+    from types import SimpleNamespace
+
+    from lightning_pipe.formats.rosbag import SENSOR_METADATA_NAME
+    from lightning_pipe.ingest.sequence import _recorded_sensor
+
+    bag = SimpleNamespace(path="run.mcap", metadata={SENSOR_METADATA_NAME: {name: text}})
+    with pytest.raises(InputError, match=f"{name} = '{text}' {needle}"):
+        _recorded_sensor(bag)
+    with pytest.raises(ValueError, match="finite"):
+        SensorModel(full_well_e=math.nan)
+
+
 def test_level_fallback_and_missing_level(tmp_path):
     bag = make_bag(tmp_path / "run.mcap", frames=2, levels=False)
     with pytest.raises(InputError, match="capture_level"):

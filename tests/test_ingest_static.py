@@ -157,6 +157,31 @@ def test_bad_manifest(tmp_path):
         ingest_static(root, tmp_path / "s.parquet", {})
 
 
+@pytest.mark.parametrize("target", ["manifest.json", "kitchen/level_050.dng",
+                                    "office/light.exr"])
+def test_an_output_on_one_of_the_datasets_files_is_refused(tmp_path, capsys, target):
+    """--out inside the dataset must not replace its manifest, a still or a ground-truth EXR
+    (found by a review: the manifest became a Parquet file)."""
+    root = make_static(tmp_path / "static")
+    before = digest(root)
+    rc = main(["ingest-static", "--root", str(root), "--out", str(root / target)])
+    assert rc == 2 and "output is the input" in capsys.readouterr().err
+    assert digest(root) == before
+
+
+@pytest.mark.parametrize(("manifest", "needle"), [
+    ({"scenes": [".."], "levels": LEVELS}, "'scenes' must be a non-empty list of names"),
+    ({"scenes": ["kitchen"], "levels": [0.5, 0.504]}, "name one still file twice"),
+])
+def test_manifest_names_that_would_leave_the_root_or_collide_are_refused(tmp_path, manifest,
+                                                                          needle):
+    root = make_static(tmp_path / "static")
+    (root / "manifest.json").write_text(json.dumps({**manifest, "height": H, "width": W}))
+    with pytest.raises(InputError, match=needle):
+        ingest_static(root, tmp_path / "s.parquet", {})
+    assert not (tmp_path / "s.parquet").exists()
+
+
 def test_read_dng_refuses_a_tiff_photo(tmp_path):
     import tifffile
 

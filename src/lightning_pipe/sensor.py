@@ -8,6 +8,7 @@ Linear unit: 1.0 is the clipping point, i.e. ``white_level - black_level`` DN, w
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -30,8 +31,9 @@ class SensorModel:
             raise ValueError(f"unknown CFA pattern {self.cfa}; use one of {CFA_PATTERNS}")
         if not 0 <= self.black_level < self.white_level <= 2**self.bit_depth - 1:
             raise ValueError("need 0 <= black_level < white_level <= 2**bit_depth - 1")
-        if self.full_well_e <= 0 or self.read_noise_e < 0:
-            raise ValueError("full_well_e must be > 0 and read_noise_e >= 0")
+        if not (math.isfinite(self.full_well_e) and math.isfinite(self.read_noise_e)
+                and self.full_well_e > 0 and self.read_noise_e >= 0):  # NaN fails every test
+            raise ValueError("full_well_e must be finite and > 0, read_noise_e finite and >= 0")
 
     @property
     def dn_range(self) -> int:

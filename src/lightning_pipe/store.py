@@ -144,8 +144,12 @@ class TensorTableWriter:
             if exc_type is None:
                 self._flush()
             self._writer.close()
-        finally:
-            self._ctx.__exit__(exc_type, exc, tb)
+        except BaseException as failed:
+            # the last row group or the footer failed (a bad value, a full disk, a signal):
+            # the temporary is half a table, so it must not be moved into place
+            self._ctx.__exit__(type(failed), failed, failed.__traceback__)
+            raise
+        self._ctx.__exit__(exc_type, exc, tb)
 
 
 _NUMPY_OF_ARROW = {pa.int8(): np.int8, pa.int16(): np.int16, pa.int32(): np.int32,

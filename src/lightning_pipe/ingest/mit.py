@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from lightning_pipe.atomic import refuse_overwriting_inputs
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.formats.exr import read_exr
 from lightning_pipe.params import defaults, filled, get_bool, get_choice, get_number
@@ -129,6 +130,9 @@ def ingest_mit(root: str | Path, out_path: str | Path, params: MitParams) -> int
 
     root = Path(root)
     scenes, skipped = find_scenes(root, params)
+    # --out inside the dataset must not replace one of its EXR files
+    refuse_overwriting_inputs([p for scene in scenes for p in pair_paths(root / scene, params.mip)],
+                              [out_path])
     shape = (params.height, params.width, 3)
     metadata = {"height": params.height, "width": params.width, "mip": params.mip,
                 "root": str(root), "scenes": scenes, "scenes_skipped": skipped,

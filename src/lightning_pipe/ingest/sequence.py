@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -257,9 +258,12 @@ def _recorded_sensor(bag: BagReader) -> dict[str, Any]:
             continue
         try:
             number = float(text)
-        except ValueError as exc:
+        except (TypeError, ValueError) as exc:
             raise InputError(bag.path, f"metadata {SENSOR_METADATA_NAME}: {name} = {text!r} "
                                        "is not a number") from exc
+        if not math.isfinite(number):
+            raise InputError(bag.path, f"metadata {SENSOR_METADATA_NAME}: {name} = {text!r} "
+                                       "is not finite")
         out[name] = int(number) if name in ("bit_depth", "black_level", "white_level") else number
     return out
 

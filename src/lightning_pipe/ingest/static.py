@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from lightning_pipe.atomic import refuse_overwriting_inputs
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.formats.demosaic import decode_linear
 from lightning_pipe.formats.dng import RawStill, read_dng
@@ -61,7 +62,8 @@ def read_manifest(path: Path) -> Manifest:
         raise InputError(path, f"manifest lacks {missing}")
     scenes, levels = data["scenes"], data["levels"]
     if not isinstance(scenes, list) or not scenes or not all(
-            isinstance(s, str) and s and "/" not in s for s in scenes):
+            isinstance(s, str) and s and "/" not in s and "\\" not in s and s not in (".", "..")
+            for s in scenes):
         raise InputError(path, f"'scenes' must be a non-empty list of names, got {scenes!r}")
     if len(set(scenes)) != len(scenes):
         raise InputError(path, "'scenes' lists a scene twice")
@@ -72,6 +74,10 @@ def read_manifest(path: Path) -> Manifest:
     if not all(0.0 <= v <= 1.0 for v in fractions) or len(set(fractions)) != len(fractions):
         raise InputError(path, f"'levels' must be distinct values in [0, 1] (or percent), "
                                f"got {levels!r}")
+    files = [Manifest.level_file(v) for v in fractions]
+    if len(set(files)) != len(files):
+        raise InputError(path, f"'levels' {levels!r} name one still file twice ({files}): "
+                               "levels are stored at whole percent")
     height, width = data["height"], data["width"]
     if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in (height, width)):
         raise InputError(path, f"'height' and 'width' must be positive integers, got "
@@ -116,6 +122,11 @@ def ingest_static(root: str | Path, out_path: str | Path, params: Mapping[str, A
         present = [(root / scene / name).is_file() for _, name in GROUND_TRUTH]
         if any(present) and not all(present):
             raise InputError(root / scene, "has only one of ambient.exr and light.exr")
+    # --out inside the dataset must not replace one of its own files (the manifest, a still)
+    inputs = [root / "manifest.json"] + [root / scene / manifest.level_file(level)
+                                         for scene in scenes for level in manifest.levels]
+    inputs += [root / scene / name for scene in scenes for _, name in GROUND_TRUTH]
+    refuse_overwriting_inputs([p for p in inputs if p.exists()], [out_path])
 
     first_path = root / scenes[0] / manifest.level_file(manifest.levels[0])
     first = read_dng(first_path)
