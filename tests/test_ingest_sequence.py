@@ -243,6 +243,44 @@ def test_a_recorded_sensor_value_that_is_not_a_finite_number_is_refused(name, te
         SensorModel(full_well_e=math.nan)
 
 
+def test_an_unchunked_bag_is_read_in_file_order_with_the_same_frames(tmp_path, monkeypatch):
+    """rosbag2's noChunking writes no chunk indexes; ordering such a bag by log time would make
+    the mcap reader sort all of it in memory, so it is read in file order (found by a review:
+    memory grew with the bag), and gives the same table as the chunked bag."""
+    import functools
+
+    import mcap_ros2.writer
+
+    from lightning_pipe.formats.rosbag import BagReader
+
+    chunked = make_bag(tmp_path / "chunked.mcap", frames=6)
+    monkeypatch.setattr(mcap_ros2.writer, "McapWriter",
+                        functools.partial(mcap_ros2.writer.McapWriter, use_chunking=False))
+    flat = make_bag(tmp_path / "flat.mcap", frames=6)
+    assert BagReader(chunked).indexed and not BagReader(flat).indexed
+    for bag in (chunked, flat):
+        ingest_sequence(bag, tmp_path / f"{bag.stem}.parquet", None, SequenceParams())
+    a, b = FrameTable(tmp_path / "chunked.parquet"), FrameTable(tmp_path / "flat.parquet")
+    np.testing.assert_array_equal(a.timestamps_ns, b.timestamps_ns)
+    np.testing.assert_array_equal(a.images(list(range(6))), b.images(list(range(6))))
+
+
+@pytest.mark.parametrize("p3", [0.0, 12.0])
+def test_a_right_camera_info_with_a_bad_baseline_is_refused_beside_config_intrinsics(p3):
+    """With the intrinsics from config, the right CameraInfo's baseline is checked as it is
+    with the bag's own (found by a review: P[3] = 0 silently gave a baseline of -0.0 m)."""
+    from types import SimpleNamespace
+
+    from lightning_pipe.ingest.sequence import _given_calibration
+
+    given = {"fx": 100.0, "fy": 100.0, "cx": 16.0, "cy": 12.0, "baseline_m": 0.1}
+    right = SimpleNamespace(p=[100.0, 0, 16.0, p3, 0, 100.0, 12.0, 0, 0, 0, 1, 0])
+    with pytest.raises(InputError, match=f"P\\[3\\] = {p3} gives baseline"):
+        _given_calibration("run.mcap", given, right, 24, 32, stereo=True)
+    good = SimpleNamespace(p=[100.0, 0, 16.0, -12.0, 0, 100.0, 12.0, 0, 0, 0, 1, 0])
+    assert _given_calibration("run.mcap", given, good, 24, 32, True).baseline_m == pytest.approx(0.12)
+
+
 def test_level_fallback_and_missing_level(tmp_path):
     bag = make_bag(tmp_path / "run.mcap", frames=2, levels=False)
     with pytest.raises(InputError, match="capture_level"):

@@ -102,7 +102,9 @@ class TensorTableWriter:
         ctx = atomic_path(self.path)
         tmp = ctx.__enter__()
         self._ctx = ctx
-        self._writer = pq.ParquetWriter(tmp, self.schema, compression="zstd")
+        # page checksums: a flipped byte in a page is an error on reading, not other pixels
+        self._writer = pq.ParquetWriter(tmp, self.schema, compression="zstd",
+                                        write_page_checksum=True)
         return self
 
     def append(self, **values: Any) -> None:
@@ -186,8 +188,8 @@ class TensorTableReader:
         if not self.path.is_file():
             raise InputError(self.path, "file does not exist")
         try:
-            self._file = pq.ParquetFile(self.path)
-        except (pa.ArrowInvalid, OSError) as exc:
+            self._file = pq.ParquetFile(self.path, page_checksum_verification=True)
+        except (pa.ArrowException, OSError, ValueError) as exc:  # also undecodable metadata
             raise InputError(self.path, f"not a readable Parquet file ({exc})") from exc
         raw = (self._file.schema_arrow.metadata or {}).get(METADATA_KEY)
         if raw is None:
@@ -220,7 +222,27 @@ class TensorTableReader:
             raise ValueError(f"{name} is an array column; use iter_batches or take")
         if name not in self._file.schema_arrow.names:
             raise InputError(self.path, f"has no column '{name}'")
-        return scalar_column_to_numpy(self._file.read(columns=[name]).column(name))
+        with self._reading():
+            values = scalar_column_to_numpy(self._file.read(columns=[name]).column(name))
+        self._check_rows(len(values))
+        return values
+
+    def _check_rows(self, rows: int) -> None:
+        """A damaged page header can make a page decode to fewer values than the footer
+        counts; that is corruption, not a shorter table."""
+        if rows != self.num_rows:
+            raise InputError(self.path, f"corrupt Parquet data: read {rows} rows, the footer "
+                                        f"says {self.num_rows}")
+
+    @contextlib.contextmanager
+    def _reading(self) -> Iterator[None]:
+        """A damaged page (a checksum that fails, a page that does not decode) is an
+        InputError naming the file, not a bare Arrow error without it."""
+        try:
+            yield
+        except (OSError, ValueError, pa.ArrowException) as exc:
+            raise InputError(self.path, f"corrupt Parquet data ({type(exc).__name__}: "
+                                        f"{exc})") from exc
 
     def _decode(self, name: str, values: pa.Array) -> np.ndarray:
         spec = self.arrays[name]
@@ -246,7 +268,15 @@ class TensorTableReader:
         for name in names:
             if name not in self._file.schema_arrow.names:
                 raise InputError(self.path, f"has no column '{name}'")
-        for batch in self._file.iter_batches(batch_size=batch_size, columns=list(names)):
+        batches = self._file.iter_batches(batch_size=batch_size, columns=list(names))
+        rows = 0
+        while True:
+            with self._reading():
+                batch = next(batches, None)
+            if batch is None:
+                self._check_rows(rows)
+                return
+            rows += batch.num_rows
             yield {
                 name: self._decode(name, batch.column(name)) if name in self.arrays
                 else batch.column(name).to_numpy(zero_copy_only=False)
@@ -262,7 +292,8 @@ class TensorTableReader:
         starts = np.cumsum([0] + [self._file.metadata.row_group(g).num_rows
                                   for g in range(self._file.num_row_groups)])
         groups = sorted({int(np.searchsorted(starts, r, side="right") - 1) for r in rows})
-        table = self._file.read_row_groups(groups, columns=list(names))
+        with self._reading():
+            table = self._file.read_row_groups(groups, columns=list(names))
         offsets = {g: int(starts[g]) for g in groups}
         base, position = [], 0
         for g in groups:

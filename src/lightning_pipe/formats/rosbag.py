@@ -335,6 +335,10 @@ class BagReader:
                                  ) from exc
         if summary is None:
             raise InputError(self.path, "MCAP file has no summary section (truncated?)")
+        # Without chunk indexes (rosbag2's noChunking) the mcap reader can order messages by
+        # log time only by sorting the whole bag in memory; such a bag is read in file order
+        # instead, and its log times are checked to increase (``messages``).
+        self.indexed = bool(summary.chunk_indexes)
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
         self.topics: dict[str, TopicInfo] = {}
         for channel_id, channel in summary.channels.items():
@@ -366,7 +370,8 @@ class BagReader:
 
         with open(self.path, "rb") as fh:
             reader = make_reader(fh, validate_crcs=True, decoder_factories=[DecoderFactory()])
-            stream = reader.iter_decoded_messages(topics=topics, log_time_order=True)
+            stream = reader.iter_decoded_messages(topics=topics, log_time_order=self.indexed)
+            last = -1
             while True:
                 try:
                     _schema, channel, message, decoded = next(stream)
@@ -375,7 +380,13 @@ class BagReader:
                 except Exception as exc:  # decompression, CRC, CDR and record errors
                     raise InputError(self.path, f"corrupt MCAP data ({type(exc).__name__}: "
                                                 f"{exc})") from exc
-                yield channel.topic, int(message.log_time), decoded
+                log_time = int(message.log_time)
+                if log_time < last:  # only possible in file order (an unchunked bag)
+                    raise InputError(self.path, f"unchunked MCAP whose messages are not in "
+                                                f"log-time order (at {log_time} ns); re-chunk "
+                                                "it with `mcap convert`")
+                last = log_time
+                yield channel.topic, log_time, decoded
 
 
 def calibration_from_camera_info(info: Any, right_info: Any | None) -> PinholeCalibration:

@@ -424,6 +424,10 @@ def _given_calibration(source: Path, given: Mapping[str, Any], right_info: Any, 
     if stereo:
         if right_info is not None and float(right_info.p[0]) > 0:
             baseline = -float(right_info.p[3]) / float(right_info.p[0])
+            if not baseline > 0:  # the same check as with the bag's own intrinsics
+                raise InputError(source, f"right CameraInfo P[3] = {right_info.p[3]} gives "
+                                         f"baseline {baseline} m; expected P[3] = "
+                                         "-fx·baseline < 0")
         elif given.get("baseline_m") is not None:
             baseline = float(given["baseline_m"])
         else:
