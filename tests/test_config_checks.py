@@ -138,6 +138,12 @@ BAD = [
     (lambda c: c["policy"].update(decision_interval=7), "policy.decision_interval"),
     # the virtual robot records at 10 Hz: another frame rate would only change the interval
     (lambda c: c["policy"]["online"].update(frame_rate_hz=20), "policy.online.frame_rate_hz"),
+    # a control rate that is no whole fraction of the frame rate (20 Hz: 0 frames; 4 Hz: 2.5)
+    (lambda c: c["policy"]["online"].update(control_hz=20), "policy.online.control_hz"),
+    (lambda c: c["policy"]["online"].update(control_hz=4), "policy.online.control_hz"),
+    # an online run in a training sequence's building would test ILC where it trained
+    (lambda c: c["policy"]["online"]["runs"].update(leak={"scenario": "darklab", "seed": 11}),
+     "policy.online.runs.leak.scenario"),
 ]
 
 

@@ -140,6 +140,17 @@ def _refuse_derived_interval(raw_policy: Any, config: Mapping[str, Any]) -> None
              f"(= {derived}); set control_hz instead")
 
 
+def _require_whole_decision_interval(config: Mapping[str, Any]) -> None:
+    """The policy decides every ``frame_rate_hz / control_hz`` frames: a whole number of at
+    least one. Rounding another ratio would change the control rate silently (4 Hz at 10 Hz
+    became 5 Hz) or give an interval of 0 (20 Hz)."""
+    online = config["policy"]["online"]
+    ratio = online["frame_rate_hz"] / online["control_hz"]
+    _require(ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-9, "policy.online.control_hz",
+             f"must divide the frame rate {online['frame_rate_hz']:g} Hz into a whole number "
+             f"of frames per decision, got {online['control_hz']:g} Hz ({ratio:g} frames)")
+
+
 def _require_simulator_frame_rate(config: Mapping[str, Any]) -> None:
     """``policy.online.frame_rate_hz`` sets the decision interval only; the virtual robot
     records its online runs at its paths' own rate. Another value would give the policy
@@ -172,6 +183,7 @@ def check_config(config: dict[str, Any]) -> None:
     filled = validate_config(config)
     config.clear()
     config.update(filled)
+    _require_whole_decision_interval(config)
     _refuse_derived_interval(raw_policy, config)
     _require_simulator_frame_rate(config)
     levels = [float(k) for k in config["levels"]]
@@ -214,11 +226,17 @@ def check_config(config: dict[str, Any]) -> None:
         _require(name not in RESERVED_VARIANT_NAMES, f"clid_variants.{name}",
                  "is a name the workflow gives the variants' comparison files; rename it")
         clid_variant_settings(config, name)
+    trained_on = {entry.get("scenario") for entry in config["sequences"].values()
+                  if entry.get("role") == "train" and entry.get("source", "sim") == "sim"}
     for run, entry in config["policy"]["online"]["runs"].items():
         check_name(run, f"policy.online.runs.{run}")
         check_name(entry["scenario"], f"policy.online.runs.{run}.scenario")
         _require(entry["scenario"] in known, f"policy.online.runs.{run}.scenario",
                  f"unknown scenario {entry['scenario']!r} (known: {', '.join(known)})")
+        # an online run tests the policy where it never trained: not a training building
+        _require(entry["scenario"] not in trained_on, f"policy.online.runs.{run}.scenario",
+                 f"{entry['scenario']!r} is a training sequence's building; an online run "
+                 "must come from a building no training sequence does")
 
 
 def _check_ingest_sensor(block: Any, key: str) -> None:

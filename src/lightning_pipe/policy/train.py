@@ -256,6 +256,10 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
                             multiplicity[train_rows])
     loss_fn = WeightedCrossEntropy(torch.from_numpy(weights), params.label_smoothing)
     plain_loss = WeightedCrossEntropy(torch.from_numpy(weights))
+    # Validation weighs every level alike: the training weights give a level that no training
+    # row holds weight 0, and validation rows at it would then count for nothing, so the
+    # checkpoint chosen on them could be any epoch.
+    val_loss_fn = WeightedCrossEntropy(torch.ones(params.num_levels))
     if params.targets == "held_regret":
         if not tuples.has_regret:
             raise InputError(tuples.path, "policy.targets is held_regret but the tuples carry "
@@ -335,11 +339,11 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
             # images would double the cost of an epoch.
             train_loss = running[0] / max(running[2], 1e-12)
             train_acc = running[1] / max(running[3], 1e-12)
-            val_loss, val_acc = _evaluate_images(model, tuples, val_rows, plain_loss,
+            val_loss, val_acc = _evaluate_images(model, tuples, val_rows, val_loss_fn,
                                                  params.batch_size)
         else:
             train_loss, train_acc = _evaluate_head(model, data, train_t, plain_loss)
-            val_loss, val_acc = _evaluate_head(model, data, val_t, plain_loss)
+            val_loss, val_acc = _evaluate_head(model, data, val_t, val_loss_fn)
         # Plain Python numbers: the summary goes into a weights_only checkpoint.
         log_rows.append({"epoch": epoch, "train_loss": float(train_loss),
                          "train_accuracy": float(train_acc), "val_loss": float(val_loss),
