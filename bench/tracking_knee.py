@@ -36,9 +36,14 @@ from lightning_pipe.scores.cache import read_scores
 BIN_EDGES = tuple(defaults("oracle.calibration.tracking_risk")["bins"])
 
 
-def level_samples(results: Path, seq: str) -> tuple[np.ndarray, np.ndarray]:
+MIN_RUN = int(defaults("evaluation")["min_run"])
+
+
+def level_samples(results: Path, seq: str, min_run: int = MIN_RUN
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """(M(k, k) of each frame pair, tracked share of frame t) over every constant level that
-    has runs: the samples the oracle's tracking risk is fitted on (``oracle/risk.py``)."""
+    has runs: the samples the oracle's tracking risk is fitted on (``oracle/risk.py``; a frame
+    is tracked inside a stretch of ``min_run`` OK frames, the evaluation's count)."""
     scores = read_scores(results / "scores" / f"{seq}.npz")
     runs = {}
     for level in scores.levels:  # float32 in the cache: back to its decimal
@@ -46,8 +51,7 @@ def level_samples(results: Path, seq: str) -> tuple[np.ndarray, np.ndarray]:
         found = sorted((results / "slam" / seq / constant_name(decimal)).glob("run*/states.csv"))
         if found:
             runs[decimal] = [read_states(path)[1] for path in found]
-    return sweep_samples(scores.M, scores.levels, runs, seq,
-                         min_run=int(defaults("evaluation")["min_run"]))
+    return sweep_samples(scores.M, scores.levels, runs, seq, min_run=min_run)
 
 
 def binned(m_values: np.ndarray, tracked: np.ndarray) -> list[tuple[float, float, int, float]]:

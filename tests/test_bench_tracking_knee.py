@@ -49,7 +49,9 @@ def test_level_samples_pair_each_level_s_m_with_its_constant_runs(tmp_path: Path
     for name, states in (("const030", ["OK", "LOST", "OK"]), ("const100", ["OK", "OK", "OK"])):
         (root / name).mkdir(parents=True)
         _run(root / name, "run0", states)
-    m_values, tracked = tk.level_samples(tmp_path, "s")   # const000 has no runs: left out
+    m_values, tracked = tk.level_samples(tmp_path, "s", min_run=1)   # const000: no runs, out
     np.testing.assert_allclose(m_values, [0.05, 0.05, 0.2, 0.2])
     np.testing.assert_allclose(tracked, [1.0, 0.0, 1.0, 1.0])
+    # at the evaluation's 10 OK frames in a row, these 3-frame runs track nothing
+    np.testing.assert_allclose(tk.level_samples(tmp_path, "s")[1], np.zeros(4))
     assert tk.binned(m_values, tracked)[0][:2] == (0.04, 0.06)  # the schema's bins
