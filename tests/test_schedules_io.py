@@ -103,3 +103,10 @@ def test_schedule_checks_its_columns():
         Schedule("x", np.arange(3), np.arange(2), np.zeros(3), LEVELS)
     with pytest.raises(ValueError, match="outside"):
         Schedule("x", np.arange(2), np.arange(2), np.array([0, 11]), LEVELS)
+
+
+def test_level_key_joins_float32_levels_and_config_floats():
+    from lightning_pipe.levels import level_key
+
+    assert float(np.float32(0.3)) != 0.3 and level_key(np.float32(0.3)) == level_key(0.3) == 0.3
+    assert level_key(0.25) != level_key(0.26)

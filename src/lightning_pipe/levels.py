@@ -23,6 +23,12 @@ CONSTANT_PREFIX = "const"
 _CONSTANT = re.compile(rf"^{CONSTANT_PREFIX}(\d{{3}})$")
 
 
+def level_key(level: float) -> float:
+    """A light level as a lookup key: a table's float32 0.3 (0.30000001) and the config's
+    0.3 give the same key (levels are whole percents; 4 decimals leave room to spare)."""
+    return round(float(level), 4)
+
+
 def level_tag(prefix: str, level: float) -> str:
     """``level_tag('ref', 0.5) == 'ref050'``: recordings named by percent, three digits."""
     percent = round(float(level) * 100)

@@ -240,7 +240,7 @@ class TensorTableReader:
         InputError naming the file, not a bare Arrow error without it."""
         try:
             yield
-        except (OSError, ValueError, pa.ArrowException) as exc:
+        except (OSError, pa.ArrowException) as exc:
             raise InputError(self.path, f"corrupt Parquet data ({type(exc).__name__}: "
                                         f"{exc})") from exc
 

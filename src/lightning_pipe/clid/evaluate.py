@@ -30,6 +30,7 @@ from tqdm import tqdm
 
 from lightning_pipe.clid.data import SceneSet
 from lightning_pipe.imaging import GAMMA, LUMA, linear_to_gray8, linear_to_rgb8, mean_intensity
+from lightning_pipe.levels import level_key
 from lightning_pipe.relight import relight
 from lightning_pipe.sensor import SensorModel
 
@@ -197,7 +198,7 @@ def static_predictors(scenes: SceneSet, decompose_fn: Callable[[np.ndarray, np.n
     cache: dict[tuple[str, float], tuple[np.ndarray, np.ndarray]] = {}
 
     def clid(scene: str, k_in: float, k_out: float) -> np.ndarray:
-        key = (scene, round(float(k_in), 4))   # the levels' float32 and the config's floats
+        key = (scene, level_key(k_in))   # the levels' float32 and the config's floats
         if key not in cache:
             if cache and next(iter(cache))[0] != scene:
                 cache.clear()  # scenes are evaluated one after another: keep one
@@ -205,7 +206,7 @@ def static_predictors(scenes: SceneSet, decompose_fn: Callable[[np.ndarray, np.n
             images = np.stack([scenes.capture(scene, k) for k in levels])
             ambient, light = decompose_fn(images, np.asarray(levels, dtype=np.float32))
             for i, k in enumerate(levels):
-                cache[(scene, round(float(k), 4))] = (ambient[i], light[i])
+                cache[(scene, level_key(k))] = (ambient[i], light[i])
         ambient, light = cache[key]
         return relight(ambient, light, colour, k_out)
 

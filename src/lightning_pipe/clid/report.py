@@ -28,6 +28,7 @@ from lightning_pipe.clid.infer import (
 from lightning_pipe.clid.train import resolve_device
 from lightning_pipe.errors import InputError
 from lightning_pipe.frames import FrameTable
+from lightning_pipe.levels import level_key
 from lightning_pipe.tables import write_table
 
 log = logging.getLogger(__name__)
@@ -69,9 +70,8 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
     held = heldout_scenes(meta, scenes.names, model_path)
     scenes = scenes.subset(held)
     transitions = ecfg["transitions"]
-    # rounded on the float64 side: a float32 0.3 is 0.30000001, never the config's 0.3
-    captured = {round(float(k), 4) for k in scenes.levels[0]}
-    usable = [t for t in transitions if round(t[0], 4) in captured and round(t[1], 4) in captured]
+    captured = {level_key(k) for k in scenes.levels[0]}
+    usable = [t for t in transitions if level_key(t[0]) in captured and level_key(t[1]) in captured]
     if not usable:
         raise InputError(static_path, f"no transition of {transitions} is between captured levels")
     # Check every sequence before any output is written.

@@ -108,11 +108,10 @@ def heldout_monitor(scenes: Any, transitions: Sequence[Sequence[float]],
     calibration (fitted after training), so its last point is not Table I's number."""
     from lightning_pipe.clid import evaluate as ev
     from lightning_pipe.clid.infer import decompose
+    from lightning_pipe.levels import level_key
 
-    # rounded on the float64 side: a float32 0.3 is 0.30000001, never the config's 0.3
-    levels = sorted({round(float(k), 4) for lv in scenes.levels for k in lv})
-    usable = [(a, b) for a, b in transitions
-              if round(float(a), 4) in levels and round(float(b), 4) in levels]
+    levels = sorted({level_key(k) for lv in scenes.levels for k in lv})
+    usable = [(a, b) for a, b in transitions if level_key(a) in levels and level_key(b) in levels]
 
     def probe(model: CLIDNet) -> dict[str, float]:
         def decompose_fn(images: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
