@@ -224,7 +224,7 @@ def test_training_on_held_regret_targets(tmp_path):
     root = tmp_path
     sources = [write_sequence(root, "a", 30, seed=0), write_sequence(root, "b", 30, seed=1,
                                                                      phase=2.0)]
-    params = tiny_params(epochs=30, targets="held_regret")
+    params = tiny_params(epochs=30, targets="held_regret", validation_fraction=0.25)
     energies = {}
     for src in sources:
         scores, _ = write_oracle_with_scores(src)
@@ -244,12 +244,43 @@ def test_training_on_held_regret_targets(tmp_path):
     # What the loss optimises: the regret of the policy's choices, far below a random level's.
     regret = summary["train_decision_regret"]
     assert regret["best"] == 0 and regret["policy"] < 0.5 * regret["uniform"]
+    _check_kept_epoch_minimises_the_trained_loss(root, params, summary)
     plain = train_policy(root / "tuples.parquet", clid, tiny_params(epochs=30), root / "q.pt",
                          root / "q.csv")
     assert plain["targets"] == "oracle_level" and plain["regret_temperature"] is None
     # The oracle's level at t is not the best held decision from every previous level, so
     # cloning it leaves more regret than training on the regret itself.
     assert regret["policy"] < 0.5 * plain["train_decision_regret"]["policy"]
+
+
+def _check_kept_epoch_minimises_the_trained_loss(root, params, summary):
+    """The kept checkpoint is the epoch of least validation loss, and that loss is the soft
+    target's cross-entropy (what held_regret trains), recomputed here from the saved model;
+    val_regret is the regret of its own choices."""
+    from lightning_pipe.policy.data import TupleTable
+
+    rows = list(csv.DictReader((root / "log.csv").read_text().splitlines()))
+    val_loss = [float(r["val_loss"]) for r in rows]
+    kept = summary["kept_epoch"]
+    assert kept == 1 + int(np.argmin(val_loss))
+    tuples = TupleTable(root / "tuples.parquet", params)
+    scalars = tuples.scalars()
+    frames = {n: int(v["frames"]) for n, v in tuples.metadata["sequences"].items()}
+    _, val = split_rows(scalars, frames, params.validation_fraction)
+    assert len(val) > 0
+    batch = tuples.rows(val)
+    model, _ = load_policy(root / "p.pt")
+    with torch.no_grad():
+        logits = model(torch.from_numpy(batch["image"]).permute(0, 3, 1, 2),
+                       torch.from_numpy(batch["previous_level"].astype(np.float32)))
+    log_q = torch.log_softmax(logits.double(), dim=1).numpy()
+    soft = soft_targets(batch["regret"], summary["regret_temperature"])
+    weight = batch["multiplicity"].astype(np.float64)
+    expected = float((weight * -(soft * log_q).sum(axis=1)).sum() / weight.sum())
+    assert val_loss[kept - 1] == pytest.approx(expected, rel=1e-3)
+    picked = batch["regret"][np.arange(len(val)), logits.argmax(1).numpy()]
+    assert float(rows[kept - 1]["val_regret"]) == pytest.approx(
+        float((weight * picked).sum() / weight.sum()), rel=1e-3, abs=1e-6)
 
 
 def test_command_line_tuples_with_scores(tmp_path):

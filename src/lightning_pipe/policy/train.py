@@ -24,6 +24,12 @@ default: measured in docs/oracle.md ("ILC trained on regret"), it cut the regret
 policy's decisions on the paper's training tuples from 0.213 to 0.064, and to 0.046 with
 ``observations: every_level`` (the oracle's own level at t scores 0.182 there: it is not
 the best held decision from every previous level).
+
+The kept checkpoint is the epoch of lowest validation loss, and that loss is the one
+training minimises: against the soft target under ``held_regret`` (selecting by the hard
+oracle-level cross-entropy instead kept the epoch that imitated best, not the one that
+decided best, for a loss nothing trained). Validation weighs every level alike. The log
+also carries ``val_regret``, the mean regret of the policy's own validation choices.
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ import csv
 import io
 import logging
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +58,7 @@ from lightning_pipe.policy.params import PolicyParams
 log = logging.getLogger(__name__)
 
 MAX_CLASS_WEIGHT = 10.0
-LOG_COLUMNS = ("epoch", "train_loss", "train_accuracy", "val_loss", "val_accuracy",
+LOG_COLUMNS = ("epoch", "train_loss", "train_accuracy", "val_loss", "val_accuracy", "val_regret",
                "learning_rate", "seconds")
 
 
@@ -196,42 +202,67 @@ def _shuffled_row_batches(rows: np.ndarray, batch_size: int, rng: np.random.Gene
 
 
 def _loss_and_accuracy(logits: torch.Tensor, target: torch.Tensor, weight: torch.Tensor,
-                       loss_fn: WeightedCrossEntropy) -> tuple[float, float, float, float]:
-    """(loss·norm, correct tuples, norm, tuples) of a batch, for weighted means over batches
-    (norm = Σ class weight · multiplicity, the loss's own normaliser)."""
+                       loss_fn: WeightedCrossEntropy, soft: torch.Tensor | None = None,
+                       regret: torch.Tensor | None = None) -> np.ndarray:
+    """(loss·norm, correct tuples, norm, tuples, regret·tuples) of a batch, for weighted
+    means over batches (norm = Σ class weight · multiplicity, the loss's own normaliser).
+
+    ``soft`` makes the loss the one training minimises (held_regret); ``regret`` (N, K)
+    adds the regret of the level the policy picks, 0 without it."""
     norm = float((loss_fn.class_weight[target] * weight).sum())
-    correct = float(((logits.argmax(1) == target).float() * weight).sum())
-    return float(loss_fn(logits, target, weight)) * norm, correct, norm, float(weight.sum())
+    choice = logits.argmax(1)
+    correct = float(((choice == target).float() * weight).sum())
+    picked = 0.0 if regret is None else float(
+        (regret.double().gather(1, choice.view(-1, 1)).view(-1) * weight.double()).sum())
+    return np.array([float(loss_fn(logits, target, weight, soft)) * norm, correct, norm,
+                     float(weight.sum()), picked])
+
+
+def _means(sums: np.ndarray, with_regret: bool) -> tuple[float, float, float]:
+    """(loss, accuracy, regret per tuple) from summed :func:`_loss_and_accuracy` rows."""
+    regret = sums[4] / max(sums[3], 1e-12) if with_regret else float("nan")
+    return sums[0] / max(sums[2], 1e-12), sums[1] / max(sums[3], 1e-12), regret
 
 
 def _evaluate_head(model: IlluminationPolicy, data: dict[str, torch.Tensor], rows: torch.Tensor,
-                   loss_fn: WeightedCrossEntropy) -> tuple[float, float]:
+                   loss_fn: WeightedCrossEntropy, regret: torch.Tensor | None
+                   ) -> tuple[float, float, float]:
+    """(loss, accuracy, regret) on ``rows`` from the cached features; the loss is against
+    the soft target when ``data`` holds one (what training minimises)."""
     if len(rows) == 0:
-        return float("nan"), float("nan")
+        return float("nan"), float("nan"), float("nan")
     model.eval()
     with torch.no_grad():
         logits = model.head(data["features"][rows], data["previous"][rows])
-        loss, correct, norm, count = _loss_and_accuracy(
-            logits, data["target"][rows], data["multiplicity"][rows], loss_fn)
-    return loss / max(norm, 1e-12), correct / max(count, 1e-12)
+        sums = _loss_and_accuracy(logits, data["target"][rows], data["multiplicity"][rows],
+                                  loss_fn, data["soft"][rows] if "soft" in data else None,
+                                  None if regret is None else regret[rows])
+    return _means(sums, regret is not None)
 
 
 def _evaluate_images(model: IlluminationPolicy, tuples: TupleTable, rows: np.ndarray,
-                     loss_fn: WeightedCrossEntropy, batch_size: int) -> tuple[float, float]:
+                     loss_fn: WeightedCrossEntropy, batch_size: int,
+                     soft_of: Callable[[np.ndarray | None], torch.Tensor | None]
+                     ) -> tuple[float, float, float]:
+    """:func:`_evaluate_head` for a fine-tuned encoder, streaming the tuples' images."""
     if len(rows) == 0:
-        return float("nan"), float("nan")
+        return float("nan"), float("nan"), float("nan")
     model.eval()
-    sums = np.zeros(4)
+    sums = np.zeros(5)
+    with_regret = False
     with torch.no_grad():
         for b in range(0, len(rows), batch_size):
             batch = tuples.rows(rows[b:b + batch_size])
             logits = model(torch.from_numpy(batch["image"]).permute(0, 3, 1, 2),
                            torch.from_numpy(batch["previous_level"].astype(np.float32)))
+            regret = batch.get("regret")
+            with_regret = regret is not None
             sums += _loss_and_accuracy(logits,
                                        torch.from_numpy(batch["target_index"].astype(np.int64)),
                                        torch.from_numpy(batch["multiplicity"].astype(np.float32)),
-                                       loss_fn)
-    return sums[0] / max(sums[2], 1e-12), sums[1] / max(sums[3], 1e-12)
+                                       loss_fn, soft_of(regret),
+                                       None if regret is None else torch.from_numpy(regret))
+    return _means(sums, with_regret)
 
 
 def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: PolicyParams,
@@ -280,12 +311,12 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
         log.info("held_regret targets: temperature %.4g (mean top mass %.2f)", temperature,
                  params.regret_target_mass)
 
-    def soft_of(regret_batch: torch.Tensor | np.ndarray | None) -> torch.Tensor | None:
+    def soft_of(regret_batch: np.ndarray | None) -> torch.Tensor | None:
         if temperature is None or regret_batch is None:
             return None
         return torch.from_numpy(soft_targets(np.asarray(regret_batch), temperature))
 
-    soft = soft_of(regret_rows)
+    soft = None if regret_rows is None else soft_of(regret_rows.numpy())
     if soft is not None:
         data["soft"] = soft
     model.head.set_standardisation(data["features"][train_rows])
@@ -309,7 +340,7 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
     for epoch in tqdm(range(1, params.epochs + 1), desc="policy epochs", leave=False):
         epoch_start = time.perf_counter()
         model.train()
-        running = np.zeros(4)
+        running = np.zeros(5)
         if params.finetune_encoder:
             for rows in _shuffled_row_batches(train_rows, params.batch_size, rng):
                 batch = tuples.rows(rows)
@@ -322,7 +353,8 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
                 loss.backward()
                 optimiser.step()
                 scheduler.step()
-                running += _loss_and_accuracy(logits.detach(), target_b, weight_b, plain_loss)
+                running += _loss_and_accuracy(logits.detach(), target_b, weight_b, plain_loss,
+                                              soft_of(batch.get("regret")))
         else:
             order = train_t[torch.randperm(len(train_t), generator=generator)]
             for b in range(0, len(order), params.batch_size):
@@ -339,15 +371,17 @@ def train_policy(tuples_path: str | Path, clid_checkpoint: str | Path, params: P
             # images would double the cost of an epoch.
             train_loss = running[0] / max(running[2], 1e-12)
             train_acc = running[1] / max(running[3], 1e-12)
-            val_loss, val_acc = _evaluate_images(model, tuples, val_rows, val_loss_fn,
-                                                 params.batch_size)
+            val_loss, val_acc, val_regret = _evaluate_images(model, tuples, val_rows,
+                                                             val_loss_fn, params.batch_size,
+                                                             soft_of)
         else:
-            train_loss, train_acc = _evaluate_head(model, data, train_t, plain_loss)
-            val_loss, val_acc = _evaluate_head(model, data, val_t, val_loss_fn)
+            train_loss, train_acc, _ = _evaluate_head(model, data, train_t, plain_loss, None)
+            val_loss, val_acc, val_regret = _evaluate_head(model, data, val_t, val_loss_fn,
+                                                           regret_rows)
         # Plain Python numbers: the summary goes into a weights_only checkpoint.
         log_rows.append({"epoch": epoch, "train_loss": float(train_loss),
                          "train_accuracy": float(train_acc), "val_loss": float(val_loss),
-                         "val_accuracy": float(val_acc),
+                         "val_accuracy": float(val_acc), "val_regret": float(val_regret),
                          "learning_rate": float(optimiser.param_groups[-1]["lr"]),
                          "seconds": time.perf_counter() - epoch_start})
         log.debug("epoch %d: train loss %.4f acc %.3f, val loss %.4f acc %.3f", epoch,
