@@ -52,8 +52,9 @@ def oracle_indices(b: np.ndarray, num_levels: int = len(LEVELS)) -> np.ndarray:
 
 
 def write_sequence(root: Path, name: str, frames: int = 30, seed: int = 0, phase: float = 0.0,
-                   levels=LEVELS, nan_frame: int | None = None) -> SequenceSource:
-    """A decomposition table and its oracle schedule under ``root``."""
+                   levels=LEVELS, nan_frame: int | None = None,
+                   period_ns: int = 100_000_000) -> SequenceSource:
+    """A decomposition table and its oracle schedule under ``root`` (10 Hz by default)."""
     rng = np.random.default_rng(seed)
     texture = rng.uniform(0.2, 1.0, size=(H, W, 3)).astype(np.float32)
     t = np.arange(frames)
@@ -68,11 +69,11 @@ def write_sequence(root: Path, name: str, frames: int = 30, seed: int = 0, phase
                 ambient = ambient.copy()
                 ambient[0, 0, 0] = np.nan
             light = 0.5 * texture[..., :1]
-            writer.append(frame_index=int(i), timestamp_ns=int(i) * 100_000_000,
+            writer.append(frame_index=int(i), timestamp_ns=int(i) * period_ns,
                           ambient=ambient, light=light)
     idx = oracle_indices(b, len(levels))
     schedule = root / f"{name}_oracle.parquet"
-    write_schedule(schedule, Schedule("oracle", t, t * 100_000_000, idx, levels,
+    write_schedule(schedule, Schedule("oracle", t, t * period_ns, idx, levels,
                                       parameters={"test": True}))
     return SequenceSource(name, decomposition, schedule)
 

@@ -13,7 +13,9 @@ from lightning_pipe.policy.data import (
     ChainEnergy,
     SequenceSource,
     TupleTable,
+    check_frame_rate,
     every_level_plan,
+    hold_for_recording,
     observation_plan,
     oracle_energy,
     parse_strides,
@@ -107,6 +109,40 @@ def test_sensor_noise_is_seeded(tmp_path):
     img = {n: TupleTable(tmp_path / f"{n}.parquet").rows([3])["image"] for n in "xyz"}
     np.testing.assert_array_equal(img["x"], img["y"])
     assert not np.array_equal(img["x"], img["z"])
+
+
+@given(st.floats(1.0, 200.0), st.floats(-0.2, 0.2), st.integers(6, 60))
+def test_frame_rate_check_refuses_only_another_rate(rate, departure, frames):
+    """Within 5 % of the rate the interval was derived for passes, beyond it is refused;
+    a dropped frame does not move the median spacing."""
+    period = 1e9 / (rate * (1 + departure))
+    stamps = np.rint(np.arange(frames) * period).astype(np.int64)
+    stamps = np.delete(stamps, frames // 2)  # one dropped frame
+    if abs(1 / (1 + departure) - 1) <= 0.049:
+        check_frame_rate("x.parquet", stamps, rate, 10)
+    elif abs(1 / (1 + departure) - 1) > 0.051:
+        with pytest.raises(InputError, match="x.parquet"):
+            check_frame_rate("x.parquet", stamps, rate, 10)
+    check_frame_rate("x.parquet", stamps, None, 10)  # no rate given: no check
+
+
+@pytest.mark.parametrize(("rate", "expected"), [(10.0, 10), (20.0, 20), (30.0, 30), (15.0, 15),
+                                              (9.6, 10), (None, 10)])
+def test_a_replay_holds_for_the_same_time_at_any_frame_rate(rate, expected):
+    stamps = np.arange(8) * (0 if rate is None else int(1e9 / rate))
+    assert hold_for_recording("x", stamps, None if rate is None else 10.0, 10) == expected
+    assert hold_for_recording("x", stamps, None, 10) == 10
+
+
+def test_tuples_of_a_recording_at_another_rate_are_refused(tmp_path):
+    fast = write_sequence(tmp_path, "fast", frames=12, period_ns=33_333_333)
+    out = tmp_path / "tuples.parquet"
+    with pytest.raises(InputError, match=r"fast_oracle.parquet.*30 Hz.*every 3 frames of 10 Hz"):
+        write_tuples(out, [fast], tiny_params(), frame_rate_hz=10.0)
+    assert not out.exists()
+    write_tuples(out, [write_sequence(tmp_path, "a", frames=12)], tiny_params(),
+                 frame_rate_hz=10.0)
+    assert out.exists()
 
 
 def test_schedule_of_another_length_is_refused_before_writing(tmp_path):

@@ -86,6 +86,22 @@ def test_replay_refuses_nan_frames(tmp_path, policy_file):
     assert not (tmp_path / "ilc.parquet").exists()
 
 
+def test_replay_decides_at_the_control_rate_whatever_the_frame_rate(tmp_path, policy_file):
+    params = tiny_params(decision_interval=2)  # 2 frames of 10 Hz data: 0.2 s
+    controller = Controller.from_checkpoint(policy_file, params)
+    fast = write_sequence(tmp_path, "fast", frames=9, period_ns=50_000_000)  # 20 Hz
+    replay_offline(fast.decomposition, controller.decide, params, tmp_path / "fast.parquet",
+                   frame_rate_hz=10.0)
+    got = read_schedule(tmp_path / "fast.parquet", params.levels).parameters
+    assert got["decision_interval"] == 4 and got["decision_frames"] == [0, 4, 8]
+    # 13 Hz: 0.2 s is 2.6 frames; 3 frames would be a 15 % slower control rate.
+    odd = write_sequence(tmp_path, "odd", frames=9, period_ns=76_923_077)
+    with pytest.raises(InputError, match=r"odd_relit.parquet.*13 Hz"):
+        replay_offline(odd.decomposition, controller.decide, params, tmp_path / "odd.parquet",
+                       frame_rate_hz=10.0)
+    assert not (tmp_path / "odd.parquet").exists()
+
+
 def test_controller_steps_on_any_size_and_refuses_bad_images(policy_file):
     controller = Controller.from_checkpoint(policy_file)
     rng = np.random.default_rng(0)
@@ -155,6 +171,17 @@ def test_command_line_rollout_and_export(tmp_path, policy_file):
     assert main(["rollout", "--model", str(policy_file), "--decomposition", str(src.decomposition),
                  "--out", str(out), "--params", params]) == 0
     assert len(read_schedule(out)) == 9
+    for rate in ("0", "nan", "-3", "ten"):  # a bad --frame-rate-hz: exit 2, nothing written
+        with pytest.raises(SystemExit) as exit_:
+            main(["rollout", "--model", str(policy_file), "--decomposition",
+                  str(src.decomposition), "--out", str(tmp_path / "x.parquet"), "--params",
+                  params, "--frame-rate-hz", rate])
+        assert exit_.value.code == 2
+    assert not (tmp_path / "x.parquet").exists()
+    assert main(["rollout", "--model", str(policy_file), "--decomposition", str(src.decomposition),
+                 "--out", str(tmp_path / "x.parquet"), "--params", params,
+                 "--frame-rate-hz", "13"]) == 2  # 3 frames of 13 Hz data: 2.3 here
+    assert not (tmp_path / "x.parquet").exists()
     onnx_path = tmp_path / "ilc.onnx"
     assert main(["export-onnx", "--model", str(policy_file), "--out", str(onnx_path),
                  "--params", params]) == 0

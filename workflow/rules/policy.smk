@@ -19,6 +19,7 @@ rule policy_tuples:
             for word in ("--sequence", s, relit, schedule, "--scores", s, scores)
         ),
         stage=as_json_arg(policy_params()),
+        frame_rate=config["policy"]["online"]["frame_rate_hz"],
         code=code_version("policy"),
     log:
         "logs/policy/tuples.log",
@@ -29,7 +30,7 @@ rule policy_tuples:
         CONDA_ENV
     shell:
         "lightning-pipe policy-tuples {params.sequences} --out {output:q} "
-        "--params {params.stage:q} > {log:q} 2>&1"
+        "--params {params.stage:q} --frame-rate-hz {params.frame_rate:q} > {log:q} 2>&1"
 
 
 rule policy_train:
@@ -83,6 +84,7 @@ rule policy_replay:
         fill(PATHS.schedule, sched="ilc"),
     params:
         stage=as_json_arg(policy_params()),
+        frame_rate=config["policy"]["online"]["frame_rate_hz"],
         code=code_version("policy"),
     log:
         "logs/policy/replay/{seq}.log",
@@ -93,7 +95,8 @@ rule policy_replay:
         CONDA_ENV
     shell:
         "lightning-pipe rollout --model {input.model:q} --decomposition {input.decomposition:q} "
-        "--out {output:q} --params {params.stage:q} > {log:q} 2>&1"
+        "--out {output:q} --params {params.stage:q} --frame-rate-hz {params.frame_rate:q} "
+        "> {log:q} 2>&1"
 
 
 rule policy_evaluate:

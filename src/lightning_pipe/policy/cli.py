@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +56,7 @@ def cmd_tuples(args: argparse.Namespace) -> int:
     elif params.targets == "held_regret":
         raise ConfigError("policy.targets", "held_regret needs the oracle's energy: give "
                                             "--scores NAME CACHE for every sequence")
-    write_tuples(args.out, sources, params, energies=energies)
+    write_tuples(args.out, sources, params, energies=energies, frame_rate_hz=args.frame_rate_hz)
     return 0
 
 
@@ -89,7 +90,8 @@ def cmd_rollout(args: argparse.Namespace) -> int:
     controller = _controller(args, params)
     replay_offline(args.decomposition, controller.decide, params, args.out,
                    extra_metadata={"model": str(args.model), "backend": args.backend,
-                                   "model_sha256": file_sha256(args.model)})
+                                   "model_sha256": file_sha256(args.model)},
+                   frame_rate_hz=args.frame_rate_hz)
     return 0
 
 
@@ -149,6 +151,23 @@ def cmd_figure(args: argparse.Namespace) -> int:
     return 0
 
 
+def _frame_rate(text: str) -> float:
+    """A positive, finite frame rate in Hz (argparse type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number of Hz, got {text!r}")
+    return value
+
+
+def _add_frame_rate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--frame-rate-hz", type=_frame_rate,
+                   help="the frame rate the decision interval is for "
+                        "(policy.online.frame_rate_hz): a recording at another rate is refused")
+
+
 def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     params_help = "the config block 'policy' as JSON, with the top-level 'levels' merged in"
 
@@ -165,6 +184,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
                         "sequence; needed by policy.targets: held_regret)")
     p.add_argument("--out", required=True, help="tuple table, e.g. results/policy/tuples.parquet")
     p.add_argument("--params", default="{}", help=params_help)
+    _add_frame_rate(p)
     p.set_defaults(func=cmd_tuples)
 
     p = subparsers.add_parser("policy-train", parents=[common],
@@ -184,6 +204,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--decomposition", required=True, help="results/relit/{seq}.parquet")
     p.add_argument("--out", required=True, help="results/schedules/{seq}/ilc.parquet")
     p.add_argument("--params", default="{}", help=params_help)
+    _add_frame_rate(p)
     p.set_defaults(func=cmd_rollout)
 
     p = subparsers.add_parser("rollout-online", parents=[common],

@@ -104,6 +104,65 @@ def every_level_plan(level_index: np.ndarray, num_levels: int
     return [(t, prev, int(idx[t]), ()) for t in range(len(idx)) for prev in range(num_levels)]
 
 
+#: Relative departure of a recording's median frame spacing from the rate the decision
+#: interval was derived for that is still the same rate (clock jitter, a dropped frame),
+#: and the largest change of the control period that rounding a hold to whole frames may
+#: make.
+FRAME_RATE_TOLERANCE = 0.05
+
+
+def recording_rate_hz(timestamp_ns: np.ndarray) -> float | None:
+    """Frame rate from the median spacing of increasing stamps (dropped frames do not
+    count); None with fewer than two distinct stamps."""
+    spacing = np.diff(np.asarray(timestamp_ns, np.int64))
+    spacing = spacing[spacing > 0]
+    return None if len(spacing) == 0 else 1e9 / float(np.median(spacing))
+
+
+def check_frame_rate(path: str | Path, timestamp_ns: np.ndarray, frame_rate_hz: float | None,
+                     decision_interval: int) -> None:
+    """InputError when ``path``'s frames are not at ``frame_rate_hz`` (None: no check).
+
+    Tuples count strides and hold their regrets in frames of the rate the decision
+    interval was derived for (``policy.online.frame_rate_hz / control_hz``). A training
+    recording at another rate would teach decisions at another control rate than the one
+    deployed, silently.
+    """
+    rate = None if frame_rate_hz is None else recording_rate_hz(timestamp_ns)
+    if frame_rate_hz is None or rate is None:
+        return
+    if abs(rate / frame_rate_hz - 1.0) > FRAME_RATE_TOLERANCE:
+        raise InputError(path, f"frames are at {rate:.4g} Hz, but the policy decides every "
+                               f"{decision_interval} frames of {frame_rate_hz:g} Hz data "
+                               f"(policy.online.frame_rate_hz), a hold of "
+                               f"{decision_interval / frame_rate_hz:g} s that would be "
+                               f"{decision_interval / rate:.3g} s here; a training "
+                               f"recording must be at {frame_rate_hz:g} Hz")
+
+
+def hold_for_recording(path: str | Path, timestamp_ns: np.ndarray,
+                       frame_rate_hz: float | None, decision_interval: int) -> int:
+    """Frames per decision on a recording: the same hold time in seconds as
+    ``decision_interval`` frames at ``frame_rate_hz`` (None: ``decision_interval``).
+
+    An offline replay decides at the deployed control rate whatever the recording's rate
+    (a 20 Hz bag holds each command for twice the frames of a 10 Hz one). InputError when
+    no whole number of frames comes within 5 % of that hold time.
+    """
+    rate = None if frame_rate_hz is None else recording_rate_hz(timestamp_ns)
+    if frame_rate_hz is None or rate is None:
+        return decision_interval
+    exact = decision_interval * rate / frame_rate_hz
+    hold = max(1, int(round(exact)))
+    if abs(hold / exact - 1.0) > FRAME_RATE_TOLERANCE:
+        raise InputError(path, f"frames are at {rate:.4g} Hz: a hold of "
+                               f"{decision_interval / frame_rate_hz:g} s "
+                               f"(policy.online.control_hz) is {exact:.3g} frames here, "
+                               f"and {hold} would change the control rate by more than "
+                               f"{100 * FRAME_RATE_TOLERANCE:g} %")
+    return hold
+
+
 def parse_strides(text: str) -> tuple[int, ...]:
     return tuple(int(s) for s in str(text).split(",") if s)
 
@@ -225,15 +284,19 @@ def _check_energy(name: str, energy: ChainEnergy, frames: int, num_levels: int) 
 
 
 def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: PolicyParams,
-                 batch_size: int = 8, energies: Mapping[str, ChainEnergy] | None = None
-                 ) -> dict[str, int]:
+                 batch_size: int = 8, energies: Mapping[str, ChainEnergy] | None = None,
+                 frame_rate_hz: float | None = None) -> dict[str, int]:
     """Stream every sequence's observations into ``path``.
 
     With ``energies`` (the oracle's energy by sequence name) each row also holds its
-    ``regret`` vector. Returns ``{"tuples": N, "observations": rows}``. All inputs are
-    opened and cross-checked before anything is written.
+    ``regret`` vector; with ``frame_rate_hz`` every sequence must be at that rate
+    (:func:`check_frame_rate`). Returns ``{"tuples": N, "observations": rows}``. All
+    inputs are opened and cross-checked before anything is written.
     """
     opened = [open_sequence(s, params) for s in sources]
+    for o in opened:
+        check_frame_rate(o.source.schedule, o.schedule.timestamp_ns, frame_rate_hz,
+                         params.decision_interval)
     names = [o.source.name for o in opened]
     if len(set(names)) != len(names):
         raise InputError(str(path), f"sequence names repeat: {names}")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ from tqdm import tqdm
 
 from lightning_pipe.capture import decomposition_capture_level, sensor_from_metadata
 from lightning_pipe.errors import InputError
-from lightning_pipe.policy.data import as_captured
+from lightning_pipe.policy.data import as_captured, hold_for_recording
 from lightning_pipe.policy.params import PolicyParams
 from lightning_pipe.policy.preprocess import ImageProblem
 from lightning_pipe.relight import DecompositionTable
@@ -74,12 +75,14 @@ def run_hold_loop(num_frames: int, decide: Callable[[int, int], int], params: Po
 
 def replay_offline(decomposition: str | Path, decide_image: Callable[[np.ndarray, float], int],
                    params: PolicyParams, output: str | Path, name: str = "ilc",
-                   extra_metadata: dict[str, Any] | None = None, batch_size: int = 8
-                   ) -> np.ndarray:
+                   extra_metadata: dict[str, Any] | None = None, batch_size: int = 8,
+                   frame_rate_hz: float | None = None) -> np.ndarray:
     """Replay the policy on a recorded sequence's decomposition; write its schedule Parquet.
 
     ``decide_image(linear_image (H, W, 3), level_in_force) -> level_index``. Frames are
-    streamed in order; only decision frames are relit.
+    streamed in order; only decision frames are relit. With ``frame_rate_hz`` (the rate
+    ``params.decision_interval`` is for) the policy decides at the same control rate on a
+    recording at another frame rate (:func:`~lightning_pipe.policy.data.hold_for_recording`).
     """
     table = DecompositionTable(decomposition)
     sensor = sensor_from_metadata(table.metadata, str(table.path))
@@ -89,6 +92,12 @@ def replay_offline(decomposition: str | Path, decide_image: Callable[[np.ndarray
     stamps = table.timestamps_ns.astype(np.int64)
     if len(frames) == 0:
         raise InputError(table.path, "decomposition has no frames")
+    hold = hold_for_recording(table.path, stamps, frame_rate_hz, params.decision_interval)
+    if hold != params.decision_interval:
+        log.info("%s: %d frames per decision (the %d of %g Hz data, at this recording's rate)",
+                 table.path.name, hold, params.decision_interval, frame_rate_hz)
+        params = replace(params, decision_interval=hold,
+                         actuation_delay=min(params.actuation_delay, hold))
     components = table.iter_components(batch_size)
     buffer: dict[str, Any] = {"start": 0, "stop": 0}
 
