@@ -119,3 +119,50 @@ def test_a_denoised_decomposition_counts_as_noise_free():
     assert decomposition_capture_level({"capture_level": 0.5}) == 0.5
     assert decomposition_capture_level({"capture_level": 0.5, "clid_denoise_window": 5}) is None
     assert decomposition_capture_level({"capture_level": 0.5, "clid_denoise_window": None}) == 0.5
+
+
+@pytest.mark.parametrize("level", [0.0, 0.3, 1.0])
+def test_relit_frames_and_recordings_never_share_noise(level):
+    """The simulator's recording of frame t at k and a frame relit to k draw different
+    noise (at 0 % both level keys are 0, and the streams once coincided)."""
+    from lightning_pipe.sim.robot import noise_rng
+
+    for draw in (0, 1):
+        relit = capture_rng(7, 12, level, draw).standard_normal(64)
+        recorded = noise_rng(7, 12, level, draw).standard_normal(64)
+        assert abs(np.corrcoef(relit, recorded)[0, 1]) < 0.5
+    np.testing.assert_array_equal(capture_rng(7, 12, level).standard_normal(8),
+                                  capture_rng(7, 12, level).standard_normal(8))
+
+
+def test_noise_added_to_a_dark_relit_frame_is_not_clipped_at_black():
+    """Relit down from a dim capture, the added read noise keeps its negative half down to
+    DN 0, as a real capture (SensorModel.to_dn) keeps it: the mean DN stays the signal's."""
+    rng = np.random.default_rng(0)
+    source = capture_linear(np.full((256, 256, 3), 0.004, np.float32), SENSOR, rng)
+    image = 0.1 * source
+    dn = capture_dn(image, SENSOR, capture_rng(0, 1, 0.0), source).astype(np.float64)
+    expected = float(mosaic(image, SENSOR.cfa).mean()) * SENSOR.dn_range + SENSOR.black_level
+    assert dn.mean() == pytest.approx(expected, abs=0.3)  # clipping first: +1.3 DN
+    real = SENSOR.to_dn(mosaic(image, SENSOR.cfa), capture_rng(0, 1, 0.0)).astype(np.float64)
+    assert dn.std() == pytest.approx(real.std(), rel=0.1)
+
+
+def test_capture_refuses_nan_and_sensor_refuses_impossible_bit_depths():
+    image = np.full((4, 4, 3), 0.2, np.float32)
+    image[1, 2, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        capture_dn(image, SENSOR, None)
+    with pytest.raises(ValueError, match="bit_depth"):
+        SensorModel(bit_depth=20, white_level=100_000)  # DNs would wrap in uint16
+    with pytest.raises(ValueError, match="integer"):
+        SensorModel(bit_depth=12.0)  # type: ignore[arg-type]
+
+
+def test_the_sensor_decodes_as_ingest_does():
+    """SensorModel.dn_to_linear is ingest's decoder, to the bit."""
+    from lightning_pipe.formats.demosaic import to_linear
+
+    dn = np.random.default_rng(3).integers(0, 4096, (6, 8, 3)).astype(np.uint16)
+    np.testing.assert_array_equal(SENSOR.dn_to_linear(dn),
+                                  to_linear(dn, SENSOR.black_level, SENSOR.white_level))

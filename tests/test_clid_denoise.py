@@ -7,12 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lightning_pipe.capture import capture_linear
 from lightning_pipe.clid.denoise import denoise_decomposition, lee_filter
 from lightning_pipe.sensor import SensorModel
 
 
 def _noisy(clean: np.ndarray, sensor: SensorModel, seed: int) -> np.ndarray:
-    return sensor.record(clean, np.random.default_rng(seed))
+    return capture_linear(clean, sensor, np.random.default_rng(seed))
 
 
 @pytest.mark.parametrize("level", [0.003, 0.02, 0.2])

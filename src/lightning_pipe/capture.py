@@ -47,10 +47,19 @@ def level_key(level: float) -> int:
     return int(round(float(level) * 1000.0))
 
 
+#: Last word of every seed of :func:`capture_rng`. The simulator's recordings are seeded by
+#: the same master seed, frame and level (``sim.robot.noise_rng``, its own tag): without
+#: distinct tags a frame relit to 0 % and the real 0 % recording of it drew the very same
+#: noise (both level keys are 0), and every relit-against-real comparison at 0 % shared one
+#: noise realisation.
+RELIT_STREAM = 0x5E117
+
+
 def capture_rng(seed: int, frame_index: int, level: float, draw: int = 0
                 ) -> np.random.Generator:
     """The generator of one recording of frame ``frame_index`` at ``level``."""
-    return np.random.default_rng([int(seed), int(frame_index), level_key(level), int(draw)])
+    return np.random.default_rng([int(seed), int(frame_index), level_key(level), int(draw),
+                                  RELIT_STREAM])
 
 
 def sensor_from_metadata(metadata: Mapping[str, Any], source: str = "") -> SensorModel:
@@ -98,6 +107,8 @@ def capture_dn(linear: np.ndarray, sensor: SensorModel, rng: np.random.Generator
     linear = np.asarray(linear, dtype=np.float32)
     if linear.ndim != 3 or linear.shape[-1] != 3:
         raise ValueError(f"capture needs an (H, W, 3) image, got {linear.shape}")
+    if not np.isfinite(linear).all():  # the cast to DN would make NaN a silent black
+        raise ValueError("capture of a radiance holding NaN or infinity")
     raw = mosaic(linear, sensor.cfa).astype(np.float64)
     if source is None:
         return sensor.to_dn(raw, rng)
@@ -107,7 +118,9 @@ def capture_dn(linear: np.ndarray, sensor: SensorModel, rng: np.random.Generator
     if rng is not None:
         sigma = np.sqrt(extra_variance(raw, mosaic(src, sensor.cfa), sensor))
         raw = raw + sigma * rng.standard_normal(raw.shape)
-    dn = np.rint(np.clip(raw, 0.0, None) * sensor.dn_range)
+    # Noise below black is kept down to DN 0, as the ADC (and SensorModel.to_dn) keeps it:
+    # clipping at black first cut half the noise of dark pixels and brightened them.
+    dn = np.rint(raw * sensor.dn_range)
     return np.clip(dn + sensor.black_level, 0, sensor.white_level).astype(np.uint16)
 
 

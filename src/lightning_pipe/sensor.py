@@ -27,6 +27,12 @@ class SensorModel:
     cfa: str = "RGGB"
 
     def __post_init__(self) -> None:
+        for name in ("bit_depth", "black_level", "white_level"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer):
+                raise ValueError(f"{name} must be an integer, got {value!r}")
+        if not 8 <= self.bit_depth <= 16:  # DNs are uint16; more bits would wrap
+            raise ValueError(f"bit_depth must be 8..16, got {self.bit_depth}")
         if self.cfa not in CFA_PATTERNS:
             raise ValueError(f"unknown CFA pattern {self.cfa}; use one of {CFA_PATTERNS}")
         if not 0 <= self.black_level < self.white_level <= 2**self.bit_depth - 1:
@@ -66,13 +72,11 @@ class SensorModel:
         return out
 
     def dn_to_linear(self, dn: np.ndarray) -> np.ndarray:
-        """Black-subtract and scale so that 1.0 is the white level (float32)."""
-        linear: np.ndarray = (np.asarray(dn, dtype=np.float32) - self.black_level) / self.dn_range
-        return linear.clip(0.0, 1.0)
+        """Black-subtract and scale so that 1.0 is the white level (float32): ingest's own
+        decoder, so a simulated frame and a captured one agree to the bit."""
+        from lightning_pipe.formats.demosaic import to_linear
 
-    def record(self, linear: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-        """Linear image as this sensor would record it: noise, quantisation and clipping."""
-        return self.dn_to_linear(self.to_dn(linear, rng))
+        return to_linear(np.asarray(dn), self.black_level, self.white_level)
 
     def saturated(self, linear: np.ndarray) -> np.ndarray:
         """Mask of pixels at the clipping point (any channel)."""

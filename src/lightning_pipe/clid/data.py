@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lightning_pipe.capture import capture_linear
 from lightning_pipe.errors import InputError, refuse_non_finite
 from lightning_pipe.sensor import SensorModel
 from lightning_pipe.store import TensorTableReader
@@ -261,8 +262,8 @@ class BatchSampler:
                 k_t = np.concatenate([[0.0, 1.0], self.rng.uniform(0.0, 1.0, self.targets - 2)])
                 k_t = k_t.astype(np.float32)
                 x = self._mixed(ambient, light, k_in)
-                if self.sensor_noise:
-                    x = self.scenes.sensor.record(x, self.rng)
+                if self.sensor_noise:  # the one capture model: CFA noise, then demosaic
+                    x = np.stack([capture_linear(xi, self.scenes.sensor, self.rng) for xi in x])
                 y = self._mixed(ambient, light, k_t)
                 amb = np.clip(ambient, 0.0, 1.0)
             else:

@@ -53,11 +53,18 @@ def decode(dn: np.ndarray, sensor: SensorModel) -> np.ndarray:
     return decode_linear(dn, encoding, sensor.black_level, sensor.white_level)
 
 
+#: Last word of every seed of :func:`noise_rng`, apart from the capture model's
+#: (:data:`lightning_pipe.capture.RELIT_STREAM`): a recording and a relit frame never
+#: share noise.
+RECORDING_STREAM = 0x5EC0
+
+
 def noise_rng(noise_seed: int, frame_index: int, level: float, camera: int = 0
               ) -> np.random.Generator:
     """Independent noise stream per (seed, frame, level, camera)."""
     return np.random.default_rng([int(noise_seed), int(frame_index),
-                                  int(round(level * 1_000_000)), int(camera)])
+                                  int(round(level * 1_000_000)), int(camera),
+                                  RECORDING_STREAM])
 
 
 @dataclass(frozen=True)
