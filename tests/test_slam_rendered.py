@@ -58,6 +58,18 @@ def test_rendered_frames_are_the_ones_a_run_renders_itself(condition, tmp_path):
     assert again == frames
 
 
+def test_a_killed_render_leaves_nothing_behind_the_next(condition, tmp_path):
+    """A render killed outright leaves its temporary (full-size frames); the next render of
+    the same folder removes it."""
+    dec, schedules = condition
+    dead = tmp_path / ".rendered.tmp-999999999"
+    dead.mkdir()
+    (dead / "left.npy").write_bytes(b"partial")
+    runner.render_condition(open_source(decomposition=dec, schedule=schedules[0.3]),
+                            tmp_path / "rendered", slam_params({}))
+    assert not dead.exists() and (tmp_path / "rendered" / "left.npy").is_file()
+
+
 def test_frames_of_another_schedule_are_refused(condition, tmp_path):
     dec, schedules = condition
     params = slam_params({"mode": "stereo"})

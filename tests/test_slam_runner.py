@@ -102,7 +102,7 @@ def test_worker_crash_is_a_failed_run_with_partial_results(tmp_path, monkeypatch
     status = runner.run_slam(open_source(decomposition=dec, schedule=sched), out,
                              slam_params({}), repeat=2, vocab=vocab)
     assert not status["ok"] and status["reason"].startswith("crashed (SIGSEGV) after 2 of 4")
-    assert status["repeat"] == 2 and status["seed"] == 2
+    assert status["repeat"] == 2 and status["capture_noise_seed"] == slam_params({})["seed"]
     assert json.loads((out / "status.json").read_text()) == status
     assert (out / "states.csv").read_text().endswith("1,1.1,OK,40\n")
     t, _ = read_tum(out / "trajectory.tum")
@@ -143,7 +143,7 @@ def test_repeats_in_one_process_fail_only_where_the_engine_died(tmp_path, monkey
                                        slam_params({}), [3, 4, 5], vocab=vocab)
     assert [s["ok"] for s in statuses] == [True, False, True]
     assert [s["repeat"] for s in statuses] == [3, 4, 5]
-    assert [s["seed"] for s in statuses] == [3, 4, 5]
+    assert len({s["capture_noise_seed"] for s in statuses}) == 1  # the same frames
     assert statuses[1]["reason"].startswith("crashed (SIGSEGV) after 2 of 4")
     assert [s["engine_attempt"] for s in statuses] == [0, 0, 1]
     assert statuses[0]["one_process"] == {"repeats": 3, "position": 0}

@@ -36,6 +36,8 @@ def test_defaults_and_pacing():
     ({"backend": "external", "external": {"command": "x", "trajectory": "t",
                                           "timestamps": "frames"}},
      "slam.external.timestamps"),
+    ({"backend": "external", "mode": "stereo", "external": {"command": "x", "trajectory": "t"}},
+     "slam.mode"),
 ])
 def test_bad_params_name_the_key(raw, key):
     with pytest.raises(ConfigError) as info:

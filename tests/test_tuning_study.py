@@ -120,6 +120,9 @@ def test_run_key_holds_the_light_levels_and_the_vocabulary():
     key = tuning.run_key("abc", levels_a[idx], {}, {}, 0, "vocab1")
     assert key != tuning.run_key("abc", levels_b[idx], {}, {}, 0, "vocab1")
     assert key != tuning.run_key("abc", levels_a[idx], {}, {}, 0, "vocab2")
+    # Scored against another ground truth, or made for another study: another run.
+    assert key != tuning.run_key("abc", levels_a[idx], {}, {}, 0, "vocab1", "gt2")
+    assert key != tuning.run_key("abc", levels_a[idx], {}, {}, 0, "vocab1", "", 1)
 
 
 @given(st.integers(1, 100), st.integers(1, 8))
@@ -252,3 +255,15 @@ def test_bad_recheck_names_the_key(raw, key):
     with pytest.raises(ConfigError) as err:
         tuning.tuning_params(raw)
     assert err.value.key == key
+
+
+def test_a_worker_clears_the_trials_a_killed_worker_left(tmp_path):
+    work = tmp_path / "work0"
+    (work / "trial0003" / "seq_a" / "rendered").mkdir(parents=True)
+    (work / "notes.txt").parent.mkdir(exist_ok=True)
+    (work / "notes.txt").write_text("kept")
+    assert tuning.clear_stale_trials(work, keep_runs=True) == []
+    assert (work / "trial0003").exists()
+    assert tuning.clear_stale_trials(work, keep_runs=False) == [work / "trial0003"]
+    assert not (work / "trial0003").exists() and (work / "notes.txt").exists()
+    assert tuning.clear_stale_trials(tmp_path / "absent", keep_runs=False) == []

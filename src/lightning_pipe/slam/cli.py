@@ -131,7 +131,7 @@ def register(subparsers: argparse._SubParsersAction, common: argparse.ArgumentPa
     p.add_argument("--vocab", type=Path, help="ORB vocabulary (trained or ORBvoc.txt)")
     p.add_argument("--out", required=True, type=Path,
                    help="run directory to write (results/slam/{seq}/{sched}/run{r})")
-    p.add_argument("--repeat", type=int, default=0, help="repeat index r (recorded; seeds)")
+    p.add_argument("--repeat", type=int, default=0, help="repeat index r (recorded; every repeat sees the same frames)")
     p.add_argument("--rendered", type=Path,
                    help="the condition's frames from slam-render (checked against the input)")
     p.add_argument("--params", help="slam block as a JSON object")

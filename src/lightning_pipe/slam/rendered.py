@@ -26,6 +26,7 @@ import numpy as np
 
 from lightning_pipe.atomic import atomic_path
 from lightning_pipe.errors import InputError
+from lightning_pipe.slam.process import clean_stale_temporaries
 from lightning_pipe.slam.sources import FrameSource
 
 RECORD = "render.json"
@@ -69,6 +70,7 @@ def render_frames(source: FrameSource, out_dir: str | Path, stereo: bool,
                   noise_seed: int | None) -> RenderedFrames:
     """Render both cameras (or the left one) of ``source`` into ``out_dir``, atomically."""
     out_dir = Path(out_dir)
+    clean_stale_temporaries(out_dir)  # full-size frames a killed render left beside it
     with atomic_path(out_dir) as tmp:
         tmp.mkdir(parents=True)
         render_cameras(source, tmp, stereo, noise_seed)

@@ -128,9 +128,11 @@ def _prepared(source: FrameSource, params: Mapping[str, Any], vocab: str | Path 
 
 
 def _initial_status(source: FrameSource, params: Mapping[str, Any], repeat: int,
-                    timeout: float) -> dict[str, Any]:
+                    timeout: float, noise_seed: int | None) -> dict[str, Any]:
+    # The capture noise's seed is the one random choice a run makes; it is the same for
+    # every repeat (repeats differ by the engine's threads only), so it is recorded as is.
     return {"ok": False, "reason": "", "backend": params["backend"], "mode": params["mode"],
-            "repeat": int(repeat), "seed": int(params["seed"]) + int(repeat),
+            "repeat": int(repeat), "capture_noise_seed": noise_seed,
             "timeout_s": float(timeout), "sensor_noise": bool(params["sensor_noise"]),
             "input": _source_record(source), "package_version": __version__}
 
@@ -188,7 +190,7 @@ def _run_in_one_process(source: FrameSource, out_dirs: Sequence[str | Path],
     started = time.perf_counter()
     for d in out_dirs:
         clean_stale_temporaries(d)  # left by runs killed outright (SIGKILL, OOM)
-    statuses = [_initial_status(source, params, r, timeout) for r in repeats]
+    statuses = [_initial_status(source, params, r, timeout, noise_seed) for r in repeats]
     with contextlib.ExitStack() as stack:
         tmps = [stack.enter_context(atomic_path(d)) for d in out_dirs]
         for tmp in tmps:

@@ -82,6 +82,10 @@ def slam_params(raw: Mapping[str, Any] | None, prefix: str = "slam.") -> dict[st
         _number(ext, "fps", f"{prefix}external.fps", 0.001, 10000.0)
         if not isinstance(ext["env"], Mapping):
             raise ConfigError(f"{prefix}external.env", "must be a mapping of strings")
+        if params["mode"] != "mono":  # it gets the left images and a calibration, no baseline
+            raise ConfigError(f"{prefix}mode", "the external backend runs monocular (it is "
+                                               "given the left images only): set mode: mono, "
+                                               "so its trajectory is aligned with scale")
     return params
 
 

@@ -76,16 +76,18 @@ def cmd_weights_file(args: argparse.Namespace) -> int:
 
 
 def _trial_context(args: argparse.Namespace, params: dict):
-    """The trials' context (sequences, SLAM and evaluation settings, caches) from the flags."""
+    """The trials' context (sequences, SLAM and evaluation settings, caches) from the flags;
+    its work folder is cleared of what a killed run left there."""
     import numpy as np
 
     from lightning_pipe.evaluation.aggregate import eval_params
     from lightning_pipe.oracle.solve import read_calibration
     from lightning_pipe.slam.settings import slam_params
-    from lightning_pipe.tuning.study import TrialContext, parse_sequence_arg
+    from lightning_pipe.tuning.study import TrialContext, clear_stale_trials, parse_sequence_arg
 
     levels = np.asarray(json.loads(args.levels), np.float64)
     sequences = [parse_sequence_arg(s) for s in args.sequence]
+    clear_stale_trials(Path(args.work_dir), bool(params.get("keep_runs", False)))
     return TrialContext(sequences, levels, parse_json_object(args.power, "power"),
                         slam_params(parse_json_object(args.slam_params, "slam")),
                         eval_params(parse_json_object(args.eval_params, "evaluation")),

@@ -109,7 +109,8 @@ def worker_seed(seed: int, worker: int) -> int:
     their own trials. ``seed + worker`` gave seed 1's worker 0 the sampler of seed 0's
     worker 1: in the paper-scale run its first five (random startup) trials were seed 0's
     trials 1, 2, 4, 7 and 9, weight for weight, and the SLAM cache served them from seed 0's
-    runs, so the two seeds agreed by construction. ``seed·1000 + worker`` is one-to-one over
+    runs, so the two seeds agreed by construction (the cache is keyed by the study's seed
+    now, :func:`lightning_pipe.tuning.study.run_key`). ``seed·1000 + worker`` is one-to-one over
     (seed, worker) for fewer than 1000 workers, and leaves seed 0's workers at 0, 1, ….
     """
     if not 0 <= worker < WORKER_SEED_STRIDE:

@@ -197,11 +197,18 @@ class TrialContext:
         return self._vocabulary_sha
 
     def decomposition_sha(self, seq: TrainingSequence) -> str:
+        return self._sha(seq.decomposition)
+
+    def ground_truth_sha(self, seq: TrainingSequence) -> str:
+        return self._sha(seq.gt)
+
+    def _sha(self, path: Path) -> str:
+        """A file's SHA-256, read once per context."""
         from lightning_pipe.scores.cache import file_sha256
 
-        if seq.name not in self._shas:
-            self._shas[seq.name] = file_sha256(seq.decomposition)
-        return self._shas[seq.name]
+        if str(path) not in self._shas:
+            self._shas[str(path)] = file_sha256(path)
+        return self._shas[str(path)]
 
     def cache(self, seq: TrainingSequence):
         from lightning_pipe.scores.cache import load_cache
@@ -240,22 +247,44 @@ def weights_of(trial, space: Mapping[str, Sequence[float]]):
 
 
 def run_key(decomposition_sha: str, schedule_levels: np.ndarray, slam: Mapping[str, Any],
-            evaluation: Mapping[str, Any], repeat: int, vocabulary_sha: str = "") -> str:
+            evaluation: Mapping[str, Any], repeat: int, vocabulary_sha: str = "",
+            ground_truth_sha: str = "", study_seed: int = 0) -> str:
     """The identity of one SLAM run of a schedule (what the run cache is keyed by).
 
     The schedule enters as its light levels, not its level indices (index 3 is another light
     after a change of ``levels``, and the decomposition does not change with them), and the
     vocabulary by its content (``slam.vocabulary`` and ``slam.vocabulary_path`` are not in
-    the SLAM settings a run gets, but they change what it tracks)."""
+    the SLAM settings a run gets, but they change what it tracks). The cached metrics are
+    scored against the ground truth, so its content is in the key too. So is the study's
+    seed: a stability seed is an independent study, and serving it the primary study's runs
+    of a schedule both happened to try gave the two studies the same SLAM noise there, which
+    made them agree more than independent tuning would."""
     import hashlib
 
     digest = hashlib.sha256()
     digest.update(decomposition_sha.encode())
     digest.update(np.asarray(schedule_levels, np.float64).tobytes())
     digest.update(json.dumps({"slam": dict(slam), "evaluation": dict(evaluation),
-                              "repeat": int(repeat), "vocabulary": vocabulary_sha},
+                              "repeat": int(repeat), "vocabulary": vocabulary_sha,
+                              "ground_truth": ground_truth_sha, "study_seed": int(study_seed)},
                              sort_keys=True, default=str).encode())
     return digest.hexdigest()[:32]
+
+
+def clear_stale_trials(work_dir: Path, keep_runs: bool) -> list[Path]:
+    """Remove the ``trial*`` folders a killed process left in its own work folder.
+
+    A trial removes its folder (rendered frames, runs) when it ends; one killed outright
+    (SIGKILL, OOM) leaves it, and trial numbers are never reused, so nothing else would.
+    Each work folder belongs to one worker (or one recheck), so whatever is there when it
+    starts is a leftover. With ``keep_runs`` the folders are kept on purpose.
+    """
+    if keep_runs or not work_dir.is_dir():
+        return []
+    stale = sorted(entry for entry in work_dir.glob("trial*") if entry.is_dir())
+    for entry in stale:
+        shutil.rmtree(entry, ignore_errors=True)
+    return stale
 
 
 def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str, Any]:
@@ -290,7 +319,8 @@ def evaluate_weights(weights, ctx: TrialContext, trial_number: int) -> dict[str,
         missing: list[tuple[int, Path | None]] = []   # (repeat, its run-cache file)
         for repeat in range(p["slam_repeats"]):
             key = run_key(ctx.decomposition_sha(seq), np.asarray(ctx.levels)[indices], ctx.slam,
-                          ctx.evaluation, repeat, ctx.vocabulary_sha())
+                          ctx.evaluation, repeat, ctx.vocabulary_sha(),
+                          ctx.ground_truth_sha(seq), int(p["seed"]))
             cached = ctx.run_cache / f"{key}.json" if ctx.run_cache is not None else None
             if cached is not None and cached.is_file():
                 slots.append(json.loads(cached.read_text()))
