@@ -43,6 +43,7 @@ def test_budget_sums_by_stage(bench):
     assert by.loc["slam", "jobs"] == 3 and by.loc["slam", "runs"] == 3
     assert by.loc["slam", "wall_s"] == pytest.approx(22.0)
     assert by.loc["slam", "cpu_s"] == pytest.approx(9.0)  # NA is missing, not zero
+    assert by.loc["slam", "cpu_per_wall"] == pytest.approx(9.0 / 20.0)  # over the timed runs
     assert by.loc["slam", "peak_rss_MB"] == pytest.approx(250.5)
     assert by.loc["clid", "jobs"] == 1 and by.loc["clid", "runs"] == 2
     assert by.loc["clid", "wall_s"] == pytest.approx(64.0)

@@ -82,6 +82,21 @@ def test_write_slam_tables_reads_condition_files(tmp_path):
     assert table.loc[0, "0% WRMSE"] == "∞" and table.loc[0, "OIS beats both"] == "yes"
 
 
+def test_markdown_and_latex_cells_survive_their_special_characters(tmp_path):
+    """A pipe must not split a Markdown cell; pdflatex with the paper's fonts gets ASCII."""
+    from lightning_pipe.tables import _TEX, tex_escape
+
+    df = pd.DataFrame({"Mean |k − k*|": ["a|b"], "light μ (%)": ["∞"], "OIS < 0%": ["$x^2~{}"]})
+    _, md, tex = write_table(df, tmp_path / "t", caption="λ_D ≥ 0.1 · ρ")
+    header, rule, row = md.read_text().splitlines()[-3:]
+    cells = [line.replace("\\|", "").count("|") for line in (header, rule, row)]
+    assert cells == [4, 4, 4]
+    assert tex.read_text().isascii()
+    everything = "".join(_TEX) + "plain text 0.5"
+    assert tex_escape(everything).isascii()
+    assert tex_escape("a_b & 50%") == r"a\_b \& 50\%"
+
+
 def test_write_table_three_formats(tmp_path):
     df = pd.DataFrame({"name": ["a_b"], "value": [1.23456]})
     csv, md, tex = write_table(df, tmp_path / "t", caption="50% → done")
@@ -213,7 +228,13 @@ def test_significant_verdicts_need_the_repeats():
     df = slam_tables.oracle_table({"five": five, "one": one, "overlap": overlap},
                                   {}, with_ilc=False).set_index("Sequence")
     assert list(df["OIS beats both"]) == ["yes", "yes", "yes"]
-    assert list(df["OIS beats both (p < 0.05)"]) == ["yes", "no", "no"]
+    # one run a side can show no p < 0.05 at all: not measured, rather than "no"
+    assert list(df["OIS beats both (p < 0.05)"]) == ["yes", "n/a", "no"]
+    three = {"const000": _cond([0.9] * 3, [5.0, 6.0, 7.0]),
+             "const100": _cond([0.9] * 3, [8.0, 9.0, 10.0]),
+             "oracle": _cond([0.9] * 3, [0.10, 0.11, 0.12])}
+    separated = slam_tables.oracle_table({"three": three}, {}, with_ilc=False)
+    assert separated.loc[0, "OIS beats both (p < 0.05)"] == "n/a"  # 1/C(6,3) = 0.05 at best
     missing = slam_tables.oracle_table({"m": {"oracle": five["oracle"]}}, {}, with_ilc=False)
     assert missing.loc[0, "OIS beats both (p < 0.05)"] == "–"
 

@@ -183,3 +183,32 @@ def test_single_frame_sequence(tmp_path):
                  "--params", json.dumps(PARAMS)]) == 0
     cache = load_cache(out, n_frames=1)
     assert cache.D.shape == (1, 3) and cache.M.shape == (0, 3, 3)
+
+
+def test_scores_a_hair_outside_the_unit_range_are_clipped_so_the_cache_reads(tmp_path):
+    """A plugged-in scorer may overshoot [0, 1] by rounding; the chunk clips it, since the
+    reader refuses any value outside (a whole chunk's work was refused at read before)."""
+    from lightning_pipe.relight import DecompositionTable
+    from lightning_pipe.scores.cache import SCORES_FORMAT, compute_chunk
+    from lightning_pipe.sensor import SensorModel
+
+    class Overshooting:
+        name = "overshooting"
+
+        def utility(self, captures):
+            return np.full(len(captures), 1.0 + 5e-7)
+
+        def encode(self, captures):
+            return len(captures)
+
+        def score(self, previous, encoded):
+            return np.full((previous, encoded), -5e-7)
+
+    path = write_synthetic_decomposition(tmp_path / "dec.parquet", frames=3)
+    fake = Overshooting()
+    chunk = compute_chunk(DecompositionTable(path), np.array([0.0, 1.0]), fake, fake,
+                          SensorModel(), 0, 0, 3, progress=False)
+    chunk.meta.update(format=SCORES_FORMAT)
+    write_scores(tmp_path / "s.npz", chunk)
+    read = read_scores(tmp_path / "s.npz")
+    assert read.D.min() == 0.0 and read.M.max() == 0.0

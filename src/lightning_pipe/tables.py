@@ -9,6 +9,27 @@ import pandas as pd
 from lightning_pipe.atomic import write_text_atomic
 
 
+def md_escape(text: str) -> str:
+    """A Markdown table cell: a ``|`` (``Mean |k − k*|``) would split it in two."""
+    return text.replace("|", "\\|")
+
+
+#: Characters LaTeX reads as commands, and the Unicode the tables print, which pdflatex
+#: with the paper's OT1 fonts cannot set (μ, ∞ stop the build; <, >, | print as ¡, ¿, —).
+_TEX = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "_": r"\_", "#": r"\#",
+        "$": r"\$", "{": r"\{", "}": r"\}", "^": r"\textasciicircum{}",
+        "~": r"\textasciitilde{}", "<": r"\textless{}", ">": r"\textgreater{}",
+        "|": r"\textbar{}", "±": r"$\pm$", "→": r"$\rightarrow$", "μ": r"$\mu$",
+        "∞": r"$\infty$", "−": r"$-$", "≥": r"$\geq$", "≤": r"$\leq$", "×": r"$\times$",
+        "–": "--", "—": "---", "ρ": r"$\rho$", "λ": r"$\lambda$", "Δ": r"$\Delta$",
+        "·": r"$\cdot$", "²": r"$^2$", "≈": r"$\approx$", "′": "'"}
+
+
+def tex_escape(text: str) -> str:
+    """Text as pdflatex sets it, character by character (one pass: no escape is escaped)."""
+    return "".join(_TEX.get(ch, ch) for ch in text)
+
+
 def write_table(df: pd.DataFrame, stem: str | Path, caption: str = "",
                 float_format: str = "{:.3f}") -> list[Path]:
     """Write ``stem``.csv, ``stem``.md and ``stem``.tex; return the paths written."""
@@ -18,16 +39,11 @@ def write_table(df: pd.DataFrame, stem: str | Path, caption: str = "",
         if pd.api.types.is_float_dtype(shown[col]):
             shown[col] = shown[col].map(lambda v: "" if pd.isna(v) else float_format.format(v))
     shown = shown.astype(str)
-    header = "| " + " | ".join(str(c) for c in shown.columns) + " |"
+    header = "| " + " | ".join(md_escape(str(c)) for c in shown.columns) + " |"
     rule = "|" + "|".join("---" for _ in shown.columns) + "|"
-    rows = ["| " + " | ".join(r) + " |" for r in shown.itertuples(index=False)]
+    rows = ["| " + " | ".join(md_escape(v) for v in r) + " |"
+            for r in shown.itertuples(index=False)]
     md = "\n".join(([f"**{caption}**", ""] if caption else []) + [header, rule, *rows]) + "\n"
-
-    def tex_escape(s: str) -> str:
-        for a, b in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"),
-                     ("#", r"\#"), ("±", r"$\pm$"), ("→", r"$\rightarrow$")):
-            s = s.replace(a, b)
-        return s
 
     cols = "l" + "c" * (len(shown.columns) - 1)
     lines = [r"\begin{table}[t]", r"\centering"]

@@ -113,7 +113,8 @@ def budget_table(runs: list[BenchmarkRun]) -> pd.DataFrame:
     """One row per stage (most wall time first) and a TOTAL row.
 
     Columns: stage, jobs (benchmark files), runs (rows; > jobs with ``repeat()``),
-    wall_s, cpu_s, cpu_per_wall, wall_share (of the total), mean_wall_s per run,
+    wall_s, cpu_s, cpu_per_wall (over the runs with a CPU time), wall_share (of the total),
+    mean_wall_s per run,
     peak_rss_MB (largest single job).
     """
     if not runs:
@@ -121,17 +122,22 @@ def budget_table(runs: list[BenchmarkRun]) -> pd.DataFrame:
     df = pd.DataFrame([r.__dict__ for r in runs])
     rows = []
     for stage, group in df.groupby("stage", sort=False):
+        timed = group["cpu_s"].notna()
         rows.append({"stage": stage, "jobs": group["job"].nunique(), "runs": len(group),
                      "wall_s": float(group["wall_s"].sum()), "cpu_s": _nansum(group["cpu_s"]),
+                     "timed_wall_s": float(group.loc[timed, "wall_s"].sum()),
                      "peak_rss_MB": _nanmax(group["max_rss_mb"])})
     table = pd.DataFrame(rows).sort_values(["wall_s", "stage"], ascending=[False, True])
     total: dict[str, Any] = {"stage": TOTAL, "jobs": int(table["jobs"].sum()),
                              "runs": int(table["runs"].sum()),
                              "wall_s": float(table["wall_s"].sum()),
                              "cpu_s": _nansum(table["cpu_s"]),
+                             "timed_wall_s": float(table["timed_wall_s"].sum()),
                              "peak_rss_MB": _nanmax(table["peak_rss_MB"])}
     table = pd.concat([table, pd.DataFrame([total])], ignore_index=True)
-    table["cpu_per_wall"] = table["cpu_s"] / table["wall_s"].where(table["wall_s"] > 0)
+    # CPU per wall second over the runs that have a CPU time (an NA is missing, not zero)
+    table["cpu_per_wall"] = table["cpu_s"] / table["timed_wall_s"].where(
+        table["timed_wall_s"] > 0)
     total_wall = float(total["wall_s"])
     table["wall_share"] = table["wall_s"] / total_wall if total_wall > 0 else math.nan
     table["mean_wall_s"] = table["wall_s"] / table["runs"]

@@ -144,9 +144,15 @@ def _significant_verdict(conds: Mapping[str, Mapping[str, Any]], candidate: str,
                          baselines: Sequence[str], key: str = "WRMSE") -> str:
     """``yes`` if the candidate is better than every baseline at ``SIGNIFICANCE`` (one-sided
     permutation test of the run-pair share against each), ``no`` if not, ``–`` if one is
-    missing. Lower WRMSE is better; for ``key`` C, higher."""
+    missing, ``n/a`` if the repeats are too few for any p-value below ``SIGNIFICANCE``
+    (3 runs a side reach 1/20 at best: ``no`` there would read as a measured lack of
+    difference). Lower WRMSE is better; for ``key`` C, higher."""
     if not all(c in conds for c in (candidate, *baselines)):
         return "–"
+    n = len(_lower_is_better(conds[candidate], key))
+    if any(1 / math.comb(n + len(_lower_is_better(conds[b], key)), n) >= SIGNIFICANCE
+           for b in baselines):
+        return "n/a"
     return _verdict(all(
         permutation_p_value(_lower_is_better(conds[candidate], key),
                             _lower_is_better(conds[b], key)) < SIGNIFICANCE

@@ -114,12 +114,12 @@ def compute_chunk(table: DecompositionTable, levels: np.ndarray, scorer: Utility
                                           source)
                 utility = np.asarray(scorer.utility(captures), np.float64)
                 _check_scores(utility, (k,), f"scorer {scorer.name}", int(frame_index[b]))
-                utility_penalty[row] = 1.0 - utility
+                utility_penalty[row] = 1.0 - np.clip(utility, 0.0, 1.0)
                 encoded = matcher.encode(captures)
                 if previous is not None:
                     pair = np.asarray(matcher.score(previous, encoded), np.float64)
                     _check_scores(pair, (k, k), f"matcher {matcher.name}", int(frame_index[b]))
-                    matching[row - 1] = pair
+                    matching[row - 1] = np.clip(pair, 0.0, 1.0)  # read_scores allows no slack
                 previous = encoded
                 row += 1
                 bar.update()
@@ -136,6 +136,8 @@ def compute_chunk(table: DecompositionTable, levels: np.ndarray, scorer: Utility
 
 
 def _check_scores(values: np.ndarray, shape: tuple[int, ...], who: str, frame: int) -> None:
+    """A plugged-in scorer's values may miss [0, 1] by rounding (1e-6), no more; the caller
+    clips them, since the cache's reader allows no slack."""
     if values.shape != shape:
         raise ValueError(f"{who} returned shape {values.shape} at frame {frame}, expected {shape}")
     if not np.all(np.isfinite(values)) or values.min() < -1e-6 or values.max() > 1 + 1e-6:
