@@ -605,3 +605,20 @@ def test_a_key_only_a_later_command_reads_reruns_only_that_command(tmp_path, mut
         assert after[kind] == before[kind], kind
     for kind in changed:
         assert after[kind] != before[kind], kind
+
+
+def test_a_scorers_weights_file_is_an_input_of_the_score_jobs(tmp_path):
+    """A checkpoint replaced at the same path must rerun the scores, so the file the scorer
+    loads (R2D2's ``weights``) is an input of every score job, not only a path in params."""
+    config = _config("config/test.yaml")
+    config["scores"]["scorer"] = {"name": "r2d2", "weights": "data/weights/r2d2.pt"}
+    path = tmp_path / "r2d2.yaml"
+    path.write_text(yaml.safe_dump(config))
+    target = ["--", "results/scores/tiny_train.npz"]
+    missing = _snakemake("-F", "-d", str(tmp_path), "--configfile", str(path), *target,
+                         cwd=tmp_path)
+    assert missing.returncode != 0 and "data/weights/r2d2.pt" in missing.stdout + missing.stderr
+    (tmp_path / "data/weights").mkdir(parents=True)
+    (tmp_path / "data/weights/r2d2.pt").write_bytes(b"")
+    dry = _snakemake("-F", "-d", str(tmp_path), "--configfile", str(path), *target, cwd=tmp_path)
+    assert dry.returncode == 0, dry.stderr[-2000:]

@@ -85,11 +85,12 @@ def write_oracle_with_scores(source: SequenceSource, seed: int = 0) -> tuple[Pat
     the schedule carries its weights, power and calibration as the oracle command writes
     them. Returns (scores, schedule).
     """
+    from lightning_pipe.digest import file_sha256
     from lightning_pipe.oracle.energy import PowerModel, Weights
     from lightning_pipe.oracle.solve import EnergyCalibration, TermScale, solve_sequence
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import read_schedule
-    from lightning_pipe.scores.cache import SCORES_FORMAT, ScoreChunk, file_sha256, write_scores
+    from lightning_pipe.scores.cache import SCORES_FORMAT, ScoreChunk, write_scores
 
     rng = np.random.default_rng(seed)
     base = read_schedule(source.schedule, LEVELS)

@@ -65,6 +65,19 @@ def run(tmp_path_factory):
     return d, relit
 
 
+def test_stability_scores_of_a_decomposition_carrying_noise_are_refused(tmp_path, capsys):
+    """Its two recordings of a level would share the capture's noise (one image at and above
+    the capture level): refused, naming the file and the key, nothing written."""
+    relit = write_synthetic_decomposition(tmp_path / "relit.parquet", frames=3, height=72,
+                                          width=96, noise_free=False)
+    out = tmp_path / "s.npz"
+    assert main(["scores", "--out", str(out), "--decomposition", str(relit), "--params",
+                 json.dumps(PARAMS), "--no-progress"]) == 2
+    assert not out.exists()
+    err = capsys.readouterr().err
+    assert "relit.parquet" in err and "clid.denoise.enabled" in err
+
+
 def test_chunked_cache_equals_unchunked(run):
     d, relit = run
     paths = [d / f"chunk{i}.npz" for i in (2, 0, 1)]  # any order

@@ -152,3 +152,30 @@ def test_learned_scorers_fail_clearly_when_absent(tmp_path):
     weights.write_bytes(b"x")
     with pytest.raises(ConfigError, match="scorer.repo"):
         build_scorer({"name": "r2d2", "weights": str(weights), "repo": str(tmp_path)})
+
+
+@given(st.lists(st.tuples(st.floats(0, 50), st.floats(0, 50)), min_size=0, max_size=12),
+       st.lists(st.tuples(st.floats(0, 50), st.floats(0, 50)), min_size=0, max_size=12),
+       st.floats(0.5, 5.0))
+def test_repeatability_uses_the_exact_radius(points, others, radius):
+    """A corner is repeatable when a re-recorded one lies within ``radius`` (by distance,
+    not a dilated pixel mask, which reached √5 px at radius 1.5)."""
+    from lightning_pipe.scores.utility import has_neighbour_within
+
+    p = np.asarray(points, np.float64).reshape(-1, 2)
+    o = np.asarray(others, np.float64).reshape(-1, 2)
+    nearest = [float(np.min(np.hypot(*(o - q).T))) if len(o) else np.inf for q in p]
+    got = has_neighbour_within(p, o, radius)
+    for d, g in zip(nearest, got, strict=True):
+        if abs(d - radius) > 1e-9:  # on the circle itself, rounding decides
+            assert g == (d <= radius)
+    assert not has_neighbour_within(np.array([[0.0, 0.0]]), np.array([[2.0, 1.0]]), 1.5)[0]
+
+
+def test_a_plugged_in_scorer_is_recorded_by_its_package_version():
+    from importlib.metadata import version
+
+    from lightning_pipe.scores.utility import distribution_version
+
+    assert distribution_version("numpy.linalg") == version("numpy")
+    assert distribution_version("no_such_module_anywhere") is None

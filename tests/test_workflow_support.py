@@ -167,11 +167,12 @@ def test_a_clid_variant_is_the_clid_block_with_its_own_keys():
     config = yaml.safe_load((root / "config.yaml").read_text())
     config["seed"] = 4
     config["clid"].pop("seed", None)
+    config["clid"]["denoise"]["window"] = 7  # not the schema's 5
     check_config(config)
     block = clid_variant_settings(config, "paper_literal")
     assert block["model"]["head"] == "direct" and block["model"]["light_channels"] == 1
     assert block["model"]["base_channels"] == config["clid"]["model"]["base_channels"]
-    assert block["denoise"]["enabled"] is True  # config.yaml's, not the schema default (false)
+    assert block["denoise"]["window"] == 7  # the config's, not the schema default (5)
     assert block["seed"] == 4
     assert config["clid"]["model"]["head"] == "ambient_ratio"  # the default block untouched
     with pytest.raises(ConfigError) as err:

@@ -230,6 +230,13 @@ def sim_params(seq):
     return params
 
 
+def score_weight_files():
+    """Weight files the configured scorer or matcher loads (R2D2's ``weights``): inputs of
+    the score jobs, so a checkpoint replaced at the same path reruns them."""
+    blocks = (config["scores"].get("scorer") or {}, config["scores"].get("matcher") or {})
+    return [b["weights"] for b in blocks if isinstance(b.get("weights"), str)]
+
+
 def scores_params():
     block = {k: v for k, v in config["scores"].items() if k != "chunks"}
     return {**block, "levels": LEVELS, "seed": config["seed"]}

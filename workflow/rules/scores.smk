@@ -4,6 +4,7 @@
 rule score_chunk:
     input:
         decomposition=PATHS.relit,
+        weights=score_weight_files(),
     output:
         temp(PATHS.score_chunk),
     params:

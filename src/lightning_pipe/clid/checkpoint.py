@@ -8,7 +8,6 @@ weights — becomes an InputError naming the file and the mismatch.
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -21,14 +20,6 @@ from lightning_pipe.clid.model import CLIDEncoder, CLIDNet
 from lightning_pipe.errors import ConfigError, InputError, first_line
 
 FORMAT = "lightning_pipe.clid/1"
-
-
-def file_sha256(path: str | Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def save_checkpoint(path: str | Path, model: CLIDNet, extra: Mapping[str, Any]) -> None:

@@ -17,12 +17,13 @@ import torch
 from tqdm import tqdm
 
 from lightning_pipe.clid.calibrate import apply_calibration
-from lightning_pipe.clid.checkpoint import file_sha256, load_model
+from lightning_pipe.clid.checkpoint import load_model
 from lightning_pipe.clid.config import model_config
 from lightning_pipe.clid.denoise import denoise_decomposition
 from lightning_pipe.clid.model import CLIDNet
 from lightning_pipe.clid.stereo import StereoMatch, consistent_right, right_view_disparity
 from lightning_pipe.clid.train import resolve_device
+from lightning_pipe.digest import file_sha256
 from lightning_pipe.errors import InputError, refuse_non_finite
 from lightning_pipe.frames import FrameTable
 from lightning_pipe.imaging import linear_to_gray8

@@ -21,11 +21,12 @@ import torch
 from tqdm import tqdm
 
 from lightning_pipe.atomic import atomic_path
-from lightning_pipe.clid.checkpoint import file_sha256, load_model, save_checkpoint
+from lightning_pipe.clid.checkpoint import load_model, save_checkpoint
 from lightning_pipe.clid.config import model_config
 from lightning_pipe.clid.data import BatchSampler, load_mit_pairs, load_static, split_scenes
 from lightning_pipe.clid.losses import clid_losses
 from lightning_pipe.clid.model import CLIDNet
+from lightning_pipe.digest import file_sha256
 from lightning_pipe.errors import ConfigError, InputError
 
 log = logging.getLogger(__name__)

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -46,9 +45,7 @@ def build_sensor(source: str | Path, overrides: Mapping[str, float],
 
 def file_fingerprint(path: str | Path) -> dict[str, Any]:
     """``{path, sha256, size}`` of an input file, recorded so outputs name their source."""
+    from lightning_pipe.digest import file_sha256
+
     path = Path(path)
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return {"path": str(path), "sha256": digest.hexdigest(), "size": path.stat().st_size}
+    return {"path": str(path), "sha256": file_sha256(path), "size": path.stat().st_size}

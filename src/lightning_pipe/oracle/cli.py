@@ -103,12 +103,13 @@ def _check_frames(schedule_path, schedule, table) -> None:
 def run_oracle(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from lightning_pipe.digest import file_sha256
     from lightning_pipe.oracle.dp import schedule_energy
     from lightning_pipe.oracle.energy import PowerModel
     from lightning_pipe.oracle.solve import read_calibration, solve_sequence, term_swings
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.schedules import Schedule, write_schedule
-    from lightning_pipe.scores.cache import file_sha256, load_cache
+    from lightning_pipe.scores.cache import load_cache
 
     params = parse_params(args.params)
     levels = params.levels()

@@ -83,7 +83,7 @@ def _controller(args: argparse.Namespace, params):
 
 
 def cmd_rollout(args: argparse.Namespace) -> int:
-    from lightning_pipe.clid.checkpoint import file_sha256
+    from lightning_pipe.digest import file_sha256
     from lightning_pipe.policy.rollout import replay_offline
 
     params = _params(args)

@@ -247,9 +247,10 @@ def oracle_energy(schedule_path: str | Path, scores_path: str | Path,
     The schedule file carries its weights, power model and calibration; the DP is solved
     again and must give the very schedule stored, or the cache is not the oracle's input.
     """
+    from lightning_pipe.digest import file_sha256
     from lightning_pipe.oracle.energy import PowerModel, Weights
     from lightning_pipe.oracle.solve import EnergyCalibration, solve_sequence
-    from lightning_pipe.scores.cache import file_sha256, load_cache
+    from lightning_pipe.scores.cache import load_cache
 
     schedule = read_schedule(schedule_path, levels)
     stored = schedule.parameters

@@ -48,7 +48,8 @@ from torch import nn
 from tqdm import tqdm
 
 from lightning_pipe.atomic import write_text_atomic
-from lightning_pipe.clid.checkpoint import file_sha256, load_encoder
+from lightning_pipe.clid.checkpoint import load_encoder
+from lightning_pipe.digest import file_sha256
 from lightning_pipe.errors import InputError
 from lightning_pipe.policy.checkpoint import policy_config, save_policy
 from lightning_pipe.policy.data import TupleTable

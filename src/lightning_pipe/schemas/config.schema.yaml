@@ -1183,10 +1183,12 @@ properties:
         properties:
           enabled:
             type: boolean
-            default: false
+            default: true
             description: >-
               apply the filter (docs/clid.md: +0.07 dB, +0.008 SSIM for the trained model on
-              training scenes)
+              training scenes); the decomposition then counts as noise-free, which the
+              stability scorer needs (without it, its two recordings of a level share the
+              capture's noise, and the scores refuse to run)
           window:
             type: integer
             minimum: 3

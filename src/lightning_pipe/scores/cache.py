@@ -11,7 +11,6 @@ plus one frame's encodings. File layout: ``docs/formats.md`` ("Scores").
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import sys
@@ -60,14 +59,6 @@ class ScoreChunk:
         return int(self.meta.get("input", {}).get("frames", self.stop))
 
 
-def file_sha256(path: str | Path, block: int = 1 << 20) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while chunk := fh.read(block):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
 def chunk_bounds(n_frames: int, index: int, count: int) -> tuple[int, int]:
     """Frames ``[start, stop)`` of chunk ``index`` of ``count``: pairs split evenly, edges shared."""
     if n_frames < 1:
@@ -105,6 +96,15 @@ def compute_chunk(table: DecompositionTable, levels: np.ndarray, scorer: Utility
     with tqdm(total=n, desc=f"scores {table.path.stem} [{start},{stop})", unit="frame",
               file=sys.stderr, disable=not progress) as bar:
         capture_level = decomposition_capture_level(table.metadata)
+        if capture_level is not None and getattr(scorer, "needs_independent_draws", False):
+            # Relit from a noisy capture, a level at or above it carries more noise than a
+            # capture there and gets none added: its two draws are one image, and below it
+            # they share most of their noise, so the resample measured nothing and D fell
+            # at the capture level.
+            raise InputError(table.path, f"the {scorer.name} scorer compares independent "
+                                         f"recordings of each level, but this decomposition "
+                                         f"carries its {capture_level:g} capture's noise; "
+                                         "set clid.denoise.enabled (or another scores.scorer)")
         for frame_index, ambient, light in table.iter_components(batch_frames, start, stop):
             images = relight(ambient, light, table.light_colour, levels, clip=False)
             for b in range(len(frame_index)):

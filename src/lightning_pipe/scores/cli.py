@@ -51,12 +51,12 @@ def scores_params(text: str | None) -> Params:
 
 def run_scores(args: argparse.Namespace) -> int:
     from lightning_pipe.capture import sensor_from_metadata
+    from lightning_pipe.digest import file_sha256
     from lightning_pipe.relight import DecompositionTable
     from lightning_pipe.scores.cache import (
         chunk_bounds,
         chunk_metadata,
         compute_chunk,
-        file_sha256,
         write_scores,
     )
     from lightning_pipe.scores.matching import build_matcher
@@ -87,8 +87,8 @@ def run_scores(args: argparse.Namespace) -> int:
 
 
 def run_merge(args: argparse.Namespace) -> int:
+    from lightning_pipe.digest import file_sha256
     from lightning_pipe.scores.cache import (
-        file_sha256,
         load_cache,
         merge_chunks,
         read_scores,

@@ -214,8 +214,11 @@ class Mast3rMatcher:
                    device=p.string("device"))
 
     def params(self) -> dict[str, Any]:
+        from lightning_pipe.scores.utility import distribution_version
+
         return {"name": self.name, "model": self.model_name, "size": self.size,
-                "subsample": self.subsample, "device": self.device}
+                "subsample": self.subsample, "device": self.device,
+                "package_version": distribution_version("mast3r")}
 
     def _tensor(self, capture: Capture):
         import cv2

@@ -34,6 +34,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from lightning_pipe.digest import file_sha256
 from lightning_pipe.errors import ConfigError
 from lightning_pipe.imaging import linear_to_rgb8
 from lightning_pipe.params import Params, named_block
@@ -83,6 +84,9 @@ class FeatureStabilityScorer:
     """Weight-free M_feat: repeatability under a noise resample × descriptor reliability²."""
 
     name = "stability"
+    #: It compares two independent recordings of each candidate (draws 0 and 1), which a
+    #: decomposition carrying its capture's noise cannot give (compute_chunk refuses it).
+    needs_independent_draws = True
 
     def __init__(self, cell: int = 16, border: int = 16, fast_threshold: int = 12,
                  per_cell: int = 2, radius: float = 1.5, ratio: float = 0.8):
@@ -150,7 +154,6 @@ class FeatureStabilityScorer:
 
     def maps_mean(self, gray: np.ndarray, regray: np.ndarray) -> tuple[float, float, float]:
         """(mean R, mean Q, M_feat) of a capture ``gray`` against its re-recording ``regray``."""
-        import cv2
 
         grid_rows, grid_cols = self._grid(gray.shape)
         kps0, _ = self._keypoints(gray, grid_rows, grid_cols)
@@ -164,16 +167,10 @@ class FeatureStabilityScorer:
         f1 = BinaryFeatures.from_opencv(kps1, desc1)
         cx, cy = self._cells(f0.points, grid_cols)  # after compute: ORB may drop some
         cells0 = cy * grid_cols + cx
-        # Repeatable: some re-recorded FAST corner (any, not only the kept ones) nearby.
-        occupancy = np.zeros(gray.shape, np.uint8)
-        if len(all1):
-            ij = np.rint(all1).astype(np.intp)
-            occupancy[ij[:, 1].clip(0, gray.shape[0] - 1), ij[:, 0].clip(0, gray.shape[1] - 1)] = 1
-            reach = int(np.ceil(self.radius))
-            occupancy = cv2.dilate(occupancy, cv2.getStructuringElement(
-                cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1)))
-        p0 = np.rint(f0.points).astype(np.intp)
-        repeatable = occupancy[p0[:, 1], p0[:, 0]].astype(bool)
+        # Repeatable: some re-recorded FAST corner (any, not only the kept ones) within
+        # ``radius``, by exact distance, as the reliability test below measures it (a
+        # dilated pixel mask reached √5 px at radius 1.5).
+        repeatable = has_neighbour_within(f0.points, all1, self.radius)
         reliable = np.zeros(len(f0), bool)
         if len(f1):
             sim = similarity_matrix(f0, f1)  # nbits - 2·hamming
@@ -188,6 +185,18 @@ class FeatureStabilityScorer:
             r_cell = np.where(counts > 0, np.bincount(cells0, repeatable, n_cells) / counts, 0.0)
             q_cell = np.where(counts > 0, np.bincount(cells0, reliable, n_cells) / counts, 0.0)
         return float(r_cell.mean()), float(q_cell.mean()), m_feat(r_cell, q_cell)
+
+
+def has_neighbour_within(points: np.ndarray, others: np.ndarray, radius: float) -> np.ndarray:
+    """(N,) bool: whether each of ``points`` (N, 2) has one of ``others`` (M, 2) within
+    ``radius`` pixels (Euclidean, inclusive)."""
+    if len(points) == 0 or len(others) == 0:
+        return np.zeros(len(points), bool)
+    from scipy.spatial import cKDTree
+
+    distance, _ = cKDTree(np.asarray(others, np.float64)).query(
+        np.asarray(points, np.float64), k=1)
+    return np.asarray(distance <= radius)
 
 
 @register_scorer("stability")
@@ -228,6 +237,20 @@ def _import(module: str, key: str, hint: str):
         raise ConfigError(key, f"cannot import '{module}' ({exc}); {hint}") from exc
 
 
+def distribution_version(module_name: str) -> str | None:
+    """The installed version of the distribution that provides ``module_name`` (None if
+    none is known): a plugged-in scorer or matcher is recorded by it, so an upgrade shows."""
+    from importlib import metadata
+
+    top = module_name.split(".")[0]
+    for dist in metadata.packages_distributions().get(top, [top]):
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            continue
+    return None
+
+
 @register_scorer("maps")
 def _maps(p: Params) -> UtilityScorer:
     """``entry_point: "package.module:factory"``; ``factory(**options)`` returns the maps function."""
@@ -243,7 +266,8 @@ def _maps(p: Params) -> UtilityScorer:
     options = p.data["options"]
     if not isinstance(options, Mapping):
         raise ConfigError(p.key("options"), "must be a mapping of keyword arguments")
-    return MapScorer(factory(**options), {"entry_point": entry, "options": dict(options)})
+    return MapScorer(factory(**options), {"entry_point": entry, "options": dict(options),
+                                          "package_version": distribution_version(module_name)})
 
 
 class R2D2Scorer(MapScorer):
@@ -281,7 +305,9 @@ class R2D2Scorer(MapScorer):
             return (res["repeatability"][0][0, 0].cpu().numpy(),
                     res["reliability"][0][0, 0].cpu().numpy())
 
-        return cls(maps, {"repo": repo, "weights": weights, "device": device})
+        # The checkpoint by content: one replaced at the same path scores differently.
+        return cls(maps, {"repo": repo, "weights": weights, "weights_sha256": file_sha256(weights),
+                          "device": device})
 
 
 @register_scorer("r2d2")

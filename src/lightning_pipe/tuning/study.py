@@ -190,7 +190,7 @@ class TrialContext:
 
     def vocabulary_sha(self) -> str:
         """The vocabulary file's SHA-256 ("" without one), read once."""
-        from lightning_pipe.scores.cache import file_sha256
+        from lightning_pipe.digest import file_sha256
 
         if self._vocabulary_sha is None:
             self._vocabulary_sha = file_sha256(self.vocab) if self.vocab else ""
@@ -204,7 +204,7 @@ class TrialContext:
 
     def _sha(self, path: Path) -> str:
         """A file's SHA-256, read once per context."""
-        from lightning_pipe.scores.cache import file_sha256
+        from lightning_pipe.digest import file_sha256
 
         if str(path) not in self._shas:
             self._shas[str(path)] = file_sha256(path)
