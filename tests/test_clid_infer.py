@@ -48,7 +48,8 @@ def setup(tmp_path_factory):
 
 def test_every_frame_decomposed_with_metadata(setup, tmp_path):
     d, model, paths = setup
-    cfg = params(relight={"batch_size": 3})
+    # the model's split as it is (no Lee filter of the capture first)
+    cfg = params(relight={"batch_size": 3}, denoise={"enabled": False})
     relight_sequence(d / "model.pt", paths["capture"], tmp_path / "relit.parquet", cfg)
     table = DecompositionTable(tmp_path / "relit.parquet")
     frames = FrameTable(paths["capture"])
@@ -179,7 +180,7 @@ def test_rgb_light_variant_writes_three_channel_light(tmp_path):
     save_checkpoint(tmp_path / "m.pt", model, {})
     paths = write_sequence_tables(tmp_path / "seq", 2, H, W, seed=6, references=())
     relight_sequence(tmp_path / "m.pt", paths["capture"], tmp_path / "relit.parquet",
-                     parse_params({"model": rgb}))
+                     parse_params({"model": rgb, "denoise": {"enabled": False}}))
     table = DecompositionTable(tmp_path / "relit.parquet")
     _, ambient, light = next(table.iter_components())
     assert light.shape == (2, H, W, 3)
