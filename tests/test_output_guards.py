@@ -170,7 +170,7 @@ def test_a_directory_command_refuses_a_folder_of_other_files_and_leaves_it(
     render = ["slam-render", "--decomposition", str(relit), "--schedule", str(schedule),
               "--params", json.dumps({"mode": "mono"})]
     assert main([*render, "--out", str(folder)]) == 2
-    assert "holds notes.txt, which this output does not write" in _one_error_line(capsys)
+    assert "holds notes.txt but no render.json" in _one_error_line(capsys)
     assert [p.name for p in folder.iterdir()] == ["notes.txt"]
     rendered = tmp_path / "rendered"
     assert main([*render, "--out", str(rendered)]) == 0
@@ -327,3 +327,21 @@ def test_an_unreadable_checkpoint_is_one_line(tmp_path: Path):
     with pytest.raises(InputError, match="not a readable torch checkpoint") as info:
         read_checkpoint(path)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("command", ["simulate-static", "simulate-mit"])
+def test_a_folder_of_other_files_is_refused_before_the_simulation_runs(
+        tmp_path: Path, capsys, monkeypatch, command: str):
+    """``--out data`` by mistake is refused at once, not after every still is rendered."""
+    import lightning_pipe.sim.writers as writers
+
+    def no_rendering(*args, **kwargs):
+        raise AssertionError("the stills were rendered before the folder was checked")
+
+    monkeypatch.setattr(writers, "still_views", no_rendering)
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "hall.mcap").write_text("a recording")
+    assert main([command, "--out", str(data), "--count", "1"]) == 2
+    assert "holds hall.mcap but no manifest.json" in _one_error_line(capsys)
+    assert [p.name for p in data.iterdir()] == ["hall.mcap"]

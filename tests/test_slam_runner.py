@@ -157,6 +157,67 @@ def test_repeats_in_one_process_fail_only_where_the_engine_died(tmp_path, monkey
     assert not any(p.name.startswith(".") for p in tmp_path.iterdir())  # no temporaries left
 
 
+def test_a_process_that_stops_making_progress_is_killed_as_stalled(tmp_path):
+    """Progress (a file growing) keeps a process alive; none for stall_s kills it at once,
+    long before its timeout."""
+    grows = tmp_path / "grows.txt"
+    working = run_with_timeout(
+        [PY, "-c", "import time\nfor i in range(8):\n"
+                   f"    open({str(grows)!r}, 'a').write('x'); time.sleep(0.5)"],
+        tmp_path / "a.log", timeout_s=30, progress=lambda: grows.stat().st_size
+        if grows.exists() else -1, stall_s=2.0)
+    assert working.ok and working.stalled_s is None
+    began = time.perf_counter()
+    hung = run_with_timeout([PY, "-c", "import time; time.sleep(60)"], tmp_path / "b.log",
+                            timeout_s=60, progress=lambda: 0, stall_s=1.5)
+    assert hung.timed_out and hung.stalled_s is not None and hung.stalled_s >= 1.5
+    assert time.perf_counter() - began < 10 and "stalled" in hung.describe()
+
+
+def test_a_repeat_the_engine_hung_on_runs_once_more_in_a_fresh_process(tmp_path, monkeypatch):
+    """The engine hangs at the start of the second repeat (as ORB-SLAM3 once did after a
+    reset): that repeat is run again, and counts as the run of the fresh process, not as a
+    lost one. A repeat that hangs twice is a failed run."""
+    fake = tmp_path / "hang.py"
+    marker = tmp_path / "hung_once"
+    fake.write_text(textwrap.dedent(f"""
+        import json, os, sys, time
+        job = json.load(open(sys.argv[1]))
+        outputs = job.get("repeats") or [job]
+        header = "frame_index,timestamp_s,state,tracked_points\\n"
+        always = os.environ.get("HANG_ALWAYS") == "1"
+        for position, out in enumerate(outputs):
+            second = os.path.basename(os.path.dirname(out["states"])).startswith((".run1.", ".again1."))
+            if second and (always or not os.path.exists({str(marker)!r})):
+                open({str(marker)!r}, "w").write("x")
+                time.sleep(60)
+            rows = ["%d,%.1f,OK,50\\n" % (i, 1.0 + 0.1 * i) for i in range(4)]
+            open(out["states"], "w").write(header + "".join(rows))
+            open(out["trajectory"], "w").write(
+                "".join("%.1f 0 0 %.1f 0 0 0 1\\n" % (1.0 + 0.1 * i, 0.1 * i) for i in range(4)))
+            json.dump({{"position": position, "loop_s": 0.1}}, open(out["done"], "w"))
+        os._exit(0)
+    """))
+    monkeypatch.setattr(runner, "WORKER_ARGV", (PY, str(fake)))
+    dec, sched, _ = write_condition(tmp_path, 4, TINY)
+    vocab = tmp_path / "voc.txt"
+    vocab.write_text("10 5 0 0\n0 1 " + "0 " * 32 + "0")
+    params = slam_params({"stall_s": 1.5})
+    outs = [tmp_path / f"run{r}" for r in range(3)]
+    statuses = runner.run_slam_repeats(open_source(decomposition=dec, schedule=sched), outs,
+                                       params, [0, 1, 2], vocab=vocab)
+    assert [s["ok"] for s in statuses] == [True, True, True]
+    assert statuses[1]["stalled_before"] is True and "stalled_before" not in statuses[0]
+    assert [s["engine_attempt"] for s in statuses] == [0, 1, 1]
+    assert statuses[1]["frames_fed"] == 4
+    monkeypatch.setenv("HANG_ALWAYS", "1")
+    again = [tmp_path / f"again{r}" for r in range(2)]
+    statuses = runner.run_slam_repeats(open_source(decomposition=dec, schedule=sched), again,
+                                       params, [0, 1], vocab=vocab)
+    assert [s["ok"] for s in statuses] == [True, False]
+    assert statuses[1]["reason"].startswith("stalled")
+
+
 def test_bad_inputs_write_nothing(tmp_path):
     dec, sched, _ = write_condition(tmp_path, 3, TINY)
     source = open_source(decomposition=dec, schedule=sched)

@@ -14,7 +14,7 @@ def _temporary_sibling(path: Path) -> Path:
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
+def atomic_path(path: str | Path, record: str | None = None) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; move it into place only on success.
 
     Works for files and directories. A directory output replaces the directory at ``path``
@@ -22,9 +22,13 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     output (:data:`RECORD_FILES`), or only entries the new output writes too
     (``--out-dir data`` by mistake must not delete the recordings in it). A file
     output never replaces a directory. Either refusal is an InputError, and on any exception
-    the temporary is removed and ``path`` is left as it was.
+    the temporary is removed and ``path`` is left as it was. A directory output that names
+    its ``record`` file is checked before its work too: a folder with entries but no such
+    record is refused at once, not after a whole simulation or SLAM run.
     """
     target = Path(path)
+    if record is not None:
+        refuse_foreign_folder(target, record)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = _temporary_sibling(target)
     _remove(tmp)
@@ -52,6 +56,23 @@ _WORKFLOW_ENTRIES = (".snakemake_timestamp",)
 #: record as the replacement is an earlier output of the same kind, even with other entries
 #: (a run that failed this time writes no trajectory; a smaller simulation fewer scenes).
 RECORD_FILES = ("status.json", "render.json", "manifest.json")
+
+
+def refuse_foreign_folder(target: Path, record: str) -> None:
+    """InputError, before any work, when ``target`` is a folder holding entries but not the
+    ``record`` file of the output about to replace it (so not an earlier output of it)."""
+    from lightning_pipe.errors import InputError
+
+    if not target.is_dir() or target.is_symlink() or (target / record).is_file():
+        return
+    foreign = sorted(entry.name for entry in target.iterdir()
+                     if entry.name not in _WORKFLOW_ENTRIES)
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3
+                                          else "")
+        raise InputError(target, f"holds {shown} but no {record}, so it is not an earlier "
+                                 f"output of this command; choose a new or empty folder, or "
+                                 f"remove it first")
 
 
 def _refuse_foreign_entries(target: Path, replacement: Path) -> None:

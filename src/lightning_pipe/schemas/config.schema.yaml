@@ -759,6 +759,16 @@ properties:
         maximum: 86400
         default: null
         description: "null: 60 s + 0.5 s per frame (catches hangs, not slow runs)"
+      stall_s:
+        type: [number, "null"]
+        minimum: 1
+        maximum: 86400
+        default: 120
+        description: >-
+          an ORB-SLAM3 process that writes no frame for this long is killed as hung (a frame
+          takes under 0.1 s, loading the vocabulary seconds), and the run it was on is run
+          once more in a fresh process: a hang is the engine's failure, not lost tracking
+          (null: only timeout_s)
       sensor_noise: {type: boolean, default: true, description: "relit frames through the one capture model (false: the noise-free expectation, an ablation)"}
       orb:
         type: object

@@ -125,7 +125,7 @@ def write_static(out_dir: str | Path, count: int, seed: int,
     directory appears atomically."""
     sensor = sensor or SensorModel()
     scenes: list[str] = []
-    with atomic_path(out_dir) as tmp:
+    with atomic_path(out_dir, record="manifest.json") as tmp:
         tmp.mkdir(parents=True)
         views = still_views(count, seed, settings.width, settings.height, "static",
                             settings.source)
@@ -168,7 +168,7 @@ def write_mit(out_dir: str | Path, count: int, seed: int, mip: int = 5,
         h, w = mit_size(mip)
         settings = StillSettings(width=w, height=h)
     scenes: list[str] = []
-    with atomic_path(out_dir) as tmp:
+    with atomic_path(out_dir, record="manifest.json") as tmp:
         tmp.mkdir(parents=True)
         views = still_views(count, seed, settings.width, settings.height, "mit",
                             settings.source)

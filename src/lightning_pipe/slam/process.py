@@ -59,6 +59,7 @@ class ProcessOutcome:
     returncode: int | None     # None: killed after the timeout
     timed_out: bool
     wall_s: float
+    stalled_s: float | None = None  # killed for making no progress for this long
 
     @property
     def ok(self) -> bool:
@@ -66,6 +67,9 @@ class ProcessOutcome:
 
     def describe(self) -> str:
         """One line for status.json's ``reason``."""
+        if self.stalled_s is not None:
+            return (f"stalled (no progress for {self.stalled_s:.0f} s) and was killed after "
+                    f"{self.wall_s:.1f} s")
         if self.timed_out:
             return f"timed out after {self.wall_s:.1f} s and was killed"
         if self.returncode is None or self.returncode == 0:
@@ -135,13 +139,22 @@ def _kill_group(pgid: int, proc: subprocess.Popen | None = None) -> None:
         os.killpg(pgid, signal.SIGKILL)
 
 
+#: How often a watched process's progress is looked at (seconds).
+PROGRESS_POLL_S = 1.0
+
+
 def run_with_timeout(argv: Sequence[str], log_path: str | Path, timeout_s: float,
-                     cwd: str | Path | None = None, env: Mapping[str, str] | None = None
-                     ) -> ProcessOutcome:
+                     cwd: str | Path | None = None, env: Mapping[str, str] | None = None,
+                     progress: Callable[[], object] | None = None,
+                     stall_s: float | None = None) -> ProcessOutcome:
     """Run ``argv`` (stdout and stderr to ``log_path``), killing its group after ``timeout_s``.
 
     The engine runs under the supervisor (module docstring): it dies with this process,
     whatever kills it, and its timeout holds even when this process cannot enforce it.
+    With ``progress`` (any value that changes while the process works, such as the size of
+    the files it writes) and ``stall_s``, a process whose progress has not changed for
+    ``stall_s`` is killed at once (``stalled_s``): a hang is found in a minute, not after
+    a timeout sized for the slowest honest run.
     """
     full_env = dict(os.environ)
     full_env.update(env or {})
@@ -162,12 +175,13 @@ def run_with_timeout(argv: Sequence[str], log_path: str | Path, timeout_s: float
                                     stdin=subprocess.DEVNULL, cwd=cwd, env=full_env,
                                     start_new_session=True,
                                     preexec_fn=_die_with(signal.SIGTERM, os.getpid()))
+            stalled: float | None = None
             try:
-                returncode: int | None = proc.wait(timeout=timeout_s)
-                timed_out = False
-            except subprocess.TimeoutExpired:
-                _kill_group(proc.pid, proc)
-                returncode, timed_out = None, True
+                returncode, timed_out, stalled = _wait_watching(
+                    proc, started + timeout_s, progress if stall_s is not None else None,
+                    stall_s or 0.0)
+                if timed_out:
+                    _kill_group(proc.pid, proc)
             except BaseException:
                 _kill_group(proc.pid, proc)
                 raise
@@ -183,7 +197,34 @@ def run_with_timeout(argv: Sequence[str], log_path: str | Path, timeout_s: float
                 returncode = reported.get("returncode")
     finally:
         status_path.unlink(missing_ok=True)
-    return ProcessOutcome(returncode, timed_out, time.perf_counter() - started)
+    return ProcessOutcome(returncode, timed_out, time.perf_counter() - started, stalled)
+
+
+def _wait_watching(proc: subprocess.Popen, deadline: float,
+                   progress: Callable[[], object] | None, stall_s: float
+                   ) -> tuple[int | None, bool, float | None]:
+    """(returncode, timed out, stalled for) of ``proc``: it ends, passes ``deadline``
+    (``time.perf_counter()``), or (with ``progress``) shows no progress for ``stall_s``."""
+    last = progress() if progress is not None else None
+    changed = time.perf_counter()
+    while True:
+        now = time.perf_counter()
+        wait = max(deadline - now, 0.0)
+        if progress is not None:
+            wait = min(wait, PROGRESS_POLL_S)
+        try:
+            return proc.wait(timeout=wait), False, None
+        except subprocess.TimeoutExpired:
+            now = time.perf_counter()
+            if now >= deadline:
+                return None, True, None
+            if progress is None:
+                continue
+            seen = progress()
+            if seen != last:
+                last, changed = seen, now
+            elif now - changed >= stall_s:
+                return None, True, now - changed
 
 
 def _temporary_pid(name: str, target: str) -> int | None:

@@ -71,7 +71,7 @@ def render_frames(source: FrameSource, out_dir: str | Path, stereo: bool,
     """Render both cameras (or the left one) of ``source`` into ``out_dir``, atomically."""
     out_dir = Path(out_dir)
     clean_stale_temporaries(out_dir)  # full-size frames a killed render left beside it
-    with atomic_path(out_dir) as tmp:
+    with atomic_path(out_dir, record=RECORD) as tmp:
         tmp.mkdir(parents=True)
         render_cameras(source, tmp, stereo, noise_seed)
         record = render_record(source, stereo, noise_seed)

@@ -192,7 +192,7 @@ def _run_in_one_process(source: FrameSource, out_dirs: Sequence[str | Path],
         clean_stale_temporaries(d)  # left by runs killed outright (SIGKILL, OOM)
     statuses = [_initial_status(source, params, r, timeout, noise_seed) for r in repeats]
     with contextlib.ExitStack() as stack:
-        tmps = [stack.enter_context(atomic_path(d)) for d in out_dirs]
+        tmps = [stack.enter_context(atomic_path(d, record="status.json")) for d in out_dirs]
         for tmp in tmps:
             tmp.mkdir(parents=True)
         work = tmps[0] / WORK_DIR
@@ -232,16 +232,30 @@ def _run_attempts(source: FrameSource, tmps: Sequence[Path], work: Path, vocab: 
     run in the next one. Fills ``statuses`` in place."""
     pending = list(range(len(tmps)))
     attempt = 0
-    while pending:  # the first pending repeat always gets a result: this ends
+    stalled_before: set[int] = set()
+    while pending:  # each pass gives a result to its first pending repeat, or (once per
+        # repeat) to none, when it stalled: this ends
         attempt_dir = work / f"attempt{attempt}"
         attempt_dir.mkdir()
-        results = _run_orbslam3(source, [tmps[i] for i in pending], attempt_dir, vocab,
-                                params, baseline, frames, timeout)
+        results, stalled = _run_orbslam3(source, [tmps[i] for i in pending], attempt_dir,
+                                         vocab, params, baseline, frames, timeout)
+        if stalled is not None and pending[stalled] not in stalled_before:
+            # The engine hung (no frame for stall_s): an engine failure, not lost tracking,
+            # so the run it was on gets one fresh process (the frames are the same).
+            i = pending[stalled]
+            stalled_before.add(i)
+            hung = results[stalled]
+            log.warning("repeat %d: %s; running it again in a fresh process", repeats[i],
+                        hung["reason"] if hung is not None else "stalled")
+            _clear_run(tmps[i])
+            results[stalled] = None
         unstarted = []
         for i, result in zip(pending, results, strict=True):
             if result is None:
                 unstarted.append(i)
                 continue
+            if i in stalled_before:
+                result["stalled_before"] = True
             statuses[i].update(result)
             statuses[i]["total_s"] = round(time.perf_counter() - started, 3)
             if len(tmps) > 1:
@@ -272,11 +286,32 @@ def worker_phases(timing: Mapping[str, Any], spawned: float, ended: float) -> di
             "exit": round(ended - timing["t_loop_end"], 3)}
 
 
+def _clear_run(run_dir: Path) -> None:
+    """Empty a run directory of what a killed attempt tracked (its next attempt starts anew;
+    the engine's log is kept, and the next attempt's is appended to it)."""
+    for name in ("states.csv", "trajectory.tum"):
+        (run_dir / name).unlink(missing_ok=True)
+
+
+def _states_progress(outputs: Sequence[Mapping[str, str]]) -> tuple[int, ...]:
+    """Bytes of every repeat's states file and done marker: grows with each frame tracked."""
+    sizes = []
+    for out in outputs:
+        for key in ("states", "done"):
+            try:
+                sizes.append(Path(out[key]).stat().st_size)
+            except FileNotFoundError:
+                sizes.append(-1)
+    return tuple(sizes)
+
+
 def _run_orbslam3(source: FrameSource, run_dirs: Sequence[Path], work: Path, vocab: Path,
                   params: Mapping[str, Any], baseline: float | None,
-                  frames: RenderedFrames, timeout: float) -> list[dict[str, Any] | None]:
+                  frames: RenderedFrames, timeout: float
+                  ) -> tuple[list[dict[str, Any] | None], int | None]:
     """One engine process tracking the frames once per run directory (reset between); each
-    run's result, or None for a run the process never started (it ended before)."""
+    run's result, or None for a run the process never started (it ended before), and the
+    position of the run it was on if it was killed for stalling (``slam.stall_s``)."""
     fps = int(params["fps"]) if params["fps"] is not None else source.fps()
     for run_dir in run_dirs:
         write_orbslam3_settings(run_dir / "orbslam3.yaml", source.intrinsics, source.width,
@@ -301,12 +336,15 @@ def _run_orbslam3(source: FrameSource, run_dirs: Sequence[Path], work: Path, voc
     logfile = run_dirs[0] / "backend.log"
     spawned = time.time()
     outcome = run_with_timeout([*WORKER_ARGV, str(job_path)], logfile,
-                               timeout * len(run_dirs), env={"OMP_NUM_THREADS": "1"})
+                               timeout * len(run_dirs), env={"OMP_NUM_THREADS": "1"},
+                               progress=lambda: _states_progress(outputs),
+                               stall_s=params["stall_s"])
     ended = time.time()
     for run_dir in run_dirs[1:]:
         shutil.copyfile(logfile, run_dir / "backend.log")
     results: list[dict[str, Any] | None] = []
     failed = False
+    stalled: int | None = None
     for i, (run_dir, out) in enumerate(zip(run_dirs, outputs, strict=True)):
         done = Path(out["done"])
         states, trajectory = Path(out["states"]), Path(out["trajectory"])
@@ -323,6 +361,8 @@ def _run_orbslam3(source: FrameSource, run_dirs: Sequence[Path], work: Path, voc
                              f"{outcome.describe()} after {fed} of {len(source)} frames",
                              outcome, fed, vocab, pace, fps)
             result["log_tail"] = log_tail(logfile)
+            if outcome.stalled_s is not None:
+                stalled = i
             failed = True
         else:
             result = _result(source, run_dir, True, "finished", outcome, fed, vocab, pace, fps)
@@ -332,7 +372,7 @@ def _run_orbslam3(source: FrameSource, run_dirs: Sequence[Path], work: Path, voc
         if len(run_dirs) > 1:
             result["one_process"] = {"repeats": len(run_dirs), "position": i}
         results.append(result)
-    return results
+    return results, stalled
 
 
 def _result(source: FrameSource, run_dir: Path, ok: bool, reason: str, outcome: Any,

@@ -58,6 +58,8 @@ def slam_params(raw: Mapping[str, Any] | None, prefix: str = "slam.") -> dict[st
     _number(params, "seed", f"{prefix}seed", 0, 2**31 - 1, integer=True)
     if params["timeout_s"] is not None:
         _number(params, "timeout_s", f"{prefix}timeout_s", 0.1, 86400.0)
+    if params["stall_s"] is not None:
+        _number(params, "stall_s", f"{prefix}stall_s", 1.0, 86400.0)
     _number(params, "stereo_th_depth", f"{prefix}stereo_th_depth", 1.0, 1000.0)
     if params["pace_ms"] is not None:
         _number(params, "pace_ms", f"{prefix}pace_ms", 0.0, 10000.0)
