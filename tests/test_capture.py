@@ -15,6 +15,7 @@ from lightning_pipe.capture import (
     capture_rng,
     extra_variance,
     noise_variance,
+    recording_seed,
     relit_capture,
 )
 from lightning_pipe.imaging import linear_to_gray8
@@ -81,10 +82,13 @@ def test_simulator_records_through_the_same_model():
     assert mosaic(ambient, SENSOR.cfa).shape == (H, W)
 
 
-def _decomposition(path):
+def _decomposition(path, source_sha256=None, **extra):
     rng = np.random.default_rng(0)
     meta = {"intrinsics": {"fx": 30.0, "fy": 30.0, "cx": 15.5, "cy": 11.5},
-            "light_colour": [1.0, 0.9, 0.8], "capture_level": 0.5, "sensor": SENSOR.to_json()}
+            "light_colour": [1.0, 0.9, 0.8], "capture_level": 0.5, "sensor": SENSOR.to_json(),
+            **extra}
+    if source_sha256 is not None:  # as ingest records the bag a frame table came from
+        meta["source"] = {"path": "bag.mcap", "sha256": source_sha256, "size": 1}
     with decomposition_writer(path, H, W, meta) as w:
         for i in range(T):
             w.append(frame_index=i, timestamp_ns=1_000_000_000 + i * 100_000_000,
@@ -166,3 +170,55 @@ def test_the_sensor_decodes_as_ingest_does():
     dn = np.random.default_rng(3).integers(0, 4096, (6, 8, 3)).astype(np.uint16)
     np.testing.assert_array_equal(SENSOR.dn_to_linear(dn),
                                   to_linear(dn, SENSOR.black_level, SENSOR.white_level))
+
+
+@given(st.integers(0, 2**32 - 1), st.text("0123456789abcdef", min_size=64, max_size=64))
+@settings(max_examples=50, deadline=None)
+def test_recording_seed_is_the_recordings_own_and_a_valid_seed(seed, digest):
+    meta = {"source": {"sha256": digest}}
+    joined = recording_seed(seed, meta)
+    assert 0 <= joined < 2**60
+    assert joined == recording_seed(seed, {**meta, "capture_level": 0.5})  # only the source
+    assert joined != recording_seed(seed, {"source": {"sha256": digest[::-1] + "0"}})
+    assert recording_seed(seed, {}) == seed  # a synthetic table keeps the master seed
+
+
+def test_two_sequences_never_share_capture_noise(tmp_path):
+    """Frame t at level k of two recordings: independent noise on the SLAM path, and the seed
+    SLAM draws with is the one the score caches draw with (a review measured a correlation of
+    0.998 between two sequences when the seed was the master seed alone)."""
+    from lightning_pipe.slam.runner import capture_noise_seed
+
+    noise = []
+    for name, digest in (("a", "1" * 64), ("b", "2" * 64)):
+        dec = _decomposition(tmp_path / f"{name}.parquet", digest)
+        table = DecompositionTable(dec)
+        write_schedule(tmp_path / f"{name}_s.parquet", Schedule(
+            "t", table.table.column("frame_index"), table.timestamps_ns,
+            np.zeros(T, int), LEVELS))
+        src = open_source(decomposition=dec, schedule=tmp_path / f"{name}_s.parquet")
+        seed = capture_noise_seed(src, {"sensor_noise": True, "seed": 0})
+        assert seed == recording_seed(0, table.metadata) != 0
+        noisy = np.concatenate([im for _, im in src.iter_linear(noise_seed=seed)])
+        clean = np.concatenate([im for _, im in src.iter_linear(noise_seed=None)])
+        noise.append((noisy - clean).ravel())
+    assert abs(np.corrcoef(noise[0], noise[1])[0, 1]) < 0.1
+
+
+def test_the_score_cache_draws_with_the_recordings_seed(tmp_path, monkeypatch):
+    import lightning_pipe.scores.cache as cache
+    from lightning_pipe.scores.matching import build_matcher
+    from lightning_pipe.scores.utility import build_scorer
+
+    class Seen(Exception):  # stop at the first capture: only its seed is asked about
+        pass
+
+    def spy(images, sensor, seed, *args, **kwargs):
+        raise Seen(seed)
+
+    dec = DecompositionTable(_decomposition(tmp_path / "d.parquet", "3" * 64, noise_free=True))
+    monkeypatch.setattr(cache, "frame_captures", spy)
+    with pytest.raises(Seen) as seen:
+        cache.compute_chunk(dec, LEVELS, build_scorer(None), build_matcher(None), SENSOR, 5, 0,
+                            T, progress=False)
+    assert seen.value.args[0] == recording_seed(5, dec.metadata) != 5

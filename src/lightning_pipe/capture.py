@@ -23,11 +23,14 @@ Physics, in the sensor's linear unit (1.0 = white level = ``full_well_e`` electr
 Noise is drawn per photosite of the colour filter array (one sample per pixel, as the real
 sensor), then the mosaic is demosaiced with the same decoder ingest uses. Each recording is
 seeded by ``(seed, frame_index, level, draw)`` — a pure function of where it sits, so the
-score path and the SLAM path produce bit-identical images whatever their batching.
+score path and the SLAM path produce bit-identical images whatever their batching. The seed
+is the master seed joined with the recording's identity (:func:`recording_seed`), which
+every entry point derives from the table it reads, so two sequences never share noise.
 """
 
 from __future__ import annotations
 
+import hashlib
 import logging
 from collections.abc import Mapping
 from typing import Any
@@ -53,6 +56,26 @@ def level_key(level: float) -> int:
 #: noise (both level keys are 0), and every relit-against-real comparison at 0 % shared one
 #: noise realisation.
 RELIT_STREAM = 0x5E117
+
+
+def recording_seed(seed: int, metadata: Mapping[str, Any]) -> int:
+    """The capture-noise seed of one recording: the master ``seed`` joined with the SHA-256 of
+    the recording it comes from (metadata ``source``, which ingest writes and the frame
+    table's decomposition keeps).
+
+    Without it, frame t at level k of every sequence drew the same noise field (a review
+    measured a correlation of 0.998 between two sequences' noise), so the sequences' score
+    caches and SLAM inputs were not independent draws. A table without a recorded source (a
+    synthetic one) keeps the master seed. Every stage that records relit frames (the score
+    caches, SLAM, the policy's tuples and replay, the feedback baseline, the sequence check)
+    derives its seed here, from the same metadata: one capture model, one image.
+    """
+    source = metadata.get("source")
+    digest = source.get("sha256") if isinstance(source, Mapping) else None
+    if not isinstance(digest, str) or not digest:
+        return int(seed)
+    joined = hashlib.sha256(f"{int(seed)}/{digest}".encode()).hexdigest()
+    return int(joined[:15], 16)  # 60 bits: a non-negative int every generator takes
 
 
 def capture_rng(seed: int, frame_index: int, level: float, draw: int = 0

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from lightning_pipe.atomic import write_text_atomic
-from lightning_pipe.capture import sensor_from_metadata
+from lightning_pipe.capture import recording_seed, sensor_from_metadata
 from lightning_pipe.clid import evaluate as ev
 from lightning_pipe.clid.checkpoint import load_model
 from lightning_pipe.clid.config import model_config
@@ -108,7 +108,8 @@ def run_evaluation(model_path: str | Path, static_path: str | Path,
         match_training_resolution(model, meta, capture.height)
         denoise = denoise_setting(cfg, capture.metadata, capture.path)
         camera = ev.SequenceCamera(
-            sensor=sensor_from_metadata(capture.metadata, str(capture.path)), seed=seed,
+            sensor=sensor_from_metadata(capture.metadata, str(capture.path)),
+            seed=recording_seed(seed, capture.metadata),
             carried_level=None if denoise else recording_level(capture))
         components = ((b["frame_index"], b["image"], b["level"], b["ambient"], b["light"])
                       for b in iter_decomposed(model, capture, batch, device, keep_images=True,

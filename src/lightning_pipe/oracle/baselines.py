@@ -105,11 +105,13 @@ def feedback_schedule(table: DecompositionTable, levels: np.ndarray, params: Fee
         capture_gray8,
         capture_rng,
         decomposition_capture_level,
+        recording_seed,
         sensor_from_metadata,
     )
 
     sensor = sensor_from_metadata(table.metadata, str(table.path))
     capture_level = decomposition_capture_level(table.metadata)
+    noise_seed = recording_seed(seed, table.metadata)
     levels = np.asarray(levels, np.float32)
     frames = table.table.column("frame_index")
     batches = table.iter_components(batch_frames)
@@ -129,7 +131,7 @@ def feedback_schedule(table: DecompositionTable, levels: np.ndarray, params: Fee
             raise InputError(table.path, f"frame {frames[row]}: non-finite values")
         source = None if capture_level is None else relight(
             ambient[j], light[j], table.light_colour, capture_level, clip=False)
-        gray = capture_gray8(image, sensor, capture_rng(seed, int(frames[row]), level), source)
+        gray = capture_gray8(image, sensor, capture_rng(noise_seed, int(frames[row]), level), source)
         return float(gray.mean()) / 255.0
 
     indices = run_feedback(measure, len(table), levels, params)

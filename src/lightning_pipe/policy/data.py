@@ -49,6 +49,7 @@ from tqdm import tqdm
 from lightning_pipe.capture import (
     capture_rng,
     decomposition_capture_level,
+    recording_seed,
     relit_capture,
     sensor_from_metadata,
 )
@@ -346,6 +347,7 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
                 by_frame.setdefault(item[0], []).append(item)
             stamps = o.schedule.timestamp_ns
             capture_level = decomposition_capture_level(o.table.metadata)
+            noise_seed = recording_seed(params.seed, o.table.metadata)
             regret = regrets.get(o.source.name)
             t = 0  # row number; open_sequence checked that schedule rows are the same frames
             for frame_rows, ambient, light in o.table.iter_components(batch_size):
@@ -353,7 +355,7 @@ def write_tuples(path: str | Path, sources: Sequence[SequenceSource], params: Po
                     for _, prev, target, strides in by_frame.get(t, []):
                         image = as_captured(ambient[j], light[j], o.table.light_colour,
                                             float(levels[prev]), capture_level, o.sensor,
-                                            params.seed, int(frame_rows[j]),
+                                            noise_seed, int(frame_rows[j]),
                                             params.sensor_noise)
                         small = policy_input(image, w, h)
                         extra = {} if regret is None else {REGRET_COLUMN: regret(t, prev)}

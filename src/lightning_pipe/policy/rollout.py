@@ -19,7 +19,11 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from lightning_pipe.capture import decomposition_capture_level, sensor_from_metadata
+from lightning_pipe.capture import (
+    decomposition_capture_level,
+    recording_seed,
+    sensor_from_metadata,
+)
 from lightning_pipe.errors import InputError
 from lightning_pipe.policy.data import as_captured, hold_for_recording
 from lightning_pipe.policy.params import PolicyParams
@@ -87,6 +91,7 @@ def replay_offline(decomposition: str | Path, decide_image: Callable[[np.ndarray
     table = DecompositionTable(decomposition)
     sensor = sensor_from_metadata(table.metadata, str(table.path))
     capture_level = decomposition_capture_level(table.metadata)
+    noise_seed = recording_seed(params.seed, table.metadata)
     levels = np.asarray(params.levels, dtype=np.float32)
     frames = table.table.column("frame_index").astype(np.int64)
     stamps = table.timestamps_ns.astype(np.int64)
@@ -114,7 +119,7 @@ def replay_offline(decomposition: str | Path, decide_image: Callable[[np.ndarray
     def decide(t: int, in_force: int) -> int:
         ambient, light = frame_components(t)
         image = as_captured(ambient, light, table.light_colour, float(levels[in_force]),
-                            capture_level, sensor, params.seed, int(frames[t]),
+                            capture_level, sensor, noise_seed, int(frames[t]),
                             params.sensor_noise)
         try:
             choice = decide_image(image, float(levels[in_force]))

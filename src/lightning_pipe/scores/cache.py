@@ -25,7 +25,7 @@ import numpy as np
 
 from lightning_pipe import __version__
 from lightning_pipe.atomic import atomic_path
-from lightning_pipe.capture import decomposition_capture_level
+from lightning_pipe.capture import decomposition_capture_level, recording_seed
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.relight import DecompositionTable, relight
 from lightning_pipe.scores.capture import frame_captures
@@ -85,6 +85,7 @@ def compute_chunk(table: DecompositionTable, levels: np.ndarray, scorer: Utility
     from tqdm import tqdm
 
     levels = np.asarray(levels, np.float32)
+    seed = recording_seed(seed, table.metadata)  # this sequence's own noise
     k = len(levels)
     n = stop - start
     utility_penalty = np.empty((n, k), np.float32)

@@ -27,6 +27,7 @@ import numpy as np
 
 from lightning_pipe import __version__
 from lightning_pipe.atomic import atomic_path
+from lightning_pipe.capture import recording_seed
 from lightning_pipe.errors import ConfigError, InputError
 from lightning_pipe.slam.process import clean_stale_temporaries, log_tail, run_with_timeout
 from lightning_pipe.slam.rendered import (
@@ -98,7 +99,7 @@ def capture_noise_seed(source: FrameSource, params: Mapping[str, Any]) -> int | 
     for the score caches: repeats differ only by the engine's threads.
     """
     if params["sensor_noise"] and source.kind == "decomposition":
-        return int(params["seed"])
+        return recording_seed(int(params["seed"]), source.metadata)
     return None
 
 
