@@ -350,6 +350,8 @@ def _run_orbslam3(source: FrameSource, run_dirs: Sequence[Path], work: Path, voc
         done = Path(out["done"])
         states, trajectory = Path(out["states"]), Path(out["trajectory"])
         if failed or (i and not states.exists()):
+            if not failed and outcome.stalled_s is not None:
+                stalled = i  # it hung between repeats, on this one, before its first frame
             results.append(None)  # the process ended before this repeat began
             failed = True
             continue
