@@ -329,7 +329,8 @@ def test_a_recorded_bag_at_the_simulators_paths_is_an_input(tmp_path):
 
 def test_the_recording_sensor_reaches_the_online_runs(tmp_path):
     """recording.sensor is the virtual robot's sensor offline and online alike: the policy is
-    judged on the sensor it was trained on, and changing the key reruns the online runs."""
+    judged on the sensor it was trained on, and changing the key reruns the online runs. The
+    static stills CLID fine-tunes on as its own captures carry it too."""
     config = _config("config/test.yaml")
     config.setdefault("recording", {})["sensor"] = {"read_noise_e": 9.0}
     path = tmp_path / "sensor.yaml"
@@ -340,8 +341,9 @@ def test_the_recording_sensor_reaches_the_online_runs(tmp_path):
     lines = dry.stdout.splitlines()
     online = [line for line in lines if "lightning-pipe rollout-online" in line]
     offline = [line for line in lines if "lightning-pipe simulate-sequence" in line]
-    assert online and offline
-    assert all("read_noise_e" in line for line in online + offline)
+    stills = [line for line in lines if "lightning-pipe simulate-static" in line]
+    assert online and offline and stills
+    assert all("read_noise_e" in line for line in online + offline + stills)
 
 
 def test_derived_seeds_equal_to_the_master_seed_pass():

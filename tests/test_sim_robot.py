@@ -104,3 +104,37 @@ def test_bad_robot_arguments():
         VirtualRobot("no_such_place")
     with pytest.raises(ValueError):
         VirtualRobot("darklab", width=31, height=24)
+
+
+def test_two_scenarios_with_one_seed_never_share_sensor_noise():
+    """The noise seed is the scenario's name and variant: the same seed in two scenarios (a
+    sequence without its own seed falls back to the master seed) draws independent noise."""
+    from lightning_pipe.sim.robot import VirtualRobot
+
+    noise = []
+    for name in ("darklab", "corridor_window"):
+        clean = VirtualRobot(name, 0, width=64, height=48, stereo=False, noise=False)
+        noisy = VirtualRobot(name, 0, width=64, height=48, stereo=False)
+        residual = noisy.frame(3, 0.5).image - clean.frame(3, 0.5).image
+        noise.append(residual.ravel() / max(float(residual.std()), 1e-9))
+    assert VirtualRobot("darklab", 0, width=64, height=48).noise_seed != \
+        VirtualRobot("corridor_window", 0, width=64, height=48).noise_seed
+    assert abs(float(np.corrcoef(noise[0], noise[1])[0, 1])) < 0.1
+
+
+def test_a_sequence_recorded_with_another_cfa_is_ingested_with_it(tmp_path):
+    """``sensor.cfa`` of a simulated sequence reaches the bag's encoding (the bag writer once
+    defaulted to RGGB and refused any other), and ingest decodes the pattern the bag holds."""
+    from lightning_pipe.frames import FrameTable
+    from lightning_pipe.ingest.sequence import SequenceParams, ingest_sequence
+    from lightning_pipe.sensor import SensorModel
+    from lightning_pipe.sim.writers import SequenceSettings, write_sequence
+
+    settings = SequenceSettings(width=64, height=48, stereo=False, frames=2,
+                                sensor=SensorModel(cfa="BGGR"))
+    summary = write_sequence(tmp_path / "b.mcap", "darklab", 0, np.array([0.5, 0.2]), settings)
+    assert summary["frames"] == 2  # a per-frame level array is a schedule, not one level
+    ingest_sequence(tmp_path / "b.mcap", tmp_path / "b.parquet", None, SequenceParams())
+    table = FrameTable(tmp_path / "b.parquet")
+    assert table.metadata["sensor"]["cfa"] == "BGGR"
+    assert table.metadata["encoding"] == "bayer_bggr16"

@@ -553,6 +553,16 @@ def online_run_settings(run):
     return config["policy"]["online"]["runs"][run]
 
 
+def static_sim_params():
+    """The static stills' stage: levels, where the stills come from, and the recordings'
+    sensor (``recording.sensor``): CLID fine-tunes on these stills as its own captures, so
+    they must carry the noise of the camera whose frames it relights."""
+    params = {"levels": config["static"]["levels"], **source_params(config["static"])}
+    if config["recording"].get("sensor"):
+        params["sensor"] = config["recording"]["sensor"]
+    return params
+
+
 def online_sim_params(run):
     """The simulator's parameters for an online run: the offline recordings' camera, sensor
     and topics (the policy must see the sensor it was trained on), the run's own length."""

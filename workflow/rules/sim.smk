@@ -71,8 +71,7 @@ rule simulate_static:
         width=config["static"]["width"],
         height=config["static"]["height"],
         seed=config["seed"],
-        stage=as_json_arg({"levels": config["static"]["levels"],
-                           **source_params(config["static"])}),
+        stage=as_json_arg(static_sim_params()),
         code=code_version("sim"),
     log:
         "logs/sim/static.log",

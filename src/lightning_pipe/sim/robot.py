@@ -12,6 +12,7 @@ on the order in which levels were commanded before it.
 from __future__ import annotations
 
 import functools
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,7 +90,9 @@ class VirtualRobot:
     """A robot walking a scenario's path; ``step(level)`` records the next frame.
 
     ``scenario`` is a registry name or a built Scenario; ``seed`` selects the scenario
-    variant (scene and path), ``noise_seed`` (default: ``seed``) the sensor noise;
+    variant (scene and path), ``noise_seed`` the sensor noise (default: the scenario's name
+    and variant, so that two scenarios recorded with the same seed never share noise: on the
+    seed alone, frame t at level k of any two drew one noise field, a correlation of 0.97);
     ``noise=False`` records noise-free (but quantised and clipped) frames.
     """
 
@@ -110,7 +113,8 @@ class VirtualRobot:
         self.renderer = Renderer(self.scenario.scene, self.camera, light, exposure)
         self.trajectory = self.scenario.trajectory()
         self.noise = noise
-        self.noise_seed = self.scenario.seed if noise_seed is None else int(noise_seed)
+        self.noise_seed = (zlib.crc32(f"{self.scenario.name}/noise/{self.scenario.seed}".encode())
+                           if noise_seed is None else int(noise_seed))
         self._next = 0
         self.views = functools.lru_cache(maxsize=2)(self._render)
 

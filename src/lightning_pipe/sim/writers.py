@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from lightning_pipe.atomic import atomic_path
 from lightning_pipe.formats.dng import write_dng
+from lightning_pipe.formats.encodings import bayer_encoding
 from lightning_pipe.formats.exr import write_exr
 from lightning_pipe.formats.rosbag import SequenceBagWriter, Topics
 from lightning_pipe.params import defaults
@@ -74,8 +75,9 @@ def write_sequence(path: str | Path, scenario: str, seed: int, level: float | Se
         raise LevelCountError(f"has {len(per_frame)} levels, the run {n} frames")
     sensor = settings.sensor
     with SequenceBagWriter(path, robot.calibration, sensor, topics=settings.topics,
-                           stereo=settings.stereo) as bag:
-        label = "schedule" if isinstance(level, Sequence) else f"{float(level):.2f}"
+                           stereo=settings.stereo,
+                           encoding=bayer_encoding(sensor.cfa, 16)) as bag:
+        label = "schedule" if np.ndim(level) else f"{float(np.asarray(level)):.2f}"
         for i in tqdm(range(n), desc=f"simulate {scenario} @ {label}", unit="frame",
                       leave=False):
             level_i = float(per_frame[i])
