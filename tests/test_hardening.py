@@ -220,3 +220,24 @@ def test_evaluate_accepts_duplicate_ground_truth(tmp_path, capsys):
     back = _tum(tmp_path / "back.tum", [0.0, 0.2, 0.1] + stamps[3:])
     assert main(["evaluate", "--gt", str(back), "--est", str(est)]) == 2
     assert "line 3" in _one_line(capsys, "evaluate")
+
+
+@pytest.mark.parametrize("metadata, arrays, message", [
+    ({"width": 8}, [(6, 8, 3)], "metadata height and width must be positive integers"),
+    ({"height": 6, "width": 8}, [(6, 4, 3)], r"array 'image': shape \(6, 4, 3\)"),
+    ({"height": 6, "width": 8, "stereo": True}, [(6, 8, 3)], "'image_right': no such column"),
+])
+def test_a_frame_table_at_odds_with_its_own_size_is_refused(tmp_path, metadata, arrays, message):
+    """Like a decomposition: one line naming the file, not a KeyError or frames of another
+    size passed on."""
+    from lightning_pipe.frames import FRAMES_KIND, SCALARS
+    from lightning_pipe.store import ArraySpec, TensorTableWriter
+
+    path = tmp_path / "f.parquet"
+    specs = [ArraySpec(name, shape) for name, shape in zip(("image", "image_right"), arrays, strict=False)]
+    with TensorTableWriter(path, FRAMES_KIND, specs, SCALARS, metadata) as writer:
+        writer.append(**{name: 0 for name in SCALARS},
+                      **{s.name: np.zeros(s.shape, np.float32) for s in specs})
+    with pytest.raises(InputError, match=message) as err:
+        FrameTable(path)
+    assert str(path) in str(err.value)

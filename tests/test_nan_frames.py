@@ -77,6 +77,8 @@ def test_the_readers_refuse_nan_frames(tmp_path):
     with pytest.raises(InputError, match="frame 4: ambient holds NaN"):
         table.relit_at([1, 4], [0.5, 0.5])
     assert table.relit_at([1, 3], [0.5, 0.5]).shape == (2, CORRIDOR.height, CORRIDOR.width, 3)
+    with pytest.raises(ValueError, match="2 rows but 1 levels"):  # not one level for all
+        table.relit_at([1, 3], [0.5])
     right = DecompositionTable(_decomposition(tmp_path / "r.parquet", bad_frame=2, right=True))
     list(right.iter_components())  # the left camera is fine
     with pytest.raises(InputError, match="frame 2: light_right holds NaN"):

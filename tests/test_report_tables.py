@@ -28,6 +28,17 @@ def test_cell_shows_median_and_spread_and_infinity():
     assert slam_tables._cell(None, "C", 2) == "–"
 
 
+def test_a_metric_some_runs_leave_undefined_says_over_how_many_runs():
+    """ATE of a run with no usable trajectory is undefined (C 0, WRMSE ∞ in the same row):
+    the cell's median is over the other runs, and says so."""
+    cond = {"summary": {"ATE": spread([0.04, None, None]), "C": spread([0.9, 0.0, 0.0])}}
+    assert slam_tables._cell(cond, "ATE", 3) == "0.040 (1/3)"
+    assert slam_tables._cell(cond, "C", 2) == "0.00 [0.00–0.90]"
+    cond = {"summary": {"ATE": spread([0.04, 0.06, None])}}
+    assert slam_tables._cell(cond, "ATE", 3) == "0.050 [0.040–0.060] (2/3)"
+    assert slam_tables._cell({"summary": {"ATE": spread([None, None])}}, "ATE", 3) == "n/a"
+
+
 def test_oracle_table_verdict():
     conds = {"s": {"const000": _cond([0.5], [2.0], 0.0), "const100": _cond([0.6], [1.0], 1.0),
                    "oracle": _cond([0.9], [0.5], 0.4)},
@@ -102,6 +113,13 @@ def test_write_table_three_formats(tmp_path):
     csv, md, tex = write_table(df, tmp_path / "t", caption="50% → done")
     assert "1.235" in md.read_text() and r"a\_b" in tex.read_text()
     assert r"$\rightarrow$" in tex.read_text() and pd.read_csv(csv).loc[0, "value"] == 1.23456
+
+
+def test_write_table_keeps_a_dotted_stem_and_one_row_per_line(tmp_path):
+    df = pd.DataFrame({"note": ["line 1\nline 2"]})
+    paths = write_table(df, tmp_path / "budget.v2")
+    assert [p.name for p in paths] == ["budget.v2.csv", "budget.v2.md", "budget.v2.tex"]
+    assert paths[1].read_text().splitlines()[-1] == "| line 1 line 2 |"
 
 
 def test_oracle_table_reports_run_pair_shares():

@@ -51,9 +51,19 @@ def test_reads_plain_parquet_written_by_others(tmp_path):
     assert s.name == "ilc" and s.level_index.tolist() == [2, 3]
 
 
+def test_a_schedule_out_of_frame_order_is_refused_when_made_not_when_read():
+    with pytest.raises(ValueError, match="not strictly increasing"):
+        Schedule("y", [2, 1], [0, 1], [0, 0], LEVELS)
+
+
 def test_constant_names():
     assert constant_name(0.5) == "const050" and constant_name(0.0) == "const000"
     assert constant_name(1.0) == "const100"
+    # the float32 levels of tables and Params are the same names (0.3 is 0.30000001 there)
+    assert [constant_name(k) for k in np.linspace(0, 1, 11, dtype=np.float32)] == \
+        [f"const{10 * i:03d}" for i in range(11)]
+    with pytest.raises(ConfigError, match="whole percent"):
+        constant_name(0.305)
     assert constant_level("const070") == pytest.approx(0.7)
     for bad in ("const50", "const101", "oracle", "const0500"):
         with pytest.raises(ConfigError):

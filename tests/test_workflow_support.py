@@ -103,6 +103,10 @@ def test_code_version_follows_the_imports_not_the_folders(tmp_path, monkeypatch)
     (root / "b" / "table.yaml").write_text("k: 1\n")  # package data of b
     assert code_version("a") == before["a"] and code_version("b") != before["b"]
     before = {s: code_version(s) for s in ("a", "b")}
+    (root / "b" / "schemas").mkdir()  # a data folder of b that is no package (config schema)
+    (root / "b" / "schemas" / "config.schema.yaml").write_text("k: 1\n")
+    assert code_version("a") == before["a"] and code_version("b") != before["b"]
+    before = {s: code_version(s) for s in ("a", "b")}
     (root / "cli.py").write_text("# the dispatcher runs every command\n")
     assert all(code_version(s) != before[s] for s in ("a", "b"))
     with pytest.raises(FileNotFoundError):

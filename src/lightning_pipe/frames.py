@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from lightning_pipe.errors import InputError, refuse_non_finite
-from lightning_pipe.store import ArraySpec, TensorTableReader, TensorTableWriter
+from lightning_pipe.store import ArraySpec, TensorTableReader, TensorTableWriter, image_size
 
 FRAMES_KIND = "frames"
 POSE_COLUMNS = ("tx", "ty", "tz", "qx", "qy", "qz", "qw")
@@ -42,9 +42,14 @@ class FrameTable:
         self.table = TensorTableReader(path, kind=FRAMES_KIND)
         self.path = self.table.path
         self.metadata = self.table.metadata
-        self.height = int(self.metadata["height"])
-        self.width = int(self.metadata["width"])
+        self.height, self.width = image_size(self.table)
         self.stereo = bool(self.metadata.get("stereo", False))
+        for name in ("image", "image_right") if self.stereo else ("image",):
+            spec = self.table.arrays.get(name)
+            if spec is None or tuple(spec.shape) != (self.height, self.width, 3):
+                got = "no such column" if spec is None else f"shape {tuple(spec.shape)}"
+                raise InputError(self.path, f"array '{name}': {got}, the table's size needs "
+                                            f"{(self.height, self.width, 3)}")
 
     def __len__(self) -> int:
         return len(self.table)

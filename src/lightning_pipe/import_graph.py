@@ -99,11 +99,18 @@ def import_closure(roots: Iterable[str], root: Path = PACKAGE_ROOT) -> list[Path
 
 
 def package_data(files: Iterable[Path]) -> list[Path]:
-    """Non-Python files that sit beside the ``__init__.py`` files among ``files`` (a schema,
-    a table of constants): code reads them, so they belong to the code's version."""
+    """Non-Python files that sit beside the ``__init__.py`` files among ``files`` (a table of
+    constants), or in a data folder there that is no package (``schemas/``, the config
+    schema that holds every default): code reads them, so they belong to the code's version."""
+    def data(p: Path) -> bool:
+        return p.is_file() and p.suffix not in (".py", ".pyc") and p.name != "py.typed"
+
     out: set[Path] = set()
     for f in files:
         if f.name == "__init__.py":
-            out.update(p for p in f.parent.iterdir()
-                       if p.is_file() and p.suffix not in (".py", ".pyc") and p.name != "py.typed")
+            for p in f.parent.iterdir():
+                if data(p):
+                    out.add(p)
+                elif p.is_dir() and p.name != "__pycache__" and not (p / "__init__.py").exists():
+                    out.update(q for q in p.rglob("*") if data(q) and "__pycache__" not in q.parts)
     return sorted(out)

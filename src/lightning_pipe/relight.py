@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from lightning_pipe.errors import InputError, refuse_non_finite
-from lightning_pipe.store import ArraySpec, TensorTableReader, TensorTableWriter
+from lightning_pipe.store import ArraySpec, TensorTableReader, TensorTableWriter, image_size
 
 DECOMPOSITION_KIND = "decomposition"
 
@@ -69,12 +69,7 @@ class DecompositionTable:
         self.table = TensorTableReader(path, kind=DECOMPOSITION_KIND)
         self.path = self.table.path
         self.metadata = self.table.metadata
-        height, width = self.metadata.get("height"), self.metadata.get("width")
-        if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0
-                   for v in (height, width)):
-            raise InputError(self.path, f"metadata height and width must be positive integers, "
-                                        f"got {height!r} and {width!r}")
-        self.height, self.width = int(height), int(width)  # type: ignore[arg-type]
+        self.height, self.width = image_size(self.table)
         try:
             colour = np.asarray(self.metadata.get("light_colour", []), dtype=np.float32)
         except (TypeError, ValueError):
@@ -161,6 +156,8 @@ class DecompositionTable:
     def relit_at(self, rows: Sequence[int], levels: Sequence[float], right: bool = False
                  ) -> np.ndarray:
         """Frames ``rows[i]`` each at its own level ``levels[i]`` -> (N, H, W, 3)."""
+        if len(levels) != len(rows):  # one level would silently light every row
+            raise ValueError(f"relit_at: {len(rows)} rows but {len(levels)} levels")
         names = ["ambient_right", "light_right"] if right else ["ambient", "light"]
         got = self.table.take(rows, ["frame_index", *names])
         ambient, light = got[names[0]].astype(np.float32), got[names[1]].astype(np.float32)

@@ -46,6 +46,8 @@ class Schedule:
         n = len(self.frame_index)
         if len(self.timestamp_ns) != n or len(self.level_index) != n:
             raise ValueError(f"schedule {self.name}: columns of different lengths")
+        if n > 1 and not np.all(np.diff(self.frame_index) > 0):  # read_schedule refuses it
+            raise ValueError(f"schedule {self.name}: frame_index is not strictly increasing")
         if n and (self.level_index.min() < 0 or self.level_index.max() >= len(self.levels)):
             raise ValueError(f"schedule {self.name}: level indices outside 0..{len(self.levels) - 1}")
         for key, values in self.terms.items():

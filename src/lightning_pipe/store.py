@@ -160,6 +160,16 @@ _NUMPY_OF_ARROW = {pa.int8(): np.int8, pa.int16(): np.int16, pa.int32(): np.int3
                    pa.float64(): np.float64}
 
 
+def image_size(reader: TensorTableReader) -> tuple[int, int]:
+    """(height, width) of an image table from its metadata, refused in one line naming the
+    file unless both are positive integers (a bare ``KeyError: 'height'`` said neither)."""
+    height, width = reader.metadata.get("height"), reader.metadata.get("width")
+    if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in (height, width)):
+        raise InputError(reader.path, f"metadata height and width must be positive integers, "
+                                      f"got {height!r} and {width!r}")
+    return int(height), int(width)  # type: ignore[arg-type]
+
+
 def scalar_column_to_numpy(column: pa.ChunkedArray) -> np.ndarray:
     """A numeric column as a numpy array, read from its Arrow buffers.
 

@@ -10,8 +10,9 @@ from lightning_pipe.atomic import write_text_atomic
 
 
 def md_escape(text: str) -> str:
-    """A Markdown table cell: a ``|`` (``Mean |k − k*|``) would split it in two."""
-    return text.replace("|", "\\|")
+    """A Markdown table cell: a ``|`` (``Mean |k − k*|``) would split it in two, and a
+    line break would end the row."""
+    return " ".join(text.replace("|", "\\|").splitlines())
 
 
 #: Characters LaTeX reads as commands, and the Unicode the tables print, which pdflatex
@@ -53,7 +54,8 @@ def write_table(df: pd.DataFrame, stem: str | Path, caption: str = "",
               " & ".join(tex_escape(str(c)) for c in shown.columns) + r" \\", r"\midrule"]
     lines += [" & ".join(tex_escape(v) for v in r) + r" \\" for r in shown.itertuples(index=False)]
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
-    paths = [stem.with_suffix(".csv"), stem.with_suffix(".md"), stem.with_suffix(".tex")]
+    # with_name, not with_suffix: a stem with a dot (budget.v2) keeps its whole name
+    paths = [stem.with_name(f"{stem.name}{ext}") for ext in (".csv", ".md", ".tex")]
     write_text_atomic(paths[0], df.to_csv(index=False))
     write_text_atomic(paths[1], md)
     write_text_atomic(paths[2], "\n".join(lines) + "\n")

@@ -31,7 +31,11 @@ def _median(cond: Mapping[str, Any], key: str) -> float:
 
 
 def _cell(cond: Mapping[str, Any] | None, key: str, digits: int) -> str:
-    """``median [min–max]`` over repeats; ``∞`` for a lost track, ``–`` if not run."""
+    """``median [min–max]`` over repeats; ``∞`` for a lost track, ``–`` if not run.
+
+    A metric that some repeats leave undefined (ATE of a run with no usable trajectory,
+    where C counts 0 and WRMSE ∞) says over how many runs its median is, ``(1/3)``: the
+    cells of one row are otherwise medians over different runs."""
     if cond is None or key not in cond["summary"]:
         return "–"
     s = cond["summary"][key]
@@ -41,9 +45,11 @@ def _cell(cond: Mapping[str, Any] | None, key: str, digits: int) -> str:
             return "∞" if key == "WRMSE" else "n/a"
         return "∞" if math.isinf(v) else f"{v:.{digits}f}"
 
-    if s["n"] + s.get("n_undefined", 0) <= 1 or s["min"] == s["max"]:
-        return fmt(s["median"])
-    return f"{fmt(s['median'])} [{fmt(s['min'])}–{fmt(s['max'])}]"
+    undefined = int(s.get("n_undefined", 0))
+    of = f" ({s['n']}/{s['n'] + undefined})" if undefined and s["n"] else ""
+    if s["n"] + undefined <= 1 or s["min"] == s["max"]:
+        return fmt(s["median"]) + of
+    return f"{fmt(s['median'])} [{fmt(s['min'])}–{fmt(s['max'])}]{of}"
 
 
 def load_conditions(eval_dir: str | Path, names: Sequence[str], conditions: Sequence[str]
@@ -261,7 +267,8 @@ def sweep_table(conds: Mapping[str, Mapping[str, Mapping[str, Any]]],
                          "ATE per map (m)": _cell(cond, "ATE_per_map", 3),
                          "Light μ (%)": f"{cond['light_mean_percent']:.0f}",
                          "Power P (W)": f"{cond['power_w']:.1f}",
-                         "Runs": len(cond["runs"]), "Failed runs": cond["runs_failed"]})
+                         "Runs": len(cond["runs"]), "Failed runs": cond["runs_failed"],
+                         "Unusable runs": cond.get("runs_unusable", 0)})
     return pd.DataFrame(rows)
 
 
