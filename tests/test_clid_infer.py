@@ -143,14 +143,14 @@ def test_wrong_channel_count_or_size_is_refused_before_writing(setup, tmp_path):
                            SCALARS, {"height": H, "width": W}) as w:
         w.append(frame_index=0, timestamp_ns=0, level=0.5, tx=0.0, ty=0.0, tz=0.0, qx=0.0,
                  qy=0.0, qz=0.0, qw=1.0, image=np.zeros((H, W, 1)))
-    with pytest.raises(InputError, match=r"CLID needs linear RGB \(H, W, 3\)"):
+    with pytest.raises(InputError, match=r"shape \(24, 32, 1\); frames are linear RGB"):
         relight_sequence(d / "model.pt", tmp_path / "gray.parquet", out, params())
     # Images whose size disagrees with the table's metadata.
     with TensorTableWriter(tmp_path / "size.parquet", FRAMES_KIND, [ArraySpec("image", (H, W, 3))],
                            SCALARS, {"height": H + 2, "width": W}) as w:
         w.append(frame_index=0, timestamp_ns=0, level=0.5, tx=0.0, ty=0.0, tz=0.0, qx=0.0,
                  qy=0.0, qz=0.0, qw=1.0, image=np.zeros((H, W, 3)))
-    with pytest.raises(InputError, match="metadata says 26x32"):
+    with pytest.raises(InputError, match=r"shape \(24, 32, 3\); .* size, \(26, 32, 3\)"):
         relight_sequence(d / "model.pt", tmp_path / "size.parquet", out, params())
     assert not out.exists()
 

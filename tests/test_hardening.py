@@ -224,7 +224,7 @@ def test_evaluate_accepts_duplicate_ground_truth(tmp_path, capsys):
 
 @pytest.mark.parametrize("metadata, arrays, message", [
     ({"width": 8}, [(6, 8, 3)], "metadata height and width must be positive integers"),
-    ({"height": 6, "width": 8}, [(6, 4, 3)], r"array 'image': shape \(6, 4, 3\)"),
+    ({"height": 6, "width": 8}, [(6, 4, 3)], r"array 'image': shape \(6, 4, 3\); frames are"),
     ({"height": 6, "width": 8, "stereo": True}, [(6, 8, 3)], "'image_right': no such column"),
 ])
 def test_a_frame_table_at_odds_with_its_own_size_is_refused(tmp_path, metadata, arrays, message):

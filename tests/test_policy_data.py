@@ -118,9 +118,9 @@ def test_frame_rate_check_refuses_only_another_rate(rate, departure, frames):
     period = 1e9 / (rate * (1 + departure))
     stamps = np.rint(np.arange(frames) * period).astype(np.int64)
     stamps = np.delete(stamps, frames // 2)  # one dropped frame
-    if abs(1 / (1 + departure) - 1) <= 0.049:
+    if abs(departure) <= 0.049:  # the rate's departure (the hold's is 1 / (1 + d) - 1)
         check_frame_rate("x.parquet", stamps, rate, 10)
-    elif abs(1 / (1 + departure) - 1) > 0.051:
+    elif abs(departure) > 0.051:
         with pytest.raises(InputError, match="x.parquet"):
             check_frame_rate("x.parquet", stamps, rate, 10)
     check_frame_rate("x.parquet", stamps, None, 10)  # no rate given: no check

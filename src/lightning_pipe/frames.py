@@ -48,8 +48,8 @@ class FrameTable:
             spec = self.table.arrays.get(name)
             if spec is None or tuple(spec.shape) != (self.height, self.width, 3):
                 got = "no such column" if spec is None else f"shape {tuple(spec.shape)}"
-                raise InputError(self.path, f"array '{name}': {got}, the table's size needs "
-                                            f"{(self.height, self.width, 3)}")
+                raise InputError(self.path, f"array '{name}': {got}; frames are linear RGB "
+                                            f"at the table's size, {(self.height, self.width, 3)}")
 
     def __len__(self) -> int:
         return len(self.table)

@@ -79,18 +79,10 @@ def denoise_setting(cfg: Mapping[str, Any], metadata: Mapping[str, Any] | None,
 
 
 def check_frames(frames: FrameTable, right: bool) -> None:
-    """Refuse a frame table whose images are not (height, width, 3) as its metadata says."""
-    names = ["image", "image_right"] if right else ["image"]
-    for name in names:
-        spec = frames.table.arrays.get(name)
-        if spec is None:
-            raise InputError(frames.path, f"has no array column '{name}'")
-        if len(spec.shape) != 3 or spec.shape[2] != 3:
-            raise InputError(frames.path, f"{name} has shape {spec.shape}; CLID needs linear "
-                                          "RGB (H, W, 3)")
-        if tuple(spec.shape[:2]) != (frames.height, frames.width):
-            raise InputError(frames.path, f"{name} is {spec.shape[:2]} but the metadata says "
-                                          f"{frames.height}x{frames.width}")
+    """Refuse a frame table whose levels are not light levels (its images' shapes
+    FrameTable itself checks: linear RGB at the table's size, both cameras of a stereo one)."""
+    if right and "image_right" not in frames.table.arrays:
+        raise InputError(frames.path, "has no array column 'image_right'")
     levels = frames.levels
     if not np.all(np.isfinite(levels)) or levels.min(initial=0) < 0 or levels.max(initial=0) > 1:
         raise InputError(frames.path, "column 'level' must hold light levels in [0, 1]")
