@@ -31,9 +31,9 @@ def level_key(level: float) -> float:
 
 def level_tag(prefix: str, level: float) -> str:
     """``level_tag('ref', 0.5) == 'ref050'``: recordings named by percent, three digits."""
-    percent = round(float(level) * 100)
-    # level_key's tolerance: the float32 levels of tables and Params (0.30000001) are 0.3
-    if not 0 <= percent <= 100 or abs(percent - float(level) * 100) > 1e-4:
+    key = level_key(level)  # the float32 levels of tables and Params (0.30000001) are 0.3
+    percent = round(key * 100)
+    if not 0 <= percent <= 100 or abs(percent - key * 100) > 1e-9:
         raise ConfigError("levels", f"{level} is not a whole percent in [0, 1]")
     return f"{prefix}{percent:03d}"
 
